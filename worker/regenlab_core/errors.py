@@ -1,0 +1,33 @@
+"""RegenLab core errors: one base, each carrying where the problem is."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class RegenLabError(Exception):
+    """Base of every error the core raises on purpose."""
+
+
+class ParameterError(RegenLabError, ValueError):
+    """A parameter is out of its valid range; `parameter` names it."""
+
+    def __init__(self, parameter: str, message: str) -> None:
+        self.parameter = parameter
+        super().__init__(f"{parameter}: {message}")
+
+
+class LogFormatError(RegenLabError, ValueError):
+    """A trial log cannot be read.
+
+    `code` is a stable machine-readable name of the problem (for example ``truncated``,
+    ``crc_mismatch``, ``missing_field``); `where` holds the place: any of ``file``,
+    ``byte``, ``chunk``, ``channel``, ``field``, ``t_s``, ``line``.
+    """
+
+    def __init__(self, code: str, message: str, **where: Any) -> None:
+        self.code = code
+        self.detail = message
+        self.where = {key: value for key, value in where.items() if value is not None}
+        place = ", ".join(f"{key} {value}" for key, value in self.where.items())
+        super().__init__(f"{message} ({place})" if place else message)
