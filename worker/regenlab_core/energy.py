@@ -1,0 +1,50 @@
+"""Energy accounting shared by measured and simulated strides (DESIGN: Energy).
+
+`power_integrals` is the one place where the powers of (5.1) and (5.3) are integrated, so a
+simulated stride and a measured stride are comparable number for number.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from regenlab_schema import DriveParams
+
+from . import drive as drive_model
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PowerIntegrals:
+    """Time integrals [J] of the joint mechanical (P_K), motor mechanical (P_M) and motor
+    electrical (P_E, (5.3)) powers; scalars, or arrays over leading axes of a batch."""
+
+    joint_mech_j: FloatArray | float
+    motor_mech_j: FloatArray | float
+    electrical_j: FloatArray | float
+
+
+def power_integrals(
+    t_s: npt.ArrayLike,
+    knee_angle_rad: npt.ArrayLike,
+    knee_velocity_rad_s: npt.ArrayLike,
+    motor_current_a: npt.ArrayLike,
+    drive: DriveParams,
+) -> PowerIntegrals:
+    """Trapezoidal integrals over the last axis of P_K = τ_K·θ̇_K (5.1), P_M = n·k·i·θ̇_K and
+    P_E = n·k·i·θ̇_K + R·i² (5.3).  t_s [s] (same last axis) -> [J]."""
+    p_motor = drive_model.motor_mechanical_power(knee_angle_rad, knee_velocity_rad_s, motor_current_a, drive)
+    p_joint = p_motor + drive_model.friction_torque(knee_velocity_rad_s, motor_current_a, drive) * np.asarray(
+        knee_velocity_rad_s
+    )
+    p_electrical = p_motor + drive.winding_resistance_ohm * np.asarray(motor_current_a, dtype=np.float64) ** 2
+    t = np.asarray(t_s, dtype=np.float64)
+    return PowerIntegrals(
+        joint_mech_j=np.trapezoid(p_joint, t, axis=-1),
+        motor_mech_j=np.trapezoid(p_motor, t, axis=-1),
+        electrical_j=np.trapezoid(p_electrical, t, axis=-1),
+    )
