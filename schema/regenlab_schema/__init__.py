@@ -4,3 +4,11 @@ from .device import DEVICE_SCHEMA_VERSION as DEVICE_SCHEMA_VERSION
 from .device import DeviceProfile as DeviceProfile
 from .device import DriveParams as DriveParams
 from .device import LegParams as LegParams
+from .log_models import ProsthesisState as ProsthesisState
+from .log_models import ProsthesisStateBlock as ProsthesisStateBlock
+from .log_models import load_schema as load_schema
+from .records import PhaseEnergyRecord as PhaseEnergyRecord
+from .records import StridePhases as StridePhases
+from .records import StrideRecord as StrideRecord
+from .records import TrialAnalysisRecord as TrialAnalysisRecord
+from .control import ControllerParams as ControllerParams
