@@ -86,7 +86,7 @@ def mpt_damping_motor(drive: DriveParams) -> float:
 
 
 def short_circuit_damping_knee(knee_angle_rad: ArrayLike, drive: DriveParams) -> FloatArray:
-    """Largest passive damping reflected to the knee, (k·n(θ_K))²/R [N·m·s/rad]."""
+    """Largest passive damping reflected to the knee, (k·n(θ_K))²/R: B_E of section 5.7 through (5.2) [N·m·s/rad]."""
     return short_circuit_damping_motor(drive) * transmission_ratio(knee_angle_rad, drive) ** 2
 
 
