@@ -48,3 +48,42 @@ def power_integrals(
         motor_mech_j=np.trapezoid(p_motor, t, axis=-1),
         electrical_j=np.trapezoid(p_electrical, t, axis=-1),
     )
+
+
+@dataclass(frozen=True)
+class PowerSignals:
+    """Sample-by-sample powers [W]: joint mechanical P_K = τ_K·θ̇_K (5.1), motor mechanical
+    P_M = n(θ_K)·k·i·θ̇_K and motor electrical P_E (5.3)."""
+
+    joint_w: FloatArray
+    motor_w: FloatArray
+    electrical_w: FloatArray
+
+
+def power_signals(
+    knee_angle_rad: npt.ArrayLike,
+    knee_velocity_rad_s: npt.ArrayLike,
+    motor_current_a: npt.ArrayLike,
+    drive: DriveParams,
+) -> PowerSignals:
+    """The integrands of `power_integrals`: P_K from (5.1), P_M, and P_E from (5.3), computed
+    with the same expressions so cumulative and whole-segment integrals agree.  -> [W]"""
+    velocity = np.asarray(knee_velocity_rad_s, dtype=np.float64)
+    current = np.asarray(motor_current_a, dtype=np.float64)
+    p_motor = drive_model.motor_mechanical_power(knee_angle_rad, velocity, current, drive)
+    p_joint = p_motor + drive_model.friction_torque(velocity, current, drive) * velocity
+    p_electrical = p_motor + drive.winding_resistance_ohm * current**2
+    return PowerSignals(joint_w=p_joint, motor_w=p_motor, electrical_w=p_electrical)
+
+
+def cumulative_trapezoid(values: npt.ArrayLike, t_s: npt.ArrayLike) -> FloatArray:
+    """Running trapezoidal integral with c[0] = 0, the rule of `power_integrals`.
+
+    c[e] − c[s] is the integral over samples s..e, so segments that share boundary samples
+    add up to the integral over their union (to float rounding).  Same length as `t_s`.
+    """
+    y = np.asarray(values, dtype=np.float64)
+    t = np.asarray(t_s, dtype=np.float64)
+    out = np.zeros(t.shape, dtype=np.float64)
+    np.cumsum(0.5 * np.diff(t) * (y[1:] + y[:-1]), out=out[1:])
+    return out
