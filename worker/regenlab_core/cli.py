@@ -1,0 +1,169 @@
+"""`regenlab` command line: analyse logs, simulate strides, generate synthetic trials.
+
+Runs with no server.  Input problems go to stderr with exit status 2; other failures exit 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import orjson
+
+from regenlab_schema import DeviceProfile
+
+from .errors import RegenLabError
+
+EXIT_INPUT_ERROR = 2
+
+Command = Callable[[argparse.Namespace], int]
+
+
+def _load_device(path: str | None) -> DeviceProfile | None:
+    if path is None:
+        return None
+    from pydantic import ValidationError
+
+    try:
+        return DeviceProfile.model_validate_json(Path(path).read_bytes())
+    except OSError as exc:
+        raise _InputError(f"cannot read device profile {path}: {exc.strerror}") from exc
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
+        raise _InputError(f"device profile {path}: field {where}: {first['msg']}") from exc
+
+
+class _InputError(RegenLabError):
+    """A command-line argument or input file is unusable."""
+
+
+def _print_json(value: object) -> None:
+    sys.stdout.buffer.write(orjson.dumps(value, option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY))
+    sys.stdout.buffer.write(b"\n")
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    return values
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    """`regenlab analyze LOG`: per-stride table, or the full analysis as JSON."""
+    from .analysis import analyze
+    from .logio import read_trial
+    from .report import stride_table
+
+    samples = read_trial(args.log, device=_load_device(args.device), name=str(args.log))
+    result = analyze(samples)
+    if args.json:
+        _print_json(result.to_dict())
+    else:
+        sys.stdout.write(stride_table(result))
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """`regenlab simulate`: swing phases of the reference gait under each configuration."""
+    from .report import simulation_table, simulation_to_dict
+    from .simulate import simulate_swing_reference
+
+    device = _load_device(args.device) or DeviceProfile()
+    rows = []
+    for speed in args.speeds:
+        for configuration in args.configurations:
+            result = simulate_swing_reference(speed, configuration, device)
+            rows.append(simulation_to_dict(speed, configuration, result))
+    if args.json:
+        _print_json({"simulations": rows})
+    else:
+        sys.stdout.write(simulation_table(rows))
+    return 0
+
+
+def cmd_generate_trial(args: argparse.Namespace) -> int:
+    """`regenlab generate-trial`: a synthetic trial log plus its ground truth beside it."""
+    from .logio import McapLayout, write_csv, write_mcap
+    from .synthetic import TrialSpec, generate_trial, truth_path_for
+
+    spec = TrialSpec(
+        speeds_m_s=tuple(args.speeds),
+        strides_per_speed=args.strides,
+        switch_every=args.switch_every,
+        sample_rate_hz=args.rate,
+        seed=args.seed,
+    )
+    trial = generate_trial(spec, device=_load_device(args.device) or DeviceProfile())
+    out = Path(args.out)
+    if out.suffix.lower() == ".csv":
+        write_csv(out, trial.samples)
+    else:
+        layout = McapLayout(
+            chunked=not args.unchunked,
+            compression=args.compression,
+            encoding=args.encoding,
+        )
+        write_mcap(out, trial.samples, layout)
+    truth = truth_path_for(out)
+    truth.write_bytes(orjson.dumps(trial.truth_dict(), option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY))
+    print(f"wrote {out} ({len(trial.samples)} samples, {len(trial.truth)} full strides) and {truth}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="regenlab", description=__doc__)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    analyze = commands.add_parser("analyze", help="per-stride energy of a trial log (MCAP or CSV)")
+    analyze.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
+    analyze.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
+    analyze.add_argument("--json", action="store_true", help="print {strides, summary, warnings} as JSON")
+    analyze.set_defaults(run=cmd_analyze)
+
+    simulate = commands.add_parser("simulate", help="simulate swing phases on the reference gait")
+    simulate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
+    simulate.add_argument(
+        "--configurations",
+        type=lambda text: [part.strip() for part in text.split(",") if part.strip()],
+        default=["baseline", "optimized_swing"],
+        help="controller configurations, comma-separated",
+    )
+    simulate.add_argument("--device", help="device profile JSON")
+    simulate.add_argument("--json", action="store_true", help="print JSON")
+    simulate.set_defaults(run=cmd_simulate)
+
+    generate = commands.add_parser("generate-trial", help="write a synthetic trial log and its ground truth")
+    generate.add_argument("--out", required=True, help="output file: .mcap or .csv; truth goes to *.truth.json")
+    generate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
+    generate.add_argument("--strides", type=int, default=45, help="full strides per speed")
+    generate.add_argument("--switch-every", type=int, default=15, help="strides between controller switches")
+    generate.add_argument("--rate", type=float, default=500.0, help="sample rate [Hz]")
+    generate.add_argument("--seed", type=int, default=0, help="random seed for noise and variability")
+    generate.add_argument("--compression", choices=["none", "lz4", "zstd"], default="zstd")
+    generate.add_argument("--encoding", choices=["per_sample", "block", "both"], default="per_sample")
+    generate.add_argument("--unchunked", action="store_true", help="write an unchunked MCAP")
+    generate.add_argument("--device", help="device profile JSON")
+    generate.set_defaults(run=cmd_generate_trial)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the process exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except (RegenLabError, OSError) as exc:
+        print(f"regenlab {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

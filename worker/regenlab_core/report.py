@@ -1,0 +1,78 @@
+"""Plain-text and JSON renderings of analysis and simulation results for the CLI."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+
+def _fmt(value: float | None, digits: int = 3) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def stride_table(result: Any) -> str:
+    """One line per stride: timing, speed, peak flexion and energies [J]; then warnings."""
+    header = (
+        f"{'#':>4} {'t0 [s]':>8} {'dur [s]':>7} {'w [m/s]':>7} {'peak [deg]':>10} {'controller':<22}"
+        f"{'E_K [J]':>8} {'E_M [J]':>8} {'E_E [J]':>8} {'E_bat [J]':>9} {'eta_reg':>7}  flags"
+    )
+    lines = [header]
+    for stride in result.strides:
+        lines.append(
+            f"{stride.index:>4} {stride.t_start_s:>8.2f} {stride.duration_s:>7.3f} {_fmt(stride.walking_speed_m_s, 2):>7} "
+            f"{math.degrees(stride.peak_flexion_rad):>10.1f} {stride.controller:<22}"
+            f"{stride.joint_mech_j:>8.3f} {stride.motor_mech_j:>8.3f} {stride.electrical_j:>8.3f} "
+            f"{stride.battery_j:>9.3f} {_fmt(stride.regen_efficiency):>7}  {','.join(stride.flags)}"
+        )
+    lines.append(f"{len(result.strides)} strides")
+    lines.extend(f"warning: {warning}" for warning in result.warnings)
+    return "\n".join(lines) + "\n"
+
+
+def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dict[str, Any]:
+    """JSON-ready summary of one simulated swing (the first set of a batch result)."""
+
+    def first(value: Any) -> float:
+        return float(np.ravel(value)[0])
+
+    flexion, extension = result.swing_flexion, result.swing_extension
+    joint = first(flexion.joint_mech_j) + first(extension.joint_mech_j)
+    electrical = first(flexion.electrical_j) + first(extension.electrical_j)
+    return {
+        "walking_speed_m_s": speed_m_s,
+        "configuration": configuration,
+        "peak_flexion_rad": first(result.peak_flexion_rad),
+        "terminal_knee_velocity_rad_s": first(result.terminal_knee_velocity_rad_s),
+        "n_saturated": int(first(result.n_saturated)),
+        "phases": {
+            name: {
+                "joint_mech_j": first(phase.joint_mech_j),
+                "motor_mech_j": first(phase.motor_mech_j),
+                "electrical_j": first(phase.electrical_j),
+            }
+            for name, phase in (("swing_flexion", flexion), ("swing_extension", extension))
+        },
+        "joint_mech_j": joint,
+        "electrical_j": electrical,
+        "regen_efficiency": electrical / joint if joint < 0 else None,
+    }
+
+
+def simulation_table(rows: list[dict[str, Any]]) -> str:
+    """One line per simulated swing: peak flexion, terminal velocity, energies [J], saturations."""
+    header = (
+        f"{'w [m/s]':>7} {'configuration':<24}{'peak [deg]':>10} {'v_end [deg/s]':>13} "
+        f"{'E_K [J]':>8} {'E_E [J]':>8} {'eta_reg':>7} {'sat':>5}"
+    )
+    lines = [header]
+    for row in rows:
+        lines.append(
+            f"{row['walking_speed_m_s']:>7.2f} {row['configuration']:<24}{math.degrees(row['peak_flexion_rad']):>10.1f} "
+            f"{math.degrees(row['terminal_knee_velocity_rad_s']):>13.1f} {row['joint_mech_j']:>8.3f} "
+            f"{row['electrical_j']:>8.3f} {_fmt(row['regen_efficiency']):>7} {row['n_saturated']:>5}"
+        )
+    return "\n".join(lines) + "\n"
