@@ -1,0 +1,1 @@
+"""RegenLab web service: HTTP API, accounts, storage and job dispatch around the core."""

@@ -1,0 +1,17 @@
+"""`GET /api/health`: liveness and database reachability, no authentication."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from sqlalchemy import text
+
+from ..deps import ServicesDep
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/health")
+def health(services: ServicesDep) -> dict[str, str]:
+    with services.engine.connect() as connection:
+        connection.execute(text("SELECT 1"))
+    return {"status": "ok", "database": services.engine.dialect.name}

@@ -1,0 +1,51 @@
+"""The FastAPI application factory.  Nothing is built at import time."""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.routing import APIRoute
+
+from .config import Settings
+from .db import make_engine, make_session_factory
+from .migrate import upgrade_to_head
+from .problems import install_problem_handlers
+from .services import Services
+
+
+def _operation_id(route: APIRoute) -> str:
+    tag = route.tags[0] if route.tags else "default"
+    return f"{tag}-{route.name}"
+
+
+def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> FastAPI:
+    """Build the app.  `run_jobs=False` leaves job dispatch to another process (or a test)."""
+    settings = settings or Settings()
+    engine = make_engine(settings)
+    upgrade_to_head(engine)
+    services = Services(settings=settings, engine=engine, session_factory=make_session_factory(engine))
+    if run_jobs:
+        from .jobs import make_job_runner
+
+        services.job_runner = make_job_runner(services)
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        if services.job_runner is not None:
+            services.job_runner.start()
+        try:
+            yield
+        finally:
+            if services.job_runner is not None:
+                services.job_runner.stop()
+            engine.dispose()
+
+    app = FastAPI(title="RegenLab", version="0.1.0", lifespan=lifespan, generate_unique_id_function=_operation_id)
+    app.state.services = services
+    install_problem_handlers(app)
+    from .api import api_router
+
+    app.include_router(api_router, prefix="/api")
+    return app

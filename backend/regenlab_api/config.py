@@ -1,0 +1,53 @@
+"""Service settings, read from the environment (see README: Configuration)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_MAX_UPLOAD_BYTES = 1 << 30
+
+
+class Settings(BaseSettings):
+    """All configuration of one RegenLab deployment.  Environment names are upper case."""
+
+    model_config = SettingsConfigDict(env_prefix="", extra="ignore", frozen=True)
+
+    regenlab_env: str = Field("development", description="development | production")
+    regenlab_data_dir: Path = Field(Path("var"), description="blobs, the default SQLite database, local state")
+    database_url: str = Field("", description="SQLAlchemy URL; empty = SQLite in the data directory")
+    regenlab_scheduler_address: str = Field("", description="Dask scheduler (tcp://host:port); empty = embedded cluster")
+    regenlab_local_workers: int = Field(1, ge=1, le=64, description="processes of the embedded cluster")
+    regenlab_max_upload_bytes: int = Field(DEFAULT_MAX_UPLOAD_BYTES, gt=0, description="upload size limit [bytes]")
+    regenlab_secret_key: str = Field("changethis", description="secret for session cookies")
+    regenlab_token_ttl_s: int = Field(12 * 3600, gt=0, description="lifetime of an access token [s]")
+    regenlab_job_lease_s: float = Field(30.0, gt=0, description="a running job's lease [s]; renewed by heartbeats")
+    regenlab_job_max_attempts: int = Field(3, ge=1, description="attempts before a job is failed")
+    regenlab_dispatch_interval_s: float = Field(1.0, gt=0, description="how often the dispatcher looks for work [s]")
+
+    @field_validator("regenlab_env")
+    @classmethod
+    def _known_env(cls, value: str) -> str:
+        if value not in ("development", "production"):
+            raise ValueError("REGENLAB_ENV must be development or production")
+        return value
+
+    @model_validator(mode="after")
+    def _no_default_secret_in_production(self) -> "Settings":
+        if self.regenlab_env == "production" and self.regenlab_secret_key == "changethis":
+            raise ValueError("REGENLAB_SECRET_KEY must be set in production")
+        return self
+
+    @property
+    def sqlalchemy_url(self) -> str:
+        """The database URL, with SQLite in the data directory by default and psycopg 3 for PostgreSQL."""
+        url = self.database_url or f"sqlite:///{(self.regenlab_data_dir / 'regenlab.db').resolve()}"
+        if url.startswith("postgresql://") or url.startswith("postgres://"):
+            url = "postgresql+psycopg://" + url.split("://", 1)[1]
+        return url
+
+    @property
+    def blob_dir(self) -> Path:
+        return self.regenlab_data_dir / "blobs"

@@ -1,0 +1,29 @@
+"""The long-lived parts of one API process, built from settings by the app factory."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from .config import Settings
+
+
+class JobRunner(Protocol):
+    """What the API needs of the job system (implemented in `regenlab_api.jobs`)."""
+
+    def start(self) -> None: ...
+    def stop(self) -> None: ...
+    def notify(self) -> None:
+        """A job was queued or cancelled: look at the queue now rather than at the next tick."""
+
+
+@dataclass
+class Services:
+    settings: Settings
+    engine: Engine
+    session_factory: sessionmaker[Session]
+    job_runner: JobRunner | None = None
+    extras: dict[str, object] = field(default_factory=dict)
