@@ -48,4 +48,7 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
     from .api import api_router
 
     app.include_router(api_router, prefix="/api")
+    from .frontend import mount_frontend
+
+    mount_frontend(app)
     return app

@@ -117,6 +117,7 @@ class Trial(Base):
     uploaded_at: Mapped[dt.datetime] = mapped_column(default=utc_now)
     status: Mapped[TrialStatus] = mapped_column(Enum(TrialStatus, name="trial_status"), default=TrialStatus.queued)
     n_strides: Mapped[int | None] = mapped_column(Integer)
+    results_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     summary: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     warnings: Mapped[list[Any] | None] = mapped_column(JSON)
     error: Mapped[dict[str, Any] | None] = mapped_column(JSON)

@@ -9,6 +9,7 @@ from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from .config import Settings
+from .response_cache import ResponseCache
 
 
 class JobRunner(Protocol):
@@ -26,4 +27,5 @@ class Services:
     engine: Engine
     session_factory: sessionmaker[Session]
     job_runner: JobRunner | None = None
+    response_cache: ResponseCache = field(default_factory=ResponseCache)
     extras: dict[str, object] = field(default_factory=dict)

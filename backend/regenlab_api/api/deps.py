@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Annotated
+from typing import Annotated, TypeVar
 
-from fastapi import Depends, Request
+from fastapi import Depends, HTTPException, Request
 from sqlalchemy.orm import Session
 
+from .. import crud
+from ..blobs import BlobStore
+from ..models import User
+from ..problems import Problem, not_found
 from ..services import Services
+
+T = TypeVar("T")
 
 
 def get_services(request: Request) -> Services:
@@ -31,3 +37,68 @@ def get_session(services: ServicesDep) -> Iterator[Session]:
 
 
 SessionDep = Annotated[Session, Depends(get_session)]
+
+
+# --- authentication ---------------------------------------------------------------------
+
+SESSION_COOKIE = "regenlab_session"
+CSRF_HEADER = "X-Requested-With"
+CSRF_VALUE = "regenlab"
+SAFE_METHODS = frozenset({"GET", "HEAD", "OPTIONS"})
+
+
+def request_token(request: Request) -> tuple[str, str] | None:
+    """(token, "bearer" | "cookie") from the Authorization header, else the session cookie."""
+    header = request.headers.get("authorization", "")
+    scheme, _, credentials = header.partition(" ")
+    if scheme.lower() == "bearer" and credentials.strip():
+        return credentials.strip(), "bearer"
+    cookie = request.cookies.get(SESSION_COOKIE)
+    if cookie:
+        return cookie, "cookie"
+    return None
+
+
+def _unauthenticated(detail: str) -> HTTPException:
+    # HTTPException rather than Problem: a 401 must carry WWW-Authenticate (RFC 9110 11.6.1).
+    return HTTPException(401, detail, headers={"WWW-Authenticate": "Bearer"})
+
+
+def current_user(request: Request, session: SessionDep) -> User:
+    """The caller; 401 without valid credentials, 403 for a cookie-authenticated unsafe request
+    without the CSRF header (a cross-site form cannot set it)."""
+    found = request_token(request)
+    if found is None:
+        raise _unauthenticated("log in first: send 'Authorization: Bearer <token>' or the session cookie")
+    token, how = found
+    user = crud.user_for_token(session, token=token)
+    if user is None:
+        raise _unauthenticated("the token or session is invalid or has expired; log in again")
+    if how == "cookie" and request.method not in SAFE_METHODS and request.headers.get(CSRF_HEADER) != CSRF_VALUE:
+        raise Problem(403, "Forbidden", f"cookie-authenticated {request.method} requests must carry the header "
+                      f"'{CSRF_HEADER}: {CSRF_VALUE}'", code="csrf_header_missing")
+    return user
+
+
+CurrentUser = Annotated[User, Depends(current_user)]
+
+_KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "parameter_sets": "parameter set"}
+
+
+def get_owned(session: Session, model: type[T], object_id: str, user: User) -> T:
+    """The caller's clinic's object with this id; 404 otherwise (also for another clinic's object)."""
+    found = crud.owned(session, model, object_id=object_id, clinic_id=user.clinic_id)
+    if found is None:
+        raise not_found(_KIND.get(model.__tablename__, model.__tablename__), object_id)  # type: ignore[attr-defined]
+    return found
+
+
+def get_blob_store(services: ServicesDep) -> BlobStore:
+    store = services.extras.get("blob_store")
+    if not isinstance(store, BlobStore):
+        store = BlobStore(services.settings.blob_dir)
+        services.extras["blob_store"] = store
+    return store
+
+
+BlobStoreDep = Annotated[BlobStore, Depends(get_blob_store)]

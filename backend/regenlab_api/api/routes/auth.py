@@ -1,0 +1,73 @@
+"""Accounts: bearer tokens (OAuth2 password flow), browser cookie sessions, who am I."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, Request, Response
+from fastapi.security import OAuth2PasswordRequestForm
+
+from ... import crud
+from ...models import Clinic, User
+from ...problems import Problem
+from ...schemas import LoginIn, MeOut, TokenOut
+from ..deps import SESSION_COOKIE, CurrentUser, ServicesDep, SessionDep, request_token
+
+router = APIRouter(prefix="/auth", tags=["auth"])
+
+
+def _bad_credentials() -> Problem:
+    # `error` is the OAuth2 name (RFC 6749 5.2) for clients that look for it.
+    return Problem(401, "Invalid credentials", "the email or password is wrong", code="invalid_credentials",
+                   error="invalid_grant")
+
+
+def _me(session: SessionDep, user: User) -> MeOut:
+    clinic = session.get(Clinic, user.clinic_id)
+    assert clinic is not None
+    return MeOut(id=user.id, email=user.email, role=user.role.value, clinic={"id": clinic.id, "name": clinic.name})
+
+
+@router.post("/token", response_model=TokenOut)
+def token(form: Annotated[OAuth2PasswordRequestForm, Depends()], session: SessionDep,
+          services: ServicesDep) -> TokenOut:
+    """OAuth2 password flow: form fields `username` (the email) and `password`."""
+    user = crud.authenticate(session, email=form.username, password=form.password)
+    if user is None:
+        raise _bad_credentials()
+    ttl_s = services.settings.regenlab_token_ttl_s
+    issued = crud.issue_token(session, user=user, ttl_s=ttl_s)
+    session.commit()
+    return TokenOut(access_token=issued, expires_in=ttl_s)
+
+
+@router.post("/login", response_model=MeOut)
+def login(body: LoginIn, response: Response, session: SessionDep, services: ServicesDep) -> MeOut:
+    """Browser login: sets the HttpOnly session cookie and returns the user."""
+    user = crud.authenticate(session, email=body.email, password=body.password)
+    if user is None:
+        raise _bad_credentials()
+    settings = services.settings
+    issued = crud.issue_token(session, user=user, ttl_s=settings.regenlab_token_ttl_s)
+    me = _me(session, user)
+    session.commit()
+    response.set_cookie(SESSION_COOKIE, issued, max_age=settings.regenlab_token_ttl_s, httponly=True,
+                        secure=settings.regenlab_env == "production", samesite="lax", path="/")
+    return me
+
+
+@router.post("/logout", status_code=204)
+def logout(request: Request, _user: CurrentUser, session: SessionDep) -> Response:
+    """Ends this token or session (other sessions of the user stay valid)."""
+    found = request_token(request)
+    if found is not None:
+        crud.revoke_token(session, token=found[0])
+        session.commit()
+    response = Response(status_code=204)
+    response.delete_cookie(SESSION_COOKIE, path="/")
+    return response
+
+
+@router.get("/me", response_model=MeOut)
+def me(user: CurrentUser, session: SessionDep) -> MeOut:
+    return _me(session, user)

@@ -1,0 +1,129 @@
+"""Content-addressed blob store: uploads land under their sha256 and are never modified.
+
+Layout: `<blob_dir>/ab/cdef…` (the sha256 in hex, split after two characters).  An upload is
+first written to `<blob_dir>/.staging/` while its hash and size are computed; only a
+validated upload is published, by `os.replace`, so a blob path either holds a complete
+file or does not exist.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import BinaryIO
+
+_SHA256_HEX = re.compile(r"^[0-9a-f]{64}$")
+COPY_CHUNK_BYTES = 1 << 20
+
+
+class UploadTooLarge(Exception):
+    """The upload exceeded the size limit; nothing of it is kept."""
+
+    def __init__(self, limit_bytes: int) -> None:
+        super().__init__(f"the upload exceeds the limit of {limit_bytes} bytes")
+        self.limit_bytes = limit_bytes
+
+
+@dataclass
+class StagedBlob:
+    """An upload being written (or written) to the staging area; `discard()` removes it."""
+
+    path: Path
+    max_bytes: int
+    size_bytes: int = 0
+    _hash: "hashlib._Hash" = field(default_factory=hashlib.sha256)
+    _file: BinaryIO | None = None
+
+    def write(self, data: bytes) -> None:
+        if self.size_bytes + len(data) > self.max_bytes:
+            self.discard()
+            raise UploadTooLarge(self.max_bytes)
+        assert self._file is not None, "write after close"
+        self._file.write(data)
+        self._hash.update(data)
+        self.size_bytes += len(data)
+
+    def close(self) -> None:
+        """Flush to stable storage; afterwards the staged file is complete."""
+        if self._file is not None:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            self._file = None
+
+    @property
+    def sha256(self) -> str:
+        return self._hash.hexdigest()
+
+    def discard(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+        self.path.unlink(missing_ok=True)
+
+
+class BlobStore:
+    """Blobs under `root`; safe for concurrent writers of the same content."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = Path(root)
+        self.staging_dir = self.root / ".staging"
+
+    def path(self, sha256: str) -> Path:
+        if not _SHA256_HEX.match(sha256):
+            raise ValueError(f"not a sha256 hex digest: {sha256!r}")
+        return self.root / sha256[:2] / sha256[2:]
+
+    def exists(self, sha256: str) -> bool:
+        return self.path(sha256).is_file()
+
+    def open(self, sha256: str) -> BinaryIO:
+        return open(self.path(sha256), "rb")
+
+    def stage(self, *, max_bytes: int) -> StagedBlob:
+        """A new, empty staged upload of at most `max_bytes`."""
+        self.staging_dir.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(dir=self.staging_dir, prefix="upload-")
+        return StagedBlob(path=Path(name), max_bytes=max_bytes, _file=os.fdopen(fd, "wb"))
+
+    def stage_file(self, source: Path, *, max_bytes: int) -> StagedBlob:
+        """Stage a copy of a local file (same path as an HTTP upload, used by seeding and tools)."""
+        staged = self.stage(max_bytes=max_bytes)
+        try:
+            with open(source, "rb") as stream:
+                while chunk := stream.read(COPY_CHUNK_BYTES):
+                    staged.write(chunk)
+            staged.close()
+        except BaseException:
+            staged.discard()
+            raise
+        return staged
+
+    def publish(self, staged: StagedBlob) -> bool:
+        """Move a complete staged upload to its content address.  True if it was new.
+
+        An existing blob is never touched: identical content is already there, so the
+        staged copy is dropped.
+        """
+        staged.close()
+        target = self.path(staged.sha256)
+        if target.is_file():
+            staged.discard()
+            return False
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.chmod(staged.path, 0o444)
+        os.replace(staged.path, target)
+        _fsync_dir(target.parent)
+        return True
+
+
+def _fsync_dir(directory: Path) -> None:
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)

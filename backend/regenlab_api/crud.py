@@ -1,0 +1,244 @@
+"""Data functions (keyword-only), each scoped to one clinic where the data belongs to one.
+
+Routes and admin commands call these; none of them commits, the caller owns the transaction.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import Text, cast, select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from regenlab_core.logio import read_trial
+from regenlab_schema import DeviceProfile
+
+from . import security
+from .blobs import BlobStore, StagedBlob
+from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
+
+ANALYZE_TRIAL = "analyze_trial"
+
+
+def normalize_email(email: str) -> str:
+    return email.strip().lower()
+
+
+def utc(value: dt.datetime) -> dt.datetime:
+    return value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value
+
+
+# --- clinics and users ------------------------------------------------------------------
+
+
+def create_clinic(session: Session, *, name: str) -> Clinic:
+    clinic = Clinic(name=name.strip())
+    session.add(clinic)
+    session.flush()
+    return clinic
+
+
+def get_or_create_clinic(session: Session, *, name: str) -> tuple[Clinic, bool]:
+    clinic = session.scalar(select(Clinic).where(Clinic.name == name.strip()))
+    if clinic is not None:
+        return clinic, False
+    return create_clinic(session, name=name), True
+
+
+def find_user(session: Session, *, email: str) -> User | None:
+    return session.scalar(select(User).where(User.email == normalize_email(email)))
+
+
+def create_user(session: Session, *, clinic: Clinic, email: str, password: str, role: Role | str) -> User:
+    user = User(clinic_id=clinic.id, email=normalize_email(email), password_hash=security.hash_password(password),
+                role=Role(role))
+    session.add(user)
+    session.flush()
+    return user
+
+
+def authenticate(session: Session, *, email: str, password: str) -> User | None:
+    """The active user with this email and password, else None; costs one argon2 verification either way."""
+    user = find_user(session, email=email)
+    if user is None:
+        security.burn_verify(password)
+        return None
+    if not security.verify_password(user.password_hash, password) or not user.is_active:
+        return None
+    if security.needs_rehash(user.password_hash):
+        user.password_hash = security.hash_password(password)
+    return user
+
+
+def issue_token(session: Session, *, user: User, ttl_s: int) -> str:
+    """A new opaque token for `user`; only its digest is stored."""
+    token = security.new_token()
+    now = dt.datetime.now(dt.UTC)
+    session.add(AccessToken(token_sha256=security.token_digest(token), user_id=user.id, created_at=now,
+                            expires_at=now + dt.timedelta(seconds=ttl_s)))
+    session.flush()
+    return token
+
+
+def user_for_token(session: Session, *, token: str) -> User | None:
+    """The active user a live token belongs to (one query), else None."""
+    row = session.execute(
+        select(User, AccessToken.expires_at)
+        .join(AccessToken, AccessToken.user_id == User.id)
+        .where(AccessToken.token_sha256 == security.token_digest(token))
+    ).first()
+    if row is None:
+        return None
+    user, expires_at = row
+    if not user.is_active or utc(expires_at) <= dt.datetime.now(dt.UTC):
+        return None
+    return user
+
+
+def revoke_token(session: Session, *, token: str) -> None:
+    found = session.get(AccessToken, security.token_digest(token))
+    if found is not None:
+        session.delete(found)
+
+
+# --- patients and devices ---------------------------------------------------------------
+
+
+def list_patients(session: Session, *, clinic_id: str) -> list[Patient]:
+    return list(session.scalars(select(Patient).where(Patient.clinic_id == clinic_id).order_by(Patient.code)))
+
+
+def code_taken(session: Session, *, clinic_id: str, code: str, except_id: str | None = None) -> bool:
+    query = select(Patient.id).where(Patient.clinic_id == clinic_id, Patient.code == code)
+    if except_id is not None:
+        query = query.where(Patient.id != except_id)
+    return session.scalar(query) is not None
+
+
+def create_patient(session: Session, *, clinic_id: str, code: str, body_mass_kg: float, side: str) -> Patient:
+    patient = Patient(clinic_id=clinic_id, code=code, body_mass_kg=body_mass_kg, side=side)
+    session.add(patient)
+    session.flush()
+    return patient
+
+
+def list_devices(session: Session, *, clinic_id: str) -> list[Device]:
+    return list(session.scalars(select(Device).where(Device.clinic_id == clinic_id).order_by(Device.name, Device.id)))
+
+
+def create_device(session: Session, *, clinic_id: str, name: str, profile: DeviceProfile) -> Device:
+    device = Device(clinic_id=clinic_id, name=name, profile=profile.model_dump(mode="json"))
+    session.add(device)
+    session.flush()
+    return device
+
+
+def owned(session: Session, model: type[Any], *, object_id: str, clinic_id: str) -> Any | None:
+    """The object of `model` with this id in this clinic, else None (another clinic's is None too)."""
+    return session.scalar(select(model).where(model.id == object_id, model.clinic_id == clinic_id))
+
+
+# --- trials -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class IngestResult:
+    trial: Trial
+    job: Job
+    duplicate: bool
+
+
+def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None) -> None:
+    """Raise LogFormatError (naming `filename`, never the server path) unless the staged log reads."""
+    staged.close()
+    read_trial(staged.path, device=device, name=filename)
+
+
+def ingest_trial(
+    session: Session,
+    *,
+    store: BlobStore,
+    staged: StagedBlob,
+    clinic_id: str,
+    user_id: str | None,
+    filename: str,
+    patient_id: str | None = None,
+    device: Device | None = None,
+    max_attempts: int = 3,
+) -> IngestResult:
+    """Validate a staged upload, publish its blob and add Blob (if new), Trial and a queued Job.
+
+    A log that does not read leaves nothing behind: the staged file is discarded and the
+    LogFormatError propagates.  The caller commits.
+    """
+    profile = DeviceProfile.model_validate(device.profile) if device is not None else None
+    try:
+        validate_log(staged, filename=filename, device=profile)
+    except BaseException:
+        staged.discard()
+        raise
+    sha256, size_bytes = staged.sha256, staged.size_bytes
+    store.publish(staged)
+    duplicate = session.scalar(
+        select(Trial.id).where(Trial.clinic_id == clinic_id, Trial.blob_sha256 == sha256).limit(1)) is not None
+    if session.get(Blob, sha256) is None:
+        _insert_blob(session, sha256=sha256, size_bytes=size_bytes)
+    trial = Trial(clinic_id=clinic_id, patient_id=patient_id, device_id=device.id if device else None,
+                  blob_sha256=sha256, filename=filename, uploaded_by=user_id, status=TrialStatus.queued)
+    session.add(trial)
+    session.flush()
+    job = Job(clinic_id=clinic_id, kind=ANALYZE_TRIAL, trial_id=trial.id, state=JobState.queued,
+              max_attempts=max_attempts, message="queued")
+    session.add(job)
+    session.flush()
+    return IngestResult(trial=trial, job=job, duplicate=duplicate)
+
+
+def _insert_blob(session: Session, *, sha256: str, size_bytes: int) -> None:
+    try:
+        with session.begin_nested():  # a concurrent identical upload may insert it first
+            session.add(Blob(sha256=sha256, size_bytes=size_bytes))
+    except IntegrityError:
+        pass
+
+
+def latest_job_ids(session: Session, trial_ids: list[str]) -> dict[str, str]:
+    """The newest job of each trial."""
+    if not trial_ids:
+        return {}
+    rows = session.execute(
+        select(Job.trial_id, Job.id).where(Job.trial_id.in_(trial_ids)).order_by(Job.created_at, Job.id)
+    )
+    return {trial_id: job_id for trial_id, job_id in rows}
+
+
+def list_trials(session: Session, *, clinic_id: str) -> list[Trial]:
+    return list(session.scalars(
+        select(Trial).where(Trial.clinic_id == clinic_id).order_by(Trial.uploaded_at.desc(), Trial.id)))
+
+
+def trial_results_version(session: Session, *, trial_id: str, clinic_id: str) -> int | None:
+    """The version of a trial's stored results (bumped on every rewrite); None if no such trial."""
+    return session.execute(
+        select(Trial.results_version).where(Trial.id == trial_id, Trial.clinic_id == clinic_id)
+    ).scalar_one_or_none()
+
+
+def stride_json_rows(session: Session, *, trial_id: str, clinic_id: str) -> list[str] | None:
+    """The stored stride records of a trial as JSON text, in index order; None if no such trial.
+
+    One indexed query: the trial (for the clinic check) left-joined with its strides, the
+    records cast to text so that nothing is parsed on the way out.
+    """
+    rows = session.execute(
+        select(Trial.id, cast(Stride.record, Text))
+        .outerjoin(Stride, Stride.trial_id == Trial.id)
+        .where(Trial.id == trial_id, Trial.clinic_id == clinic_id)
+        .order_by(Stride.index)
+    ).all()
+    if not rows:
+        return None
+    return [record for _trial, record in rows if record is not None]

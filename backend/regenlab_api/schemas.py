@@ -1,0 +1,166 @@
+"""API schemas (pydantic), one family per resource.  Database tables are in `models.py`."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+from regenlab_schema import DeviceProfile
+from regenlab_schema.records import StrideRecord
+
+
+def _as_utc(value: dt.datetime) -> dt.datetime:
+    # SQLite hands back naive datetimes; everything is stored in UTC.
+    return value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value.astimezone(dt.UTC)
+
+
+UtcDateTime = Annotated[dt.datetime, AfterValidator(_as_utc)]
+
+
+class _In(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+# --- auth -------------------------------------------------------------------------------
+
+
+class LoginIn(_In):
+    email: str = Field(min_length=3, max_length=320)
+    password: str = Field(min_length=1, max_length=1024)
+
+
+class TokenOut(BaseModel):
+    access_token: str
+    token_type: Literal["bearer"] = "bearer"
+    expires_in: int = Field(description="Lifetime of the token [s]")
+
+
+class ClinicOut(_Out):
+    id: str
+    name: str
+
+
+class MeOut(BaseModel):
+    id: str
+    email: str
+    role: str
+    clinic: ClinicOut
+
+
+# --- patients ---------------------------------------------------------------------------
+
+PatientCode = Annotated[
+    str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
+               description="Pseudonymous code, unique within the clinic (letters, digits, . _ -)")
+]
+BodyMassKg = Annotated[float, Field(gt=0, le=400, description="Body mass [kg]")]
+Side = Literal["left", "right"]
+
+
+class PatientIn(_In):
+    code: PatientCode
+    body_mass_kg: BodyMassKg
+    side: Side
+
+
+class PatientPatch(_In):
+    code: PatientCode | None = None
+    body_mass_kg: BodyMassKg | None = None
+    side: Side | None = None
+
+
+class PatientOut(_Out):
+    id: str
+    code: str
+    body_mass_kg: float
+    side: str
+    created_at: UtcDateTime
+
+
+# --- devices ----------------------------------------------------------------------------
+
+DeviceName = Annotated[str, Field(min_length=1, max_length=200)]
+
+
+class DeviceIn(_In):
+    name: DeviceName
+    profile: DeviceProfile = Field(default_factory=DeviceProfile)
+
+
+class DevicePatch(_In):
+    name: DeviceName | None = None
+    profile: DeviceProfile | None = None
+
+
+class DeviceOut(_Out):
+    id: str
+    name: str
+    profile: dict[str, Any]
+    created_at: UtcDateTime
+
+
+# --- trials -----------------------------------------------------------------------------
+
+
+class UploadOut(BaseModel):
+    trial_id: str
+    job_id: str
+    blob_sha256: str
+    duplicate: bool = Field(description="This clinic already uploaded a file with the same content")
+
+
+class TrialSummaryOut(BaseModel):
+    id: str
+    filename: str
+    status: str
+    uploaded_at: UtcDateTime
+    patient_id: str | None
+    device_id: str | None
+    n_strides: int | None
+    job_id: str | None
+
+
+class TrialDetailOut(TrialSummaryOut):
+    summary: dict[str, Any] | None
+    warnings: list[Any] | None
+    error: dict[str, Any] | None
+    blob_sha256: str
+    size_bytes: int
+
+
+class TimeseriesOut(BaseModel):
+    t_s: list[float] = Field(description="Sample times of the returned points [s]")
+    signals: dict[str, list[float]] = Field(description="One array per field, aligned with t_s (units in the names)")
+    t0: float = Field(description="Start of the window [s]")
+    t1: float = Field(description="End of the window [s]")
+    n_total: int = Field(description="Samples in the window before decimation")
+    decimation: int = Field(description="Samples per min/max bucket; 1 = every sample")
+
+
+# --- jobs (shape shared with the jobs routes) -----------------------------------------
+
+
+class JobOut(_Out):
+    id: str
+    kind: str
+    trial_id: str | None
+    state: str
+    attempts: int
+    progress: float = Field(description="0-100 [%]")
+    message: str
+    created_at: UtcDateTime
+    started_at: UtcDateTime | None
+    finished_at: UtcDateTime | None
+    error: dict[str, Any] | None
+
+
+class StridesOut(BaseModel):
+    """`GET /api/trials/{id}/strides`: the core's stride records, in stride order."""
+
+    strides: list[StrideRecord]

@@ -1,0 +1,119 @@
+"""Walks every route: without credentials it is 401; with another clinic's ids it is 404.
+
+A route with a path id is covered automatically when its resource (first path segment) has an
+object of the other clinic made by `_clinic_b_objects`; a route without one must be listed in ROUTES_WITHOUT_IDS with what checks it.  A new
+route that is neither makes this test fail until it is listed.
+"""
+
+from __future__ import annotations
+
+import re
+
+from fastapi import APIRouter, FastAPI
+from fastapi.routing import APIRoute, iter_route_contexts
+from fastapi.testclient import TestClient
+
+from service_support import Account, TrialLog, upload
+
+PUBLIC = {("GET", "/api/health"): "liveness probe", ("POST", "/api/auth/token"): "obtains credentials",
+          ("POST", "/api/auth/login"): "obtains credentials"}
+ROUTES_WITHOUT_IDS = {
+    ("POST", "/api/auth/logout"): "acts on the caller's own token only",
+    ("GET", "/api/auth/me"): "returns the caller only",
+    ("GET", "/api/patients"): "list: checked below to hold only the caller's clinic",
+    ("POST", "/api/patients"): "creates in the caller's clinic",
+    ("GET", "/api/devices"): "list: checked below",
+    ("POST", "/api/devices"): "creates in the caller's clinic",
+    ("GET", "/api/trials"): "list: checked below",
+    ("POST", "/api/trials"): "another clinic's patient_id/device_id: checked below",
+}
+BODIES = {("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0}}
+_PARAM = re.compile(r"\{(\w+)\}")
+
+
+def api_routes(app: FastAPI) -> list[tuple[str, str]]:
+    routes = []
+    for context in iter_route_contexts(app.routes):
+        if isinstance(context.original_route, APIRoute) and context.path.startswith("/api/"):
+            routes += [(method, context.path) for method in sorted(context.original_route.methods)]
+    return routes
+
+
+def routes_with_ids(app: FastAPI, resources: set[str]) -> tuple[list[tuple[str, str]], list[tuple[str, str]]]:
+    """(covered routes, routes neither covered nor listed)."""
+    covered, unlisted = [], []
+    for method, path in api_routes(app):
+        if (method, path) in PUBLIC or (method, path) in ROUTES_WITHOUT_IDS:
+            continue
+        if _PARAM.search(path) and path.split("/")[2] in resources:
+            covered.append((method, path))
+        else:
+            unlisted.append((method, path))
+    return covered, unlisted
+
+
+def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog) -> dict[str, str]:
+    patient = client.post("/api/patients", json={"code": "B-1", "body_mass_kg": 90, "side": "right"},
+                          headers=bob.headers).json()
+    device = client.post("/api/devices", json={"name": "B knee"}, headers=bob.headers).json()
+    uploaded = upload(client, bob, trial_log.content, patient_id=patient["id"], device_id=device["id"]).json()
+    return {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
+            "jobs": uploaded["job_id"]}
+
+
+def _fill(path: str, object_id: str) -> str:
+    return _PARAM.sub(object_id, path)
+
+
+def test_every_route_needs_credentials(app: FastAPI, client: TestClient) -> None:
+    routes = api_routes(app)
+    assert len(routes) >= 17
+    for method, path in routes:
+        if (method, path) in PUBLIC:
+            continue
+        response = client.request(method, _fill(path, "0" * 32), json=BODIES.get((method, path), {}))
+        assert response.status_code == 401, (method, path, response.status_code)
+        assert response.headers["content-type"] == "application/problem+json"
+
+
+def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: TestClient, alice: Account,
+                                                        bob: Account, trial_log: TrialLog) -> None:
+    objects = _clinic_b_objects(client, bob, trial_log)
+    covered, unlisted = routes_with_ids(app, set(objects))
+    assert unlisted == [], "list these routes in ROUTES_WITHOUT_IDS or give their resource an object"
+    assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}")} <= set(covered)
+    for method, path in covered:
+        resource = path.split("/")[2]
+        response = client.request(method, _fill(path, objects[resource]), headers=alice.headers,
+                                  json=BODIES.get((method, path), {}))
+        assert response.status_code == 404, (method, path, response.status_code, response.text)
+        assert response.json()["code"] == "not_found" and objects[resource] in response.json()["detail"]
+        # The same id works for its own clinic (streams are only opened, not read to their end).
+        with client.stream("GET" if method == "DELETE" else method, _fill(path, objects[resource]),
+                           headers=bob.headers, json=BODIES.get((method, path), {})) as own:
+            assert own.status_code < 400, (method, path, own.status_code)
+    # The objects survived alice's attempts (DELETE included).
+    for resource in ("patients", "devices", "trials"):
+        assert client.get(f"/api/{resource}/{objects[resource]}", headers=bob.headers).status_code == 200
+
+
+def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
+    extra = APIRouter()
+    extra.add_api_route("/api/widgets/{widget_id}", lambda widget_id: {}, methods=["GET"])
+    extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
+    app.include_router(extra)
+    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs"})
+    assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
+
+
+def test_lists_and_uploads_stay_within_the_clinic(client: TestClient, alice: Account, bob: Account,
+                                                  trial_log: TrialLog) -> None:
+    objects = _clinic_b_objects(client, bob, trial_log)
+    for resource in ("patients", "devices", "trials"):
+        assert client.get(f"/api/{resource}", headers=alice.headers).json() == []
+        assert [item["id"] for item in client.get(f"/api/{resource}", headers=bob.headers).json()] == \
+            [objects[resource]]
+    for field, kind in (("patient_id", "patient"), ("device_id", "device")):
+        response = upload(client, alice, trial_log.content, **{field: objects[f"{kind}s"]})
+        assert response.status_code == 404 and kind in response.json()["detail"]
+    assert client.get("/api/trials", headers=alice.headers).json() == []

@@ -1,0 +1,181 @@
+"""Dispatch on a real Dask cluster, the jobs routes over real HTTP, live progress, cancellation,
+and a worker started by `run_worker` for an external scheduler."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from jobs_support import (
+    assert_completed_once,
+    bearer_for,
+    dispatch_settings,
+    job_in,
+    job_row,
+    live_server,
+    queue_trial,
+    shared_scheduler,  # noqa: F401 - a fixture
+    sse_events,
+    stored_indexes,
+    trial_row,
+    wait_for,
+)
+from regenlab_api.app import create_app
+from regenlab_api.config import Settings
+from regenlab_api.jobs.dispatcher import TEST_DELAY_ENV
+from regenlab_api.models import JobState, TrialStatus
+
+JOB_TIMEOUT_S = 90.0
+
+
+def test_progress_streams_live_until_the_job_succeeds(
+    settings: Settings, shared_scheduler: str, monkeypatch: pytest.MonkeyPatch  # noqa: F811
+) -> None:
+    monkeypatch.setenv(TEST_DELAY_ENV, "1.0")
+    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=shared_scheduler))
+    factory = app.state.services.session_factory
+    headers = bearer_for(factory, "North", "clinician@north.example")
+    queued = queue_trial(app.state.services.settings, factory)
+    received: list[tuple[float, dict[str, object]]] = []
+    with live_server(app) as url, httpx.Client(base_url=url, headers=headers, timeout=JOB_TIMEOUT_S) as http:
+        app.state.services.job_runner.notify()
+        with http.stream("GET", f"/api/jobs/{queued.job_id}/events") as response:
+            assert response.status_code == 200
+            assert response.headers["content-type"].startswith("text/event-stream")
+            for event, data in sse_events(response.iter_lines()):
+                assert event == "job"
+                received.append((time.monotonic(), json.loads(data)))
+        final = http.get(f"/api/jobs/{queued.job_id}").json()
+    jobs = [job for _, job in received]
+    assert jobs[-1] == final and final["state"] == "succeeded" and final["progress"] == 100.0
+    assert final["attempts"] == 1 and final["error"] is None and final["finished_at"] is not None
+    progress = [float(job["progress"]) for job in jobs if job["state"] == "running"]
+    assert progress == sorted(progress)
+    assert len([p for p in progress if 60 <= p < 90]) >= 3, progress  # reported during the analysis itself
+    first_running_s = next(t for t, job in received if job["state"] == "running")
+    assert received[-1][0] - first_running_s >= 0.8  # events arrived as they happened, not at the end
+    assert_completed_once(factory, queued)
+
+
+def test_jobs_are_scoped_to_the_clinic_and_need_a_login(settings: Settings) -> None:
+    app = create_app(settings, run_jobs=False)
+    factory = app.state.services.session_factory
+    north = bearer_for(factory, "North", "n@north.example")
+    south = bearer_for(factory, "South", "s@south.example")
+    queued = queue_trial(settings, factory, clinic="North")
+    with live_server(app) as url, httpx.Client(base_url=url, timeout=30) as http:
+        for method, path in (("GET", ""), ("DELETE", ""), ("GET", "/events")):
+            foreign = http.request(method, f"/api/jobs/{queued.job_id}{path}", headers=south)
+            assert foreign.status_code == 404, (method, path)
+            assert foreign.headers["content-type"] == "application/problem+json"
+            assert foreign.json()["code"] == "not_found"
+            assert http.request(method, f"/api/jobs/{queued.job_id}{path}").status_code == 401
+        assert http.get(f"/api/jobs/{queued.job_id}", headers=north).json()["state"] == "queued"
+        assert job_row(factory, queued.job_id).state is JobState.queued  # the foreign DELETE changed nothing
+
+
+def test_cancelling_a_queued_job_is_immediate_and_a_second_cancel_conflicts(settings: Settings) -> None:
+    app = create_app(settings, run_jobs=False)
+    factory = app.state.services.session_factory
+    headers = bearer_for(factory, "North", "n@north.example")
+    queued = queue_trial(settings, factory)
+    with live_server(app) as url, httpx.Client(base_url=url, headers=headers, timeout=30) as http:
+        response = http.delete(f"/api/jobs/{queued.job_id}")
+        assert response.status_code == 202 and response.json()["state"] == "cancelled"
+        again = http.delete(f"/api/jobs/{queued.job_id}")
+        assert again.status_code == 409 and again.json()["code"] == "job_finished"
+        assert "already cancelled" in again.json()["detail"]
+        with http.stream("GET", f"/api/jobs/{queued.job_id}/events") as stream:
+            events = list(sse_events(stream.iter_lines()))
+    assert [json.loads(data)["state"] for _, data in events] == ["cancelled"]  # a finished job: one event, then end
+    trial = trial_row(factory, queued.trial_id)
+    assert trial.status is TrialStatus.failed and trial.error["code"] == "cancelled"
+
+
+def test_cancelling_a_running_job_stops_it_at_its_next_check(
+    settings: Settings, shared_scheduler: str, monkeypatch: pytest.MonkeyPatch  # noqa: F811
+) -> None:
+    monkeypatch.setenv(TEST_DELAY_ENV, "30")
+    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=shared_scheduler))
+    factory = app.state.services.session_factory
+    headers = bearer_for(factory, "North", "n@north.example")
+    queued = queue_trial(app.state.services.settings, factory)
+    with live_server(app) as url, httpx.Client(base_url=url, headers=headers, timeout=30) as http:
+        app.state.services.job_runner.notify()
+        wait_for(lambda: (job := job_row(factory, queued.job_id)).state is JobState.running and job.progress >= 60,
+                 JOB_TIMEOUT_S, "the job to be analysing")
+        asked_s = time.monotonic()
+        response = http.delete(f"/api/jobs/{queued.job_id}")
+        assert response.status_code == 202 and response.json()["state"] == "running"
+        assert response.json()["message"] == "cancelling"
+        wait_for(lambda: job_in(factory, queued.job_id, JobState.cancelled), 10, "the job to stop")
+        stopped_after_s = time.monotonic() - asked_s
+        assert http.delete(f"/api/jobs/{queued.job_id}").status_code == 409
+    assert stopped_after_s < 5  # long before the 30 s analysis would have ended
+    trial = trial_row(factory, queued.trial_id)
+    assert trial.status is TrialStatus.failed and trial.error == {"code": "cancelled", "detail": "the analysis was cancelled"}
+    assert stored_indexes(factory, queued.trial_id) == []
+
+
+def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
+    settings: Settings, tmp_path: Path
+) -> None:
+    from distributed import LocalCluster
+
+    from regenlab_api.db import make_engine, make_session_factory
+    from regenlab_api.jobs.dispatcher import Dispatcher
+    from regenlab_api.migrate import upgrade_to_head
+    from regenlab_api.services import Services
+
+    with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1") as scheduler_only:
+        address = scheduler_only.scheduler_address
+        env = {**os.environ, "REGENLAB_SCHEDULER_ADDRESS": address, "REGENLAB_DATA_DIR": str(tmp_path / "worker")}
+        worker = subprocess.Popen([sys.executable, "-c", "from regenlab_api.serve import run_worker; run_worker()"],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        try:
+            wait_for(lambda: len(scheduler_only.scheduler.workers) == 1, 60, "the worker to join")
+            own = dispatch_settings(settings, regenlab_scheduler_address=address)
+            engine = make_engine(own)
+            upgrade_to_head(engine)
+            services = Services(settings=own, engine=engine, session_factory=make_session_factory(engine))
+            queued = queue_trial(own, services.session_factory)
+            dispatcher = Dispatcher(services)
+            dispatcher.start()
+            try:
+                wait_for(lambda: job_in(services.session_factory, queued.job_id, JobState.succeeded), JOB_TIMEOUT_S,
+                         "the job to succeed on the external worker")
+            finally:
+                dispatcher.stop()
+            assert_completed_once(services.session_factory, queued)
+            engine.dispose()
+            worker.send_signal(signal.SIGTERM)
+            assert worker.wait(timeout=60) == 0, worker.stderr.read().decode() if worker.stderr else ""
+        finally:
+            if worker.poll() is None:
+                worker.kill()
+                worker.wait()
+
+
+def test_the_event_stream_ends_when_the_client_disconnects(settings: Settings) -> None:
+    from regenlab_api.api.routes.jobs import open_event_streams
+
+    app = create_app(settings, run_jobs=False)  # the job stays queued: the stream would never end by itself
+    factory = app.state.services.session_factory
+    headers = bearer_for(factory, "North", "n@north.example")
+    queued = queue_trial(settings, factory)
+    with live_server(app) as url:
+        with httpx.Client(base_url=url, headers=headers, timeout=30) as http:
+            with http.stream("GET", f"/api/jobs/{queued.job_id}/events") as response:
+                events = sse_events(response.iter_lines())  # held: dropping it would close the connection
+                event, data = next(events)
+                assert (event, json.loads(data)["state"]) == ("job", "queued")
+                assert open_event_streams() == 1
+        wait_for(lambda: open_event_streams() == 0, 10, "the server to end the stream of a departed client")
