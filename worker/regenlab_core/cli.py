@@ -117,11 +117,21 @@ def cmd_generate_trial(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
+Registrar = Callable[[argparse._SubParsersAction], None]
+
+
+def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParser:
+    """The argument parser: the core's subcommands, plus those each registrar adds."""
     parser = argparse.ArgumentParser(prog="regenlab", description=__doc__)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    register_core_commands(commands)
+    for register in registrars:
+        register(commands)
+    return parser
 
+
+def register_core_commands(commands: argparse._SubParsersAction) -> None:
+    """analyze, simulate and generate-trial: everything that runs with no server."""
     analyze = commands.add_parser("analyze", help="per-stride energy of a trial log (MCAP or CSV)")
     analyze.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
     analyze.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
@@ -152,12 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--unchunked", action="store_true", help="write an unchunked MCAP")
     generate.add_argument("--device", help="device profile JSON")
     generate.set_defaults(run=cmd_generate_trial)
-    return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, registrars: Sequence[Registrar] = ()) -> int:
     """Entry point; returns the process exit status."""
-    args = build_parser().parse_args(argv)
+    args = build_parser(registrars).parse_args(argv)
     try:
         return int(args.run(args))
     except (RegenLabError, OSError) as exc:
