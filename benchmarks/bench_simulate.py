@@ -1,6 +1,9 @@
-"""Swing-simulator throughput: vectorised RK4 batch vs a scipy solve_ivp loop on the same strides.
+"""Swing-simulator throughput: compiled RK4 batch vs a scipy solve_ivp loop on the same strides,
+and the latency of a 20-stride prediction and of a single swing.
 
-Run: python benchmarks/bench_simulate.py  (one line per figure; `run()` returns them as dicts).
+Run: python benchmarks/bench_simulate.py  (one line per figure; `run()` returns them as dicts with
+the keys of benchmarks/run.py).  Targets: >= 5,000 swings/s on one core and >= 100x the solve_ivp
+loop; a 20-stride prediction well under 100 ms.
 """
 
 from __future__ import annotations
@@ -31,7 +34,9 @@ from regenlab_schema import ControllerParams, DeviceProfile  # noqa: E402
 N_STRIDES = 5000
 N_IVP = 50
 N_STEPS = 450  # ≈ 1 ms steps over a 0.4-0.5 s swing
-REPEATS = 3
+REPEATS = 5
+N_PREDICT = 20
+LATENCY_CALLS = 50
 
 
 def _workload(seed: int = 7) -> tuple[SwingInputs, list[ControllerParams]]:
@@ -84,9 +89,25 @@ def _ivp_swing(swing: SwingInputs, params: ControllerParams, device: DeviceProfi
     solve_ivp(rhs, (first.t[-1], t[-1]), first.y[:, -1], events=stop, rtol=1e-6, t_eval=t[t >= first.t[-1]])
 
 
+def _subset(swings: SwingInputs, n: int) -> SwingInputs:
+    return SwingInputs(*(np.asarray(getattr(swings, f))[:n] for f in (
+        "t_s", "thigh_angle_rad", "thigh_velocity_rad_s", "knee_accel_x_m_s2", "knee_accel_y_m_s2",
+        "initial_knee_angle_rad", "initial_knee_velocity_rad_s", "walking_speed_m_s")))
+
+
+def _median_latency_s(swings: SwingInputs, params: object, device: DeviceProfile) -> float:
+    times = []
+    for _ in range(LATENCY_CALLS):
+        start = time.perf_counter()
+        simulate_swing(swings, "optimized_swing", device, params)  # type: ignore[arg-type]
+        times.append(time.perf_counter() - start)
+    return median(times)
+
+
 def run() -> list[dict[str, object]]:
     device = DeviceProfile()
     swings, params = _workload()
+    simulate_swing(_row(swings, 0), "optimized_swing", device, params[0])  # compile or load the cached kernel
     batch_times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
@@ -100,14 +121,21 @@ def run() -> list[dict[str, object]]:
             _ivp_swing(_row(swings, j), params[j], device)
         ivp_times.append((time.perf_counter() - start) / N_IVP)
     ivp_per_s = 1.0 / median(ivp_times)
+    predict_s = _median_latency_s(_subset(swings, N_PREDICT), params[:N_PREDICT], device)
+    single_s = _median_latency_s(_row(swings, 0), params[0], device)
     return [
-        {"name": "swing_batch_rk4", "value": per_s, "unit": "swings/s", "peer_ratio": per_s / ivp_per_s,
-         "note": f"{N_STRIDES} swings x {N_STEPS} steps, one core, median of {REPEATS}"},
-        {"name": "swing_solve_ivp_loop", "value": ivp_per_s, "unit": "swings/s", "peer_ratio": 1.0,
-         "note": f"RK45 rtol 1e-6, {N_IVP} swings timed and extrapolated per swing"},
+        {"name": "swing_batch_rk4", "value": per_s, "unit": "swings/s", "peer": "solve_ivp loop", "ratio": per_s / ivp_per_s,
+         "target": ">= 5000 swings/s, ratio >= 100", "note": f"{N_STRIDES} swings x {N_STEPS} steps, one core, median of {REPEATS}"},
+        {"name": "swing_solve_ivp_loop", "value": ivp_per_s, "unit": "swings/s",
+         "note": f"RK45 rtol 1e-6, {N_IVP} swings timed and extrapolated per swing, median of {REPEATS}"},
+        {"name": "swing_predict_20_latency", "value": predict_s * 1e3, "unit": "ms", "target": "well under 100 ms",
+         "note": f"{N_PREDICT}-stride batch x {N_STEPS} steps, end to end, median of {LATENCY_CALLS}"},
+        {"name": "swing_single_latency", "value": single_s * 1e3, "unit": "ms",
+         "note": f"one swing x {N_STEPS} steps, end to end, median of {LATENCY_CALLS}"},
     ]
 
 
 if __name__ == "__main__":
     for row in run():
-        print(f"{row['name']}: {row['value']:.0f} {row['unit']} (x{row['peer_ratio']:.0f} vs solve_ivp) — {row['note']}")
+        ratio = f" (x{row['ratio']:.0f} vs {row['peer']})" if "ratio" in row else ""
+        print(f"{row['name']}: {row['value']:.4g} {row['unit']}{ratio} — {row['note']}")

@@ -181,6 +181,92 @@ def test_rk4_matches_solve_ivp_on_one_stride() -> None:
     assert np.max(np.abs(r.knee_angle_rad[0, : n - 1] - knee_ivp[: n - 1])) < math.radians(0.01)
 
 
+@pytest.mark.parametrize("speed", (0.8, 1.2))
+def test_rk4_matches_solve_ivp_at_other_speeds(speed: float) -> None:
+    grid, knee_ivp = _ivp_reference(speed)
+    r = _run(speed, "optimized_swing")
+    n = grid.size
+    assert np.max(np.abs(r.knee_angle_rad[0, : n - 1] - knee_ivp[: n - 1])) < math.radians(1e-3)
+
+
+def _mixed_batch() -> tuple[SwingInputs, list[ControllerParams]]:
+    swings = [SwingInputs.from_reference(reference_stride(w)) for w in (0.75, 0.9, 1.05, 1.2, 1.35)]
+    params = [
+        ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g, extension_delta_m_nms_per_rad_per_m_s=d)
+        for g, d in ((0.9, 1.0), (1.1, 0.6), (0.7, 1.3), (0.9, 0.8), (1.0, 1.1))
+    ]
+    return SwingInputs.stack(swings, n_steps=450), params
+
+
+@pytest.mark.parametrize("configuration", ["baseline", "optimized_swing"])
+def test_recorded_damping_and_current_are_the_numpy_laws(configuration: str) -> None:
+    """The compiled laws, saturation and current against control.py / drive.py at every sample."""
+    batch_in, params = _mixed_batch()
+    r = simulate_swing(batch_in, configuration, DEVICE, params)
+    drive = DEVICE.drive
+    limited = control.saturate_knee_damping(r.commanded_damping_nms_rad, r.knee_angle_rad, drive)
+    np.testing.assert_array_equal(r.knee_damping_nms_rad, limited.knee_damping_nms_rad)
+    np.testing.assert_array_equal(r.saturated, limited.saturated)
+    current = drive_model.current_for_knee_damping(r.knee_angle_rad, r.knee_velocity_rad_s, r.knee_damping_nms_rad, drive)
+    np.testing.assert_allclose(r.motor_current_a, current, rtol=1e-15, atol=0)  # −b·θ̇_K·(1/(n·k)) in the kernel
+    for j, p in enumerate(params):
+        w = float(np.asarray(batch_in.walking_speed_m_s)[j])
+        knee, t, i = r.knee_angle_rad[j], r.t_s[j], r.peak_index[j]
+        if configuration == "baseline":
+            flexion = np.full(i, control.baseline_flexion_damping_knee(w, p))
+            onset = np.flatnonzero(knee[i:] <= p.baseline_extension_onset_knee_angle_rad)[0] + i
+            extension = control.baseline_swing_extension_damping_knee(t[i:] - t[onset], p)
+        else:
+            b_mot = control.optimized_swing_flexion_damping_motor(float(np.asarray(batch_in.initial_knee_angle_rad)[j]), w, p, drive)
+            flexion = control.knee_from_motor_damping(b_mot, knee[:i], drive)
+            extension = control.optimized_swing_extension_damping_knee(knee[i:], r.peak_flexion_rad[j], w, p)
+        np.testing.assert_array_equal(r.commanded_damping_nms_rad[j, :i], flexion)
+        np.testing.assert_allclose(r.commanded_damping_nms_rad[j, i:], extension, rtol=1e-12, atol=1e-12)
+
+
+def test_batch_is_bit_for_bit_its_sets_and_repeatable() -> None:
+    batch_in, params = _mixed_batch()
+    first = simulate_swing(batch_in, "optimized_swing", DEVICE, params)
+    again = simulate_swing(batch_in, "optimized_swing", DEVICE, params)
+    rows = lambda x, j: (np.asarray(getattr(x, f))[j] for f in ("t_s", "thigh_angle_rad", "thigh_velocity_rad_s", "knee_accel_x_m_s2", "knee_accel_y_m_s2"))  # noqa: E731
+    scalars = lambda x, j: (float(np.asarray(getattr(x, f))[j]) for f in ("initial_knee_angle_rad", "initial_knee_velocity_rad_s", "walking_speed_m_s"))  # noqa: E731
+    for field in ("knee_angle_rad", "motor_current_a", "phase", "commanded_damping_nms_rad"):
+        np.testing.assert_array_equal(getattr(first, field), getattr(again, field))
+    for j, p in enumerate(params):
+        one = simulate_swing(SwingInputs(*rows(batch_in, j), *scalars(batch_in, j)), "optimized_swing", DEVICE, p)
+        for field in ("knee_angle_rad", "shank_velocity_rad_s", "motor_current_a", "phase", "knee_damping_nms_rad"):
+            np.testing.assert_array_equal(getattr(first, field)[j], getattr(one, field)[0])
+        for field in ("joint_mech_j", "motor_mech_j", "electrical_j"):
+            assert np.asarray(getattr(first.swing, field))[j] == np.asarray(getattr(one.swing, field))[0]
+    # one swing shared by every parameter set (broadcast signals)
+    shared = SwingInputs(*rows(batch_in, 2), *scalars(batch_in, 2))
+    fan = simulate_swing(shared, "optimized_swing", DEVICE, params)
+    for j, p in enumerate(params):
+        one = simulate_swing(shared, "optimized_swing", DEVICE, p)
+        np.testing.assert_array_equal(fan.knee_angle_rad[j], one.knee_angle_rad[0])
+        np.testing.assert_array_equal(fan.motor_current_a[j], one.motor_current_a[0])
+
+
+def test_exact_coulomb_sign_stays_close_to_the_smoothed_one() -> None:
+    swing = SwingInputs.from_reference(reference_stride(1.0))
+    for configuration in ("baseline", "optimized_swing"):
+        smooth = simulate_swing(swing, configuration, DEVICE)
+        exact = simulate_swing(swing, configuration, DEVICE, coulomb_velocity_scale_rad_s=0.0)
+        assert exact.peak_index[0] == smooth.peak_index[0]
+        assert np.max(np.abs(exact.knee_angle_rad - smooth.knee_angle_rad)) < math.radians(1e-3)
+        assert exact.swing.electrical_j[0] == pytest.approx(smooth.swing.electrical_j[0], rel=1e-4)
+
+
+def test_stage_angle_offsets_by_angle_addition_are_exact_to_rounding() -> None:
+    from regenlab_core.simulate import _rotate
+
+    for theta in np.linspace(-1.5, 1.5, 31):
+        s, c = math.sin(theta), math.cos(theta)
+        for d in np.concatenate([np.linspace(-0.08, 0.08, 161), [1e-9, -3e-5]]):
+            sd, cd = _rotate(s, c, float(d))
+            assert abs(sd - math.sin(theta + d)) < 5e-16 and abs(cd - math.cos(theta + d)) < 5e-16
+
+
 def test_invalid_inputs_are_reported() -> None:
     swing = SwingInputs.from_reference(reference_stride(1.0))
     with pytest.raises(ParameterError):

@@ -1,4 +1,4 @@
-"""Vectorised swing-phase simulator: leg (5.4), drive (5.1)-(5.3) and the control laws of `control`.
+"""Swing-phase simulator: leg (5.4), drive (5.1)-(5.3) and the control laws of `control`.
 
 A swing runs from toe-off through swing flexion (until the knee velocity θ̇_K first reaches
 zero: peak flexion) and swing extension until heel strike at the end of the given grid — the
@@ -17,13 +17,24 @@ Coulomb friction inside the integrator uses sgn(v) ≈ tanh(v / v_c) (v_c = 5 mr
 0 selects the exact sign) so the right-hand side stays Lipschitz at peak flexion.  All energies
 are computed by `energy.power_integrals` on the simulated samples — the same rule as for
 measured strides — per phase over [toe-off, peak] and [peak, heel strike].
+
+The integrator is one compiled (numba) loop over sets and steps: each set's arithmetic is the
+same whatever the batch, so a batch equals its sets run one at a time, bit for bit.  It takes
+sin θ_S and cos θ_S once per step and the RK stage offsets h·θ̇_S (~1e-2 rad) through the
+angle-addition identity with series for sin h·θ̇_S and cos h·θ̇_S.  Its right-hand side is
+(5.4) with `knee_torque_damped` under `control.saturate_knee_damping` of the law; the realised
+damping and the current (`drive.current_for_knee_damping`, to rounding) are recorded from it at
+every sample.  Tests hold the compiled laws, saturation and current to those numpy functions and
+the trajectory to scipy's solve_ivp.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Sequence
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -161,7 +172,6 @@ def knee_torque_damped(
 @dataclass(frozen=True)
 class _Batch:
     t: FloatArray
-    dt: FloatArray
     thigh: FloatArray
     thigh_vel: FloatArray
     ax: FloatArray
@@ -193,133 +203,174 @@ def _batch(inputs: SwingInputs, params: ControllerParams | Sequence[ControllerPa
     stacked = control.stack_params(param_list * (n_sets if len(param_list) == 1 else 1))
     t = arrays[0]
     dt = t[:, 1] - t[:, 0]
-    if np.any(dt <= 0) or np.any(np.abs(np.diff(t, axis=1) - dt[:, None]) > 1e-9 + 1e-6 * dt[:, None]):
+    if np.any(dt <= 0) or not _uniform(t, dt):
         raise ParameterError("t_s", "time must be a strictly increasing uniform grid in every row")
-    return _Batch(t, dt, *arrays[1:], *scalars, params=stacked)
+    return _Batch(t, *arrays[1:], *scalars, params=stacked)
 
 
-class _Laws:
-    """The swing laws of one configuration, evaluated per sample for every set at once."""
-
-    def __init__(self, config: control.ControllerConfiguration, batch: _Batch, drive: DriveParams) -> None:
-        self.config, self.drive, self.p, self.speed = config, drive, batch.params, batch.speed
-        if config.swing_flexion == "baseline":
-            self.flex_coeff = control.baseline_flexion_damping_knee(batch.speed, batch.params)  # (5.7)
-        else:
-            self.flex_coeff = control.optimized_swing_flexion_damping_motor(batch.knee0, batch.speed, batch.params, drive)  # (5.8)
-        self.ext_gain = np.zeros_like(batch.speed)
-        self.ext_onset = np.zeros_like(batch.speed)
-        self.t_onset = np.full_like(batch.speed, np.inf)
-
-    def at_peak(self, mask: BoolArray, peak_rad: FloatArray) -> None:
-        """(5.9) per-set constants: b = δ_M·w/θ_on·max(θ_on − θ_K, 0)."""
-        onset = control.extension_onset_angle_rad(peak_rad, self.speed, self.p)
-        gain = np.where(onset > 0, self.p.extension_delta_m_nms_per_rad_per_m_s * self.speed / np.where(onset > 0, onset, 1.0), 0.0)
-        self.ext_onset = np.where(mask, onset, self.ext_onset)
-        self.ext_gain = np.where(mask, gain, self.ext_gain)
-
-    def damping(self, knee: FloatArray, n_sq: FloatArray, t: FloatArray, extension: BoolArray) -> FloatArray:
-        """Unsaturated knee damping command."""
-        flex = self.flex_coeff if self.config.swing_flexion == "baseline" else self.flex_coeff * n_sq
-        if self.config.swing_extension == "optimized":
-            ext = self.ext_gain * np.maximum(self.ext_onset - knee, 0.0)
-        else:
-            ext = control.baseline_swing_extension_damping_knee(t - self.t_onset, self.p)
-        return np.where(extension, ext, flex)
+@numba.njit(cache=True)
+def _uniform(t: FloatArray, dt: FloatArray) -> bool:  # pragma: no cover - compiled
+    """Every interval of row i within 1e-9 s + 1e-6·dt[i] of dt[i]."""
+    for i in range(t.shape[0]):
+        tol = 1e-9 + 1e-6 * dt[i]
+        for j in range(t.shape[1] - 1):
+            if abs((t[i, j + 1] - t[i, j]) - dt[i]) > tol:
+                return False
+    return True
 
 
-def _transpose(batch: _Batch) -> dict[str, FloatArray]:
-    """Time-major contiguous copies of the inputs (one row per grid sample)."""
-    out = {name: np.ascontiguousarray(getattr(batch, name).T) for name in ("thigh", "thigh_vel", "ax", "ay")}
-    out["t"] = np.ascontiguousarray(batch.t.T)
-    return out
+# Stage angle offsets h·θ̇_S stay far below this on any sensible grid; beyond it sin/cos are called.
+_SMALL_ANGLE_RAD = 0.05
+# tanh(x) rounds to exactly ±1 in float64 for |x| >= 19.1.
+_TANH_SATURATED = 20.0
+_S3, _S5, _S7 = 1.0 / 6.0, 1.0 / 120.0, 1.0 / 5040.0
+_C4, _C6, _C8 = 1.0 / 24.0, 1.0 / 720.0, 1.0 / 40320.0
 
 
-def _sincos(theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-    return np.sin(theta), np.cos(theta)
+@numba.njit(cache=True, inline="always")
+def _rotate(s: float, c: float, d: float) -> tuple[float, float]:
+    """sin and cos of θ + d from those of θ: sin d, cos d by Taylor series for small d (truncation
+    error below 1e-17, under float64 rounding), else by the library."""
+    if abs(d) > _SMALL_ANGLE_RAD:
+        sd, cd = math.sin(d), math.cos(d)
+    else:
+        d2 = d * d
+        sd = d * (1.0 - d2 * (_S3 - d2 * (_S5 - d2 * _S7)))
+        cd = 1.0 - d2 * (0.5 - d2 * (_C4 - d2 * (_C6 - d2 * _C8)))
+    return s * cd + c * sd, c * cd - s * sd
 
 
-def _integrate(batch: _Batch, laws: _Laws, device: DeviceProfile, v_c: float) -> tuple[FloatArray, FloatArray, npt.NDArray[np.int8], FloatArray]:
-    """RK4 over the grid; returns time-major shank angle, velocity, phase and impact velocity."""
-    drive, leg = device.drive, device.leg
-    x = _transpose(batch)
-    n_steps, n_sets = x["t"].shape
-    a0, a1, a2 = drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2
-    b_sc = drive_model.short_circuit_damping_motor(drive)
-    onset_bas = batch.params.baseline_extension_onset_knee_angle_rad
-    theta = np.empty((n_steps, n_sets))
-    omega = np.empty((n_steps, n_sets))
-    phase = np.zeros((n_steps, n_sets), dtype=np.int8)
-    theta[0] = batch.thigh[:, 0] - batch.knee0
-    omega[0] = batch.thigh_vel[:, 0] - batch.knee_vel0
-    impact = np.full(n_sets, np.nan)
-    ext = np.zeros(n_sets, dtype=bool)
-    dt, half = batch.dt, 0.5 * batch.dt
-
-    ml_over_i = leg.shank_foot_mass_kg * leg.com_distance_m / leg.inertia_about_knee_kg_m2
-    inv_i = 1.0 / leg.inertia_about_knee_kg_m2
-    g = STANDARD_GRAVITY_M_S2
-
-    def rhs(th: FloatArray, om: FloatArray, sin_th: FloatArray, cos_th: FloatArray, ex: tuple[FloatArray, ...], t: FloatArray) -> FloatArray:
-        """(5.4) with τ_K of (5.1), the current realising the saturated law's damping."""
-        thigh, thigh_vel, ax, ay = ex
-        knee = thigh - th
-        knee_vel = thigh_vel - om
-        n = (a2 * knee + a1) * knee + a0
-        n_sq = n * n
-        b = np.minimum(np.maximum(laws.damping(knee, n_sq, t, ext), 0.0), b_sc * n_sq)
-        tau = knee_torque_damped(knee_vel, b, knee, drive, v_c, n)
-        return -(tau * inv_i) - ml_over_i * (ax * cos_th + (ay + g) * sin_th)
-
-    for k in range(n_steps - 1):
-        th, om, t = theta[k], omega[k], x["t"][k]
-        ex0 = (x["thigh"][k], x["thigh_vel"][k], x["ax"][k], x["ay"][k])
-        ex1 = (x["thigh"][k + 1], x["thigh_vel"][k + 1], x["ax"][k + 1], x["ay"][k + 1])
-        exm = tuple(0.5 * (a + b) for a, b in zip(ex0, ex1))
-        k1v, k1a = om, rhs(th, om, *_sincos(th), ex0, t)
-        k2v = om + half * k1a
-        k2a = rhs(th + half * k1v, k2v, *_sincos(th + half * k1v), exm, t + half)
-        k3v = om + half * k2a
-        k3a = rhs(th + half * k2v, k3v, *_sincos(th + half * k2v), exm, t + half)
-        k4v = om + dt * k3a
-        k4a = rhs(th + dt * k3v, k4v, *_sincos(th + dt * k3v), ex1, t + dt)
-        theta[k + 1] = th + dt / 6.0 * (k1v + 2.0 * (k2v + k3v) + k4v)
-        omega[k + 1] = om + dt / 6.0 * (k1a + 2.0 * (k2a + k3a) + k4a)
-        _events(k + 1, theta, omega, phase, x, laws, onset_bas, impact)
-        ext = phase[k + 1] != PHASE_SWING_FLEXION
-    return theta, omega, phase, impact
+@numba.njit(cache=True, inline="always")
+def _sign(v: float, scale: float) -> float:
+    """`smooth_sign` of one value."""
+    if scale == 0.0:
+        return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    x = v / scale
+    if x >= _TANH_SATURATED:
+        return 1.0
+    if x <= -_TANH_SATURATED:
+        return -1.0
+    return math.tanh(x)
 
 
-def _events(j: int, theta: FloatArray, omega: FloatArray, phase: npt.NDArray[np.int8], x: dict[str, FloatArray],
-            laws: _Laws, onset_bas: FloatArray, impact: FloatArray) -> None:
-    """Peak flexion, baseline-extension onset and the extension hard stop at sample j."""
-    knee = x["thigh"][j] - theta[j]
-    knee_vel = x["thigh_vel"][j] - omega[j]
-    prev = phase[j - 1]
-    peak = (prev == PHASE_SWING_FLEXION) & (knee_vel <= 0.0)
-    if peak.any():
-        laws.at_peak(peak, knee)
-    extending = (prev == PHASE_SWING_EXTENSION) | peak
-    started = extending & np.isinf(laws.t_onset) & (knee <= onset_bas)
-    laws.t_onset = np.where(started, x["t"][j], laws.t_onset)
-    hit = extending & (knee < 0.0)
-    impact[hit] = knee_vel[hit]
-    stopped = hit | (prev == PHASE_AT_EXTENSION_STOP)
-    phase[j] = np.where(stopped, PHASE_AT_EXTENSION_STOP, np.where(extending, PHASE_SWING_EXTENSION, PHASE_SWING_FLEXION))
-    if stopped.any():
-        theta[j] = np.where(stopped, x["thigh"][j], theta[j])
-        omega[j] = np.where(stopped, x["thigh_vel"][j], omega[j])
+@numba.njit(cache=True, inline="always")
+def _command(knee: float, n_sq: float, t: float, extension: bool, laws: FloatArray, i: int, ext_gain: float,
+             ext_onset: float, t_onset: float, flex_motor: bool, ext_optimized: bool) -> float:
+    """Unsaturated knee damping of set i's law in its phase; laws[i] = (flexion coefficient, δ1·w,
+    δ0, δ_M·w, baseline onset angle, baseline terminal damping, baseline time constant)."""
+    if not extension:
+        return laws[i, 0] * n_sq if flex_motor else laws[i, 0]  # (5.8) motor damping held, or (5.7)
+    if ext_optimized:
+        return ext_gain * max(ext_onset - knee, 0.0)  # (5.9)
+    if math.isinf(t_onset):
+        return 0.0
+    return laws[i, 5] * -math.expm1(-max(t - t_onset, 0.0) / laws[i, 6])  # baseline rise after its onset
 
 
-def _phase_integrals(batch: _Batch, knee: FloatArray, knee_vel: FloatArray, current: FloatArray, t_peak: FloatArray,
-                     drive: DriveParams) -> tuple[PowerIntegrals, PowerIntegrals]:
+@numba.njit(cache=True, inline="always")
+def _drive(th: float, om: float, thigh: float, thigh_vel: float, t: float, extension: bool, laws: FloatArray, i: int,
+           ext_gain: float, ext_onset: float, t_onset: float, flex_motor: bool, ext_optimized: bool,
+           m: FloatArray) -> tuple[float, float, float, float, float, float]:
+    """Knee angle and velocity, the law's command, the realised (saturated) damping, the current
+    realising it and the knee torque τ_K of (5.1) (`knee_torque_damped`), for shank state (θ_S, θ̇_S).
+    `m` = (α0, α1, α2, k²/R, b_v, τ_C, β, k, 1/I, m·l/I, g, v_c)."""
+    knee = thigh - th
+    knee_vel = thigh_vel - om
+    n = (m[2] * knee + m[1]) * knee + m[0]  # (5.2)
+    n_sq = n * n
+    cmd = _command(knee, n_sq, t, extension, laws, i, ext_gain, ext_onset, t_onset, flex_motor, ext_optimized)
+    b = min(max(cmd, 0.0), m[3] * n_sq)  # 0 <= b <= (k·n)²/R
+    ratio = b * knee_vel * (1.0 / (n * m[7]))  # −i, 1/(n·k) off the velocity chain
+    tau = -(b + m[4]) * knee_vel - (m[5] + m[6] * abs(ratio)) * _sign(knee_vel, m[11])
+    return knee, knee_vel, cmd, b, -ratio, tau
+
+
+@numba.njit(cache=True, inline="always")
+def _accel(tau: float, s: float, c: float, ax: float, ay: float, m: FloatArray) -> float:
+    """θ̈_S of (5.4) from τ_K and sin θ_S, cos θ_S."""
+    return -(tau * m[8]) - m[9] * (ax * c + (ay + m[10]) * s)
+
+
+# Rows of the kernel's sample output.
+_SHANK, _SHANK_VEL, _KNEE, _KNEE_VEL, _COMMAND, _DAMPING, _CURRENT = range(7)
+
+
+@numba.njit(cache=True)
+def _swing_kernel(t, thigh, thigh_vel, ax, ay, knee0, knee_vel0, laws, flex_motor, ext_optimized, m,
+                  out, phase, saturated, impact):  # pragma: no cover - compiled
+    """RK4 over the grid, one set after another.  Fills out[_SHANK.._CURRENT] (set, sample), the
+    phase and saturation at every sample, and the impact velocity (NaN without a hard stop)."""
+    n_sets, n_steps = t.shape
+    for i in range(n_sets):
+        th = thigh[i, 0] - knee0[i]
+        om = thigh_vel[i, 0] - knee_vel0[i]
+        dt = t[i, 1] - t[i, 0]
+        half = 0.5 * dt
+        ph = PHASE_SWING_FLEXION
+        gain, onset, t_on = 0.0, 0.0, math.inf
+        impact[i] = math.nan
+        for j in range(n_steps):
+            tj = t[i, j]
+            ext = ph != PHASE_SWING_FLEXION
+            th0, tv0, ax0, ay0 = thigh[i, j], thigh_vel[i, j], ax[i, j], ay[i, j]
+            knee, knee_vel, cmd, b, current, tau = _drive(th, om, th0, tv0, tj, ext, laws, i, gain, onset, t_on, flex_motor,
+                                                          ext_optimized, m)
+            out[_SHANK, i, j], out[_SHANK_VEL, i, j], out[_KNEE, i, j], out[_KNEE_VEL, i, j] = th, om, knee, knee_vel
+            out[_COMMAND, i, j], out[_DAMPING, i, j], out[_CURRENT, i, j] = cmd, b, current
+            phase[i, j], saturated[i, j] = ph, b != cmd
+            if j == n_steps - 1:
+                break
+            th1, tv1, ax1, ay1 = thigh[i, j + 1], thigh_vel[i, j + 1], ax[i, j + 1], ay[i, j + 1]
+            if ph == PHASE_AT_EXTENSION_STOP:  # locked at full extension: the shank moves with the thigh
+                th, om = th1, tv1
+                continue
+            thm, tvm, axm, aym = 0.5 * (th0 + th1), 0.5 * (tv0 + tv1), 0.5 * (ax0 + ax1), 0.5 * (ay0 + ay1)
+            s0, c0 = math.sin(th), math.cos(th)
+            k1v = om
+            k1a = _accel(tau, s0, c0, ax0, ay0, m)
+            k2v = om + half * k1a
+            s, c = _rotate(s0, c0, half * k1v)
+            tau = _drive(th + half * k1v, k2v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            k2a = _accel(tau, s, c, axm, aym, m)
+            k3v = om + half * k2a
+            s, c = _rotate(s0, c0, half * k2v)
+            tau = _drive(th + half * k2v, k3v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            k3a = _accel(tau, s, c, axm, aym, m)
+            k4v = om + dt * k3a
+            s, c = _rotate(s0, c0, dt * k3v)
+            tau = _drive(th + dt * k3v, k4v, th1, tv1, tj + dt, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            k4a = _accel(tau, s, c, ax1, ay1, m)
+            th = th + dt / 6.0 * (k1v + 2.0 * (k2v + k3v) + k4v)
+            om = om + dt / 6.0 * (k1a + 2.0 * (k2a + k3a) + k4a)
+            # controller events, sampled at j + 1: peak flexion, baseline-extension onset, hard stop
+            knee = th1 - th
+            knee_vel = tv1 - om
+            peak = ph == PHASE_SWING_FLEXION and knee_vel <= 0.0
+            if peak:  # (5.9) per-set constants: b = δ_M·w/θ_on·max(θ_on − θ_K, 0)
+                onset = (knee - laws[i, 1]) - laws[i, 2]
+                gain = laws[i, 3] / onset if onset > 0.0 else 0.0
+            if peak or ph == PHASE_SWING_EXTENSION:
+                ph = PHASE_SWING_EXTENSION
+                if math.isinf(t_on) and knee <= laws[i, 4]:
+                    t_on = t[i, j + 1]
+                if knee < 0.0:
+                    impact[i] = knee_vel
+                    ph = PHASE_AT_EXTENSION_STOP
+                    th, om = th1, tv1
+
+
+_ENERGY_FIELDS = ("joint_mech_j", "motor_mech_j", "electrical_j")
+# Sets post-processed together: small enough that the temporaries stay in cache.
+_CHUNK = 128
+
+
+def _phase_integrals(t: FloatArray, knee: FloatArray, knee_vel: FloatArray, current: FloatArray, t_peak: FloatArray,
+                     drive: DriveParams) -> FloatArray:
     """power_integrals over [toe-off, peak] and [peak, heel strike] in one call: time clipped to
-    each window (axis 0) makes every interval outside it weigh zero."""
-    t = np.stack([np.minimum(batch.t, t_peak[:, None]), np.maximum(batch.t, t_peak[:, None])])
-    both = power_integrals(t, knee, knee_vel, current, drive)
-    fields = ("joint_mech_j", "motor_mech_j", "electrical_j")
-    split = [np.asarray(getattr(both, f)) for f in fields]
-    return PowerIntegrals(*(a[0] for a in split)), PowerIntegrals(*(a[1] for a in split))
+    each window (axis 0) makes every interval outside it weigh zero.  -> (window, field, set)"""
+    windows = np.stack([np.minimum(t, t_peak[:, None]), np.maximum(t, t_peak[:, None])])
+    both = power_integrals(windows, knee, knee_vel, current, drive)
+    return np.stack([np.asarray(getattr(both, f)) for f in _ENERGY_FIELDS], axis=1)
 
 
 def simulate_swing(
@@ -333,38 +384,55 @@ def simulate_swing(
     """Simulate swing flexion and extension for a batch of strides / parameter sets."""
     config = control.configuration(configuration)
     batch = _batch(inputs, params)
-    laws = _Laws(config, batch, device.drive)
-    theta_t, omega_t, phase_t, impact = _integrate(batch, laws, device, coulomb_velocity_scale_rad_s)
-    shank, shank_vel, phase = theta_t.T, omega_t.T, phase_t.T
-    knee = batch.thigh - shank
-    knee_vel = batch.thigh_vel - shank_vel
-    drive = device.drive
-    extension = phase != PHASE_SWING_FLEXION
-    n_sq = drive_model.transmission_ratio(knee, drive) ** 2
-    commanded = laws.damping(knee.T, n_sq.T, batch.t.T, extension.T).T  # time-major: per-set constants broadcast
-    limited = control.saturate_knee_damping(commanded, knee, drive)
-    current = drive_model.current_for_knee_damping(knee, knee_vel, limited.knee_damping_nms_rad, drive)
-    reached_peak = extension.any(axis=1)
-    peak_index = np.where(reached_peak, np.argmax(extension, axis=1), knee.shape[1] - 1)
-    rows = np.arange(knee.shape[0])
+    drive, leg, p, w = device.drive, device.leg, batch.params, batch.speed
+    if config.swing_flexion == "baseline":
+        flex = control.baseline_flexion_damping_knee(w, p)  # (5.7), at the knee
+    else:
+        flex = control.optimized_swing_flexion_damping_motor(batch.knee0, w, p, drive)  # (5.8), at the motor
+    laws = np.column_stack([
+        flex, p.extension_delta1_rad_per_m_s * w, p.extension_delta0_rad, p.extension_delta_m_nms_per_rad_per_m_s * w,
+        p.baseline_extension_onset_knee_angle_rad, p.baseline_extension_terminal_damping_nms_per_rad,
+        p.baseline_extension_time_constant_s,
+    ])
+    model = np.array([
+        drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
+        drive_model.short_circuit_damping_motor(drive), drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+        drive.friction_current_sensitivity_nm_per_a, drive.torque_constant_nm_per_a, 1.0 / leg.inertia_about_knee_kg_m2,
+        leg.shank_foot_mass_kg * leg.com_distance_m / leg.inertia_about_knee_kg_m2, STANDARD_GRAVITY_M_S2,
+        coulomb_velocity_scale_rad_s,
+    ], dtype=np.float64)
+    shape = batch.t.shape
+    out = np.empty((7, *shape))
+    phase = np.empty(shape, dtype=np.int8)
+    saturated = np.empty(shape, dtype=bool)
+    impact = np.empty(shape[0])
+    _swing_kernel(batch.t, batch.thigh, batch.thigh_vel, batch.ax, batch.ay, batch.knee0, batch.knee_vel0, laws,
+                  config.swing_flexion == "optimized", config.swing_extension == "optimized", model, out, phase, saturated, impact)
+    knee, knee_vel, current = out[_KNEE], out[_KNEE_VEL], out[_CURRENT]
+    extended = phase != PHASE_SWING_FLEXION
+    reached_peak = extended.any(axis=1)
+    peak_index = np.where(reached_peak, np.argmax(extended, axis=1), shape[1] - 1)
+    rows = np.arange(shape[0])
     t_peak = batch.t[rows, peak_index]
     reached_stop = ~np.isnan(impact)
-    flexion, extension_e = _phase_integrals(batch, knee, knee_vel, current, t_peak, drive)
-    total = PowerIntegrals(
-        *(np.asarray(getattr(flexion, f)) + np.asarray(getattr(extension_e, f)) for f in ("joint_mech_j", "motor_mech_j", "electrical_j"))
-    )
+    energies = np.empty((2, len(_ENERGY_FIELDS), shape[0]))
+    for start in range(0, shape[0], _CHUNK):
+        c = slice(start, start + _CHUNK)
+        energies[:, :, c] = _phase_integrals(batch.t[c], knee[c], knee_vel[c], current[c], t_peak[c], drive)
+    flexion, extension = (PowerIntegrals(*energies[k]) for k in range(2))
+    total = PowerIntegrals(*(energies[0] + energies[1]))
     return SwingResult(
         configuration=config.label,
         t_s=batch.t,
         thigh_angle_rad=batch.thigh,
         knee_angle_rad=knee,
         knee_velocity_rad_s=knee_vel,
-        shank_angle_rad=shank,
-        shank_velocity_rad_s=shank_vel,
+        shank_angle_rad=out[_SHANK],
+        shank_velocity_rad_s=out[_SHANK_VEL],
         motor_current_a=current,
-        knee_damping_nms_rad=limited.knee_damping_nms_rad,
-        commanded_damping_nms_rad=commanded,
-        saturated=limited.saturated,
+        knee_damping_nms_rad=out[_DAMPING],
+        commanded_damping_nms_rad=out[_COMMAND],
+        saturated=saturated,
         phase=phase,
         peak_index=peak_index,
         peak_flexion_rad=knee[rows, peak_index],
@@ -372,9 +440,9 @@ def simulate_swing(
         reached_peak=reached_peak,
         reached_stop=reached_stop,
         terminal_knee_velocity_rad_s=np.where(reached_stop, impact, knee_vel[:, -1]),
-        n_saturated=limited.saturated.sum(axis=1),
+        n_saturated=saturated.sum(axis=1),
         swing_flexion=flexion,
-        swing_extension=extension_e,
+        swing_extension=extension,
         swing=total,
     )
 
