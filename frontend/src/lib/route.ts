@@ -1,0 +1,32 @@
+// URL -> page.  Every page has a URL; anything unknown is a "not found" page.
+
+export type Route =
+  | { page: "login"; next: string }
+  | { page: "trials" }
+  | { page: "trial"; id: string }
+  | { page: "not_found"; path: string };
+
+export function parseRoute(pathname: string, search = ""): Route {
+  const path = pathname.replace(/\/+$/, "") || "/";
+  if (path === "/login") {
+    const next = new URLSearchParams(search).get("next");
+    return { page: "login", next: safeNext(next) };
+  }
+  if (path === "/" || path === "/trials") return { page: "trials" };
+  const trial = /^\/trials\/([^/]+)$/.exec(path);
+  if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
+  return { page: "not_found", path };
+}
+
+/** Only same-site paths may follow a login (no open redirect to another origin). */
+export function safeNext(next: string | null): string {
+  if (!next || !next.startsWith("/") || next.startsWith("//") || next.startsWith("/login")) return "/trials";
+  return next;
+}
+
+export function loginUrl(currentPath: string): string {
+  const next = safeNext(currentPath);
+  return next === "/trials" ? "/login" : `/login?next=${encodeURIComponent(next)}`;
+}
+
+export const trialUrl = (id: string | number): string => `/trials/${encodeURIComponent(String(id))}`;
