@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import datetime as dt
-import statistics
-import time
 
 from argon2 import PasswordHasher, Type
 from fastapi.testclient import TestClient
@@ -108,22 +106,29 @@ def test_production_password_profile_is_rfc9106_argon2id() -> None:
     assert PasswordHasher.from_parameters(profile).hash("x").startswith("$argon2id$v=19$m=65536,t=3,p=4$")
 
 
-def test_unknown_email_costs_as_much_as_a_wrong_password(services: Services, alice: Account, monkeypatch) -> None:
-    monkeypatch.setattr(security, "HASHER", PasswordHasher.from_parameters(security.PASSWORD_PROFILE))
+def test_unknown_email_costs_one_argon2_verification_like_a_wrong_password(services: Services, alice: Account,
+                                                                            monkeypatch) -> None:
+    """Response time must not reveal which accounts exist: both paths run exactly one argon2
+    verification with the same parameters (counted, not timed, so the test cannot flake)."""
+    verified: list[str] = []
+    real_verify = security.HASHER.verify
+
+    class CountingHasher(PasswordHasher):
+        def verify(self, hash, password):  # type: ignore[no-untyped-def]  # noqa: A002
+            verified.append(hash.split("$")[3])  # the m=,t=,p= parameter field
+            return real_verify(hash, password)
+
+    monkeypatch.setattr(security, "HASHER", CountingHasher.from_parameters(security.PASSWORD_PROFILE))
     with session_scope(services.session_factory) as session:
-        user = session.get(User, alice.user_id)
-        user.password_hash = security.hash_password(PASSWORD)
-
-    def seconds(email: str) -> float:
-        with session_scope(services.session_factory) as session:
-            start = time.perf_counter()
-            assert crud.authenticate(session, email=email, password="wrong") is None
-            return time.perf_counter() - start
-
-    seconds("nobody@nowhere.example")  # the dummy hash is made once, on first use
-    unknown = statistics.median(seconds("nobody@nowhere.example") for _ in range(3))
-    known = statistics.median(seconds(alice.email) for _ in range(3))
-    assert 0.4 < unknown / known < 2.5, (unknown, known)
+        session.get(User, alice.user_id).password_hash = security.hash_password(PASSWORD)
+    with session_scope(services.session_factory) as session:
+        assert crud.authenticate(session, email="nobody@nowhere.example", password="wrong") is None
+        unknown = list(verified)
+        verified.clear()
+        assert crud.authenticate(session, email=alice.email, password="wrong") is None
+        known = list(verified)
+    assert len(unknown) == len(known) == 1
+    assert unknown == known == ["m=65536,t=3,p=4"]
 
 
 def test_create_user_command_makes_an_account_that_can_log_in(settings, client: TestClient) -> None:
