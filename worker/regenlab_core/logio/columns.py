@@ -98,7 +98,11 @@ class ColumnStore:
             self._numeric[name].extend(values)
         intern = self._intern.setdefault
         for name, texts in batch.text.items():
-            self._text[name].extend(map(intern, texts, texts))
+            first = texts[0] if texts else None
+            if first is not None and texts[-1] is first and texts.count(first) == len(texts):  # one object repeated
+                self._text[name] += [intern(first, first)] * len(texts)
+            else:
+                self._text[name].extend(map(intern, texts, texts))
 
     def _check_fields(self, batch: Batch) -> None:
         fields = batch.fields
@@ -140,7 +144,7 @@ class ColumnStore:
         """Sort by time, check duplicates and sample rate, and hand out the trial."""
         t_s = self._t.array()
         signals: dict[str, np.ndarray] = {name: buf.array() for name, buf in self._numeric.items()}
-        signals.update({name: np.array(texts, dtype=object) for name, texts in self._text.items()})
+        signals.update({name: np.fromiter(texts, dtype=object, count=len(texts)) for name, texts in self._text.items()})
         if t_s.shape[0] > 1 and not bool(np.all(t_s[1:] > t_s[:-1])):
             order = np.argsort(t_s, kind="stable")
             t_s = t_s[order]

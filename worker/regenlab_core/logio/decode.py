@@ -1,17 +1,19 @@
 """JSON messages of the state channels -> column batches, with errors naming the sample.
 
 The fast path decodes a whole chunk's messages with orjson and builds each column with
-C-level `map`; only when something is wrong does a slow path walk the messages one by
-one to name the first offending message, field and time.
+C-level `map` and `struct`; only when something is wrong (or might be) does a slow path
+walk the messages one by one to name the first offending message, field and time.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import struct
 from dataclasses import dataclass
+from functools import lru_cache
 from operator import itemgetter
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import orjson
@@ -20,6 +22,8 @@ from ..errors import LogFormatError
 from .columns import KNOWN_FIELDS, NUMERIC_FIELDS, TEXT_FIELDS, Batch, FloatArray, check_strictly_increasing, fmt_t
 
 _NUMBER_TYPES = frozenset((float, int))
+_STR_TYPE = {str}
+_TEXT_SET = frozenset(TEXT_FIELDS)
 _JSON_TYPE_NAMES = {float: "number", int: "number", str: "string", bool: "boolean", type(None): "null",
                     list: "array", dict: "object"}
 
@@ -87,6 +91,39 @@ def _raise_non_finite(value: Any, place: Place, index: int, t_s: float) -> None:
     )
 
 
+def _as_floats(columns: list[list[Any]]) -> list[FloatArray] | None:
+    """Equally long lists as float64 arrays when every value is a JSON number, else None.
+
+    `struct` packs ints and floats as doubles in C and refuses strings, null, arrays and
+    objects; it would take true/false as 1/0, so values that came out exactly 0 or 1 are
+    looked at one by one (orjson never yields NaN or infinity, so nothing else can hide).
+    """
+    if len(set(map(len, columns))) > 1:
+        return None
+    try:
+        arrays = [np.frombuffer(_packer(len(values))(*values), dtype=np.float64) for values in columns]
+    except (struct.error, OverflowError):
+        return None
+    if not arrays:
+        return arrays
+    joined = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
+    exact = joined == 0.0
+    exact |= joined == 1.0
+    if exact.any():
+        rows = exact.reshape(len(arrays), -1)
+        for i in np.flatnonzero(rows.any(axis=1)).tolist():
+            values = columns[i]
+            if bool in set(map(type, map(values.__getitem__, np.flatnonzero(rows[i]).tolist()))):
+                return None
+    return arrays
+
+
+@lru_cache(maxsize=64)
+def _packer(n: int) -> Callable[..., bytes]:
+    """`n` Python numbers -> their native float64 bytes."""
+    return struct.Struct(f"@{n}d").pack
+
+
 def _wrong_type(name: str, expected: str, value: object, place: Place, index: int, t_s: float) -> LogFormatError:
     return LogFormatError(
         "wrong_type",
@@ -140,6 +177,9 @@ def _common_fields(objects: list[dict[str, Any]], place: Place, t_s: FloatArray)
 
 def _number_column(objects: list[dict[str, Any]], name: str, place: Place, t_s: FloatArray) -> FloatArray:
     values = list(map(itemgetter(name), objects))
+    floats = _as_floats([values])
+    if floats is not None:
+        return floats[0]
     if not set(map(type, values)) <= _NUMBER_TYPES:
         i = next(i for i, v in enumerate(values) if type(v) not in _NUMBER_TYPES)
         raise _wrong_type(name, "a number", values[i], place, i, float(t_s[i]))
@@ -157,8 +197,55 @@ def _text_column(objects: list[dict[str, Any]], name: str, place: Place, t_s: Fl
 # ---------------------------------------------------------------- many samples per message
 
 
-def decode_block(data: bytes, log_time_ns: int, place: Place) -> Batch:
+def decode_block(data: bytes | memoryview, log_time_ns: int, place: Place) -> Batch:
     """One `/prosthesis/state_block` message -> one batch (times from its `t_s` array)."""
+    try:
+        obj = orjson.loads(data)
+    except orjson.JSONDecodeError:
+        obj = None
+    batch = None if obj is None else _block_fast(obj, place.channel)
+    return batch if batch is not None else _block_checked(bytes(data), log_time_ns, place)
+
+
+def _block_fast(obj: Any, channel: str) -> Batch | None:
+    """The block as a batch when it is plainly valid; None sends it through `_block_checked`."""
+    if type(obj) is not dict:
+        return None
+    times = obj.get("t_s")
+    if type(times) is not list:
+        return None
+    n = len(times)
+    names: list[str] = []
+    lists: list[list[Any]] = [times]
+    text: dict[str, list[str]] = {}
+    for name, values in obj.items():
+        if name not in KNOWN_FIELDS:
+            continue
+        if type(values) is not list or len(values) != n:
+            return None
+        if name in _TEXT_SET:
+            try:
+                kinds = dict.fromkeys(values)
+            except TypeError:  # an array or object among the values
+                return None
+            if n and set(map(type, kinds)) != _STR_TYPE:
+                return None
+            # A label that holds for the whole block is handed on as one string object.
+            text[name] = [values[0]] * n if len(kinds) == 1 else values
+        else:
+            names.append(name)
+            lists.append(values)
+    arrays = _as_floats(lists)
+    if arrays is None:
+        return None
+    t_s = arrays[0]
+    if n > 1 and not bool((t_s[1:] > t_s[:-1]).all()):
+        return None
+    return Batch(t_s=t_s, numeric=dict(zip(names, arrays[1:])), text=text, channel=channel)
+
+
+def _block_checked(data: bytes, log_time_ns: int, place: Place) -> Batch:
+    """Field by field, raising on the first problem with the field, time and place."""
     t_msg = log_time_ns / 1e9
     obj = _loads_or_raise(data, place, 0, t_msg)
     if not isinstance(obj, dict):

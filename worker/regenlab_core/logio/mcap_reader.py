@@ -47,14 +47,22 @@ class _Body:
         self.data, self.pos, self.what, self.byte = data, 0, what, byte
 
     def take(self, n: int) -> bytes:
-        end = self.pos + n
+        start = self.skip(n)
+        return self.data[start : self.pos]
+
+    def view(self, n: int) -> memoryview:
+        """The next `n` bytes without copying them."""
+        start = self.skip(n)
+        return memoryview(self.data)[start : self.pos]
+
+    def skip(self, n: int) -> int:
+        start, end = self.pos, self.pos + n
         if n < 0 or end > len(self.data):
             raise LogFormatError(
                 "bad_record", f"{self.what} record at byte {self.byte} is shorter than its fields", byte=self.byte
             )
-        out = self.data[self.pos : end]
         self.pos = end
-        return out
+        return start
 
     def u16(self) -> int:
         return int(_U16.unpack(self.take(2))[0])
@@ -105,6 +113,7 @@ class _McapState:
     pending_times: list[int] = field(default_factory=list)
     pending_place: Place | None = None
     summary_channels: dict[int, _Channel] = field(default_factory=dict)
+    zstd: zstandard.ZstdDecompressor | None = None  # one decompression context for every chunk
 
 
 class _Stream:
@@ -214,8 +223,10 @@ def _read_chunk(body: bytes, start: int, state: _McapState) -> None:
     reader = _Body(body, "chunk", start)
     _, _, uncompressed_size, uncompressed_crc = _CHUNK_HEAD.unpack(reader.take(_CHUNK_HEAD.size))
     compression = reader.text()
-    compressed = reader.take(reader.u64())
-    data = _decompress(compressed, compression, uncompressed_size, index, start, state.file)
+    compressed = reader.view(reader.u64())
+    if compression == "zstd" and state.zstd is None:
+        state.zstd = zstandard.ZstdDecompressor()
+    data = _decompress(compressed, compression, uncompressed_size, index, start, state.file, state.zstd)
     if len(data) != uncompressed_size:
         raise LogFormatError(
             "corrupt_chunk",
@@ -229,12 +240,13 @@ def _read_chunk(body: bytes, start: int, state: _McapState) -> None:
     _flush_samples(state)
 
 
-def _decompress(data: bytes, compression: str, expected_size: int, index: int, start: int, file: str) -> bytes:
+def _decompress(data: memoryview, compression: str, expected_size: int, index: int, start: int, file: str,
+                zstd: zstandard.ZstdDecompressor | None = None) -> bytes:
     try:
         if compression == "":
-            return data
+            return bytes(data)
         if compression == "zstd":
-            return _zstd_decompress(data, expected_size)
+            return _zstd_decompress(data, expected_size, zstd or zstandard.ZstdDecompressor())
         if compression == "lz4":
             return bytes(lz4.frame.decompress(data))
     except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError, OverflowError) as error:
@@ -248,12 +260,12 @@ def _decompress(data: bytes, compression: str, expected_size: int, index: int, s
     )
 
 
-def _zstd_decompress(data: bytes, expected_size: int) -> bytes:
+def _zstd_decompress(data: memoryview, expected_size: int, zstd: zstandard.ZstdDecompressor) -> bytes:
     # A one-shot decompression preallocates its output; only trust the stated size when it is
     # plausible for the compressed size, otherwise let the output grow as it is produced.
     if expected_size <= _MAX_ZSTD_RATIO * len(data) + (1 << 20):
-        return bytes(zstandard.ZstdDecompressor().decompress(data, max_output_size=expected_size))
-    return bytes(zstandard.ZstdDecompressor().decompressobj().decompress(data))
+        return bytes(zstd.decompress(data, max_output_size=expected_size))
+    return bytes(zstd.decompressobj().decompress(data))
 
 
 def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte: int) -> None:
@@ -268,6 +280,7 @@ def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte
     if not state.pending_data:
         state.pending_place = Place(state.file, STATE_TOPIC, state.sample_messages, chunk, chunk_byte)
     datas, times = state.pending_data, state.pending_times
+    view = memoryview(data)  # block messages are parsed straight from the chunk, without a copy
     while pos < end:
         if data[pos] == _OP_MESSAGE and pos + head_size <= end:
             _, length, channel_id, _, log_time, _ = unpack_message(data, pos)
@@ -279,7 +292,7 @@ def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte
                 datas.append(data[pos + head_size : record_end])
                 times.append(log_time)
             elif topic == STATE_BLOCK_TOPIC:
-                _read_block(state, data[pos + head_size : record_end], log_time, chunk, chunk_byte)
+                _read_block(state, view[pos + head_size : record_end], log_time, chunk, chunk_byte)
         else:
             if pos + 9 > end:
                 _bad_inner(state, chunk, chunk_byte, pos)
@@ -308,7 +321,7 @@ def _flush_samples(state: _McapState) -> None:
     state.store.add(batch)
 
 
-def _read_block(state: _McapState, data: bytes, log_time: int, chunk: int | None, chunk_byte: int) -> None:
+def _read_block(state: _McapState, data: memoryview, log_time: int, chunk: int | None, chunk_byte: int) -> None:
     place = Place(state.file, STATE_BLOCK_TOPIC, state.block_messages, chunk, chunk_byte)
     state.block_messages += 1
     state.store.add(decode_block(data, log_time, place))
