@@ -71,37 +71,9 @@ export interface TrialDetail extends TrialSummary {
   size_bytes: number;
 }
 
-export interface PhaseEnergy {
-  duration_s: number;
-  joint_mech_j: number;
-  motor_mech_j: number;
-  electrical_j: number;
-  battery_j: number;
-}
-
-/** The core's StrideRecord.to_dict(). */
-export interface StrideRecord {
-  index: number;
-  t_start_s: number;
-  t_end_s: number;
-  duration_s: number;
-  swing_duration_s: number;
-  walking_speed_m_s: number;
-  peak_flexion_rad: number;
-  terminal_swing_velocity_rad_s: number;
-  controller: string;
-  joint_mech_j: number;
-  motor_mech_j: number;
-  electrical_j: number;
-  battery_j: number;
-  clutch_j: number;
-  embedded_j: number;
-  regen_efficiency: number | null;
-  reverse_drive_efficiency: number | null;
-  motor_efficiency: number | null;
-  flags: string[];
-  phases: Record<string, PhaseEnergy>;
-}
+/** Stride records are the core's contract, generated from schema/regenlab_schema/stride_record.schema.json. */
+export type { PhaseEnergyRecord as PhaseEnergy, StrideRecord } from "../../../schema/ts/regenlab";
+import type { StrideRecord } from "../../../schema/ts/regenlab";
 
 export interface StridesResponse {
   strides: StrideRecord[];

@@ -12,13 +12,17 @@ import { uploadFraction } from "./upload";
 const phase = (e: number, j: number) => ({ duration_s: 0.1, joint_mech_j: j, motor_mech_j: 0, electrical_j: e, battery_j: 0 });
 
 function stride(index: number, electrical: number[]): StrideRecord {
-  const names = ["stance_support", "stance_flexion", "swing_flexion", "swing_extension"];
   return {
     index, t_start_s: index, t_end_s: index + 1.2, duration_s: 1.2, swing_duration_s: 0.45, walking_speed_m_s: 1,
     peak_flexion_rad: 1, terminal_swing_velocity_rad_s: 0, controller: "baseline", joint_mech_j: -5, motor_mech_j: -4,
     electrical_j: electrical.reduce((a, b) => a + b, 0), battery_j: 1, clutch_j: 0.5, embedded_j: 1.4,
     regen_efficiency: 0.3, reverse_drive_efficiency: 0.8, motor_efficiency: 0.4, flags: [],
-    phases: Object.fromEntries(names.map((name, k) => [name, phase(electrical[k] ?? 0, -k)])),
+    phases: {
+      stance_support: phase(electrical[0] ?? 0, -0),
+      stance_flexion: phase(electrical[1] ?? 0, -1),
+      swing_flexion: phase(electrical[2] ?? 0, -2),
+      swing_extension: phase(electrical[3] ?? 0, -3),
+    },
   };
 }
 
