@@ -36,17 +36,13 @@ def power_integrals(
     drive: DriveParams,
 ) -> PowerIntegrals:
     """Trapezoidal integrals over the last axis of P_K = τ_K·θ̇_K (5.1), P_M = n·k·i·θ̇_K and
-    P_E = n·k·i·θ̇_K + R·i² (5.3).  t_s [s] (same last axis) -> [J]."""
-    p_motor = drive_model.motor_mechanical_power(knee_angle_rad, knee_velocity_rad_s, motor_current_a, drive)
-    p_joint = p_motor + drive_model.friction_torque(knee_velocity_rad_s, motor_current_a, drive) * np.asarray(
-        knee_velocity_rad_s
-    )
-    p_electrical = p_motor + drive.winding_resistance_ohm * np.asarray(motor_current_a, dtype=np.float64) ** 2
+    P_E = n·k·i·θ̇_K + R·i² (5.3), the integrands being `power_signals`.  t_s [s] -> [J]."""
+    powers = power_signals(knee_angle_rad, knee_velocity_rad_s, motor_current_a, drive)
     t = np.asarray(t_s, dtype=np.float64)
     return PowerIntegrals(
-        joint_mech_j=np.trapezoid(p_joint, t, axis=-1),
-        motor_mech_j=np.trapezoid(p_motor, t, axis=-1),
-        electrical_j=np.trapezoid(p_electrical, t, axis=-1),
+        joint_mech_j=np.trapezoid(powers.joint_w, t, axis=-1),
+        motor_mech_j=np.trapezoid(powers.motor_w, t, axis=-1),
+        electrical_j=np.trapezoid(powers.electrical_w, t, axis=-1),
     )
 
 
