@@ -40,8 +40,7 @@ def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dic
         return float(np.ravel(value)[0])
 
     flexion, extension = result.swing_flexion, result.swing_extension
-    joint = first(flexion.joint_mech_j) + first(extension.joint_mech_j)
-    electrical = first(flexion.electrical_j) + first(extension.electrical_j)
+    joint = first(result.swing.joint_mech_j)
     return {
         "walking_speed_m_s": speed_m_s,
         "configuration": configuration,
@@ -57,8 +56,8 @@ def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dic
             for name, phase in (("swing_flexion", flexion), ("swing_extension", extension))
         },
         "joint_mech_j": joint,
-        "electrical_j": electrical,
-        "regen_efficiency": electrical / joint if joint < 0 else None,
+        "electrical_j": first(result.swing.electrical_j),
+        "regen_efficiency": first(result.regeneration_efficiency) if joint < 0 else None,
     }
 
 
