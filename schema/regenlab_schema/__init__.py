@@ -12,3 +12,5 @@ from .records import StridePhases as StridePhases
 from .records import StrideRecord as StrideRecord
 from .records import TrialAnalysisRecord as TrialAnalysisRecord
 from .control import ControllerParams as ControllerParams
+from .pwm_drive import PWM_DRIVE_PRESETS as PWM_DRIVE_PRESETS
+from .pwm_drive import PwmDriveParams as PwmDriveParams

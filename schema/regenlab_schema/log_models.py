@@ -28,6 +28,7 @@ SCHEMA_FILES: dict[str, str] = {
     "ProsthesisStateBlock": "prosthesis_state_block.schema.json",
     "DeviceProfile": "device.schema.json",
     "StrideRecord": "stride_record.schema.json",
+    "PwmDriveParams": "pwm_drive.schema.json",
 }
 
 

@@ -208,3 +208,31 @@ export interface TrialAnalysisRecord {
   /** Human-readable warnings, e.g. partial strides dropped (text, no unit) */
   warnings: string[];
 }
+
+/** Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols). */
+export interface PwmDriveParams {
+  /** Version of this parameter set's layout (unit: 1) */
+  schema_version?: number;
+  /** Label shown with results */
+  name?: string;
+  /** Motor winding resistance R_W [Ω] */
+  winding_resistance_ohm?: number;
+  /** Motor torque constant k [N·m/A] */
+  torque_constant_nm_per_a?: number;
+  /** Motor winding inductance L [H] */
+  inductance_h?: number;
+  /** Supply (EPS) voltage v_E [V] */
+  supply_voltage_v?: number;
+  /** Supply series resistance R_E [Ω] */
+  supply_resistance_ohm?: number;
+  /** MOSFET on resistance R_ON [Ω] */
+  switch_on_resistance_ohm?: number;
+  /** Diode forward voltage v_D [V] */
+  diode_forward_voltage_v?: number;
+  /** Diode series resistance R_D [Ω] */
+  diode_resistance_ohm?: number;
+  /** PWM frequency 1/T_PWM [Hz] */
+  pwm_frequency_hz?: number;
+  /** Transmission ratio n, motor speed / output speed [1] */
+  gear_ratio?: number;
+}

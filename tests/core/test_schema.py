@@ -22,6 +22,7 @@ from regenlab_schema import (
     LegParams,
     PhaseEnergyRecord,
     ProsthesisState,
+    PwmDriveParams,
     ProsthesisStateBlock,
     StridePhases,
     StrideRecord,
@@ -44,6 +45,7 @@ PAIRS = [
     (PhaseEnergyRecord, "StrideRecord", ("$defs", "PhaseEnergyRecord")),
     (StridePhases, "StrideRecord", ("$defs", "StridePhases")),
     (TrialAnalysisRecord, "StrideRecord", ("$defs", "TrialAnalysisRecord")),
+    (PwmDriveParams, "PwmDriveParams", ()),
 ]
 
 

@@ -1,0 +1,77 @@
+"""The `regenlab.pwm_drive` parameter set: a DC/BLDC motor braked passively by PWM shorting
+of its leads through a bridge into a supply (dissertation chapters 3–4, Fig 3.3 (a)).
+
+Two sets are built in: the dissertation's Table 3.2 (Maxon EC22 + IRFU1018E bridge at 24 V,
+the model-validation bench, and the motor of the ECT knee of Table 5.2) and Table 4.1 (the
+damping-emulation rig: EC-4pole 22 with a 72.1:1 gearhead at 16 V).  Table 4.1 does not list
+the bridge and supply parasitics; its set takes R_E, R_ON, v_D and R_D from Table 3.2 (the
+same MOSFET bridge design).  All quantities are SI and every field name carries its unit.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+PWM_DRIVE_SCHEMA_VERSION = 1
+
+
+class PwmDriveParams(BaseModel):
+    """Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    schema_version: int = Field(PWM_DRIVE_SCHEMA_VERSION, description="Version of this parameter set's layout")
+    name: str = Field("custom", max_length=80, description="Label shown with results")
+    winding_resistance_ohm: float = Field(0.323, gt=0, le=100, description="Motor winding resistance R_W [Ω]")
+    torque_constant_nm_per_a: float = Field(0.0105, gt=0, le=10, description="Motor torque constant k [N·m/A]")
+    inductance_h: float = Field(28.3e-6, gt=0, le=1, description="Motor winding inductance L [H]")
+    supply_voltage_v: float = Field(24.0, gt=0, le=1000, description="Supply (EPS) voltage v_E [V]")
+    supply_resistance_ohm: float = Field(0.1, ge=0, le=100, description="Supply series resistance R_E [Ω]")
+    switch_on_resistance_ohm: float = Field(8.1e-3, ge=0, le=10, description="MOSFET on resistance R_ON [Ω]")
+    diode_forward_voltage_v: float = Field(0.65, ge=0, le=10, description="Diode forward voltage v_D [V]")
+    diode_resistance_ohm: float = Field(18.2e-3, ge=0, le=10, description="Diode series resistance R_D [Ω]")
+    pwm_frequency_hz: float = Field(45e3, ge=1, le=10e6, description="PWM frequency 1/T_PWM [Hz]")
+    gear_ratio: float = Field(1.0, gt=0, le=10000, description="Transmission ratio n, motor speed / output speed [1]")
+
+    @property
+    def pwm_period_s(self) -> float:
+        """T_PWM [s]."""
+        return 1.0 / self.pwm_frequency_hz
+
+    @property
+    def short_circuit_damping_nms_per_rad(self) -> float:
+        """b_E = k²/R_W at the motor shaft [N·m·s/rad] (section 3.2.1), ignoring R_ON."""
+        return self.torque_constant_nm_per_a**2 / self.winding_resistance_ohm
+
+    @property
+    def output_short_circuit_damping_nms_per_rad(self) -> float:
+        """B_MAX = (k·n)²/R at the gear output [N·m·s/rad] (section 4.6, from (4.16) at u = 1)."""
+        return (self.torque_constant_nm_per_a * self.gear_ratio) ** 2 / self.winding_resistance_ohm
+
+    @model_validator(mode="after")
+    def _known_version(self) -> "PwmDriveParams":
+        if self.schema_version != PWM_DRIVE_SCHEMA_VERSION:
+            raise ValueError(
+                f"unknown pwm drive schema_version {self.schema_version}; this RegenLab reads version "
+                f"{PWM_DRIVE_SCHEMA_VERSION}"
+            )
+        return self
+
+
+_TABLE_3_2 = PwmDriveParams(name="table3.2")
+
+_TABLE_4_1 = PwmDriveParams(
+    name="table4.1",
+    winding_resistance_ohm=0.527,
+    torque_constant_nm_per_a=0.014,
+    inductance_h=0.0503e-3,
+    supply_voltage_v=16.0,
+    pwm_frequency_hz=45e3,
+    gear_ratio=72.1,
+)
+
+PwmDrivePreset = Literal["table3.2", "table4.1"]
+PWM_DRIVE_PRESETS: dict[str, PwmDriveParams] = {"table3.2": _TABLE_3_2, "table4.1": _TABLE_4_1}
+
