@@ -28,11 +28,15 @@ def summary_fields() -> tuple[str, ...]:
     return KINEMATIC_FIELDS + ENERGY_FIELDS + EFFICIENCY_FIELDS + phase_fields
 
 
-def _field_value(stride: StrideRecord, name: str) -> float | None:
-    phase, _, field = name.partition(".")
-    if field:
-        return getattr(stride.phases[phase], field)
-    return getattr(stride, name)
+def _value_table(strides: Sequence[StrideRecord], names: tuple[str, ...]) -> np.ndarray:
+    """(stride, field) float64 table of every summarised value; None becomes NaN."""
+    top = [name for name in names if "." not in name]
+    nested = [name.partition(".")[::2] for name in names if "." in name]
+    rows = [
+        [getattr(stride, name) for name in top] + [getattr(stride.phases[phase], field) for phase, field in nested]
+        for stride in strides
+    ]
+    return np.array(rows, dtype=np.float64).reshape(len(strides), len(names))
 
 
 def _decimals(width: float) -> int:
@@ -46,24 +50,30 @@ def speed_bin(speed_m_s: float, bin_width_m_s: float = 0.1) -> str:
     return f"{centre:.{_decimals(bin_width_m_s)}f}"
 
 
-def _group(strides: Sequence[StrideRecord], names: tuple[str, ...]) -> dict[str, Any]:
-    mean: dict[str, float | None] = {}
-    sd: dict[str, float | None] = {}
-    for name in names:
-        values = np.array([v for v in (_field_value(s, name) for s in strides) if v is not None], dtype=np.float64)
-        values = values[np.isfinite(values)]
-        mean[name] = float(np.mean(values)) if values.size else None
-        sd[name] = float(np.std(values, ddof=1)) if values.size > 1 else None
-    return {"n": len(strides), "mean": mean, "sd": sd}
+def _group(table: np.ndarray, names: tuple[str, ...]) -> dict[str, Any]:
+    finite = np.isfinite(table)
+    count = finite.sum(axis=0)
+    filled = np.where(finite, table, 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = filled.sum(axis=0) / count
+        squares = np.where(finite, table - mean, 0.0) ** 2
+        sd = np.sqrt(squares.sum(axis=0) / (count - 1))
+    return {
+        "n": int(table.shape[0]),
+        "mean": {name: float(mean[j]) if count[j] else None for j, name in enumerate(names)},
+        "sd": {name: float(sd[j]) if count[j] > 1 else None for j, name in enumerate(names)},
+    }
 
 
 def _controller_groups(strides: Sequence[StrideRecord], width: float, names: tuple[str, ...]) -> dict[str, Any]:
-    bins: dict[str, list[StrideRecord]] = {}
-    for stride in strides:
+    table = _value_table(strides, names)
+    bins: dict[str, list[int]] = {}
+    for row, stride in enumerate(strides):
         if stride.walking_speed_m_s is not None and math.isfinite(stride.walking_speed_m_s):
-            bins.setdefault(speed_bin(stride.walking_speed_m_s, width), []).append(stride)
+            bins.setdefault(speed_bin(stride.walking_speed_m_s, width), []).append(row)
     ordered = sorted(bins.items(), key=lambda item: float(item[0]))
-    return {"overall": _group(strides, names), "speed_bins": {label: _group(group, names) for label, group in ordered}}
+    return {"overall": _group(table, names),
+            "speed_bins": {label: _group(table[rows], names) for label, rows in ordered}}
 
 
 def summarize(strides: Sequence[StrideRecord], *, bin_width_m_s: float = 0.1) -> dict[str, Any]:

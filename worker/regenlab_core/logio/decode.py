@@ -224,14 +224,16 @@ def _block_fast(obj: Any, channel: str) -> Batch | None:
         if type(values) is not list or len(values) != n:
             return None
         if name in _TEXT_SET:
-            try:
-                kinds = dict.fromkeys(values)
-            except TypeError:  # an array or object among the values
+            first = values[0] if n else ""
+            if n and values.count(first) == n:  # only a string equals a string
+                if type(first) is not str:
+                    return None
+                # A label that holds for the whole block is handed on as one string object.
+                text[name] = [first] * n
+            elif n and set(map(type, values)) != _STR_TYPE:
                 return None
-            if n and set(map(type, kinds)) != _STR_TYPE:
-                return None
-            # A label that holds for the whole block is handed on as one string object.
-            text[name] = [values[0]] * n if len(kinds) == 1 else values
+            else:
+                text[name] = values
         else:
             names.append(name)
             lists.append(values)
