@@ -146,9 +146,10 @@ def _evaluate_arrays(
         speed = max(abs(omega[index]), _OMEGA_FLOOR_RAD_S)
         current, charge_r, _t_n, regime = operating_point_kernel(
             u[index], speed, k, inductance_h, r_p, r_r, clamp_v, period_s)
-        current_out[index] = current
+        standing = omega[index] == 0.0  # no current or power; the damping is its limit at ω → 0
+        current_out[index] = 0.0 if standing else current
         damping_out[index] = k * current / speed
-        power_out[index] = supply_v * charge_r / period_s
+        power_out[index] = 0.0 if standing else supply_v * charge_r / period_s
         regime_out[index] = regime
 
 
