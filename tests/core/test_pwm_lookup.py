@@ -3,7 +3,6 @@ table cells against the exact inverse, the error report on a fresh grid, JSON an
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -172,7 +171,6 @@ def test_table_from_dict_rejects_other_formats() -> None:
     assert caught.value.parameter == "format"
 
 
-@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 def test_c_header_compiles_and_matches_python(tmp_path: Path) -> None:
     table = build_table(PWM_DRIVE_PRESETS["table4.1"])
     (tmp_path / "regenlab_ff.h").write_text(to_c_header(table), encoding="utf-8")
