@@ -1,5 +1,6 @@
 """Swing-simulator throughput: compiled RK4 batch vs a scipy solve_ivp loop on the same strides,
-and the latency of a 20-stride prediction and of a single swing.
+and the latency of a 20-stride prediction (ideal damper, and the Table 3.2 passive PWM drive) and
+of a single swing.
 
 Run: python benchmarks/bench_simulate.py  (one line per figure; `run()` returns them as dicts with
 the keys of benchmarks/run.py).  Targets: >= 5,000 swings/s on one core and >= 100x the solve_ivp
@@ -29,7 +30,7 @@ from regenlab_core import control  # noqa: E402
 from regenlab_core.leg import shank_acceleration  # noqa: E402
 from regenlab_core.reference_gait import reference_stride  # noqa: E402
 from regenlab_core.simulate import SwingInputs, knee_torque_damped, simulate_swing  # noqa: E402
-from regenlab_schema import ControllerParams, DeviceProfile  # noqa: E402
+from regenlab_schema import PWM_DRIVE_PRESETS, ControllerParams, DeviceProfile, PwmDriveParams  # noqa: E402
 
 N_STRIDES = 5000
 N_IVP = 50
@@ -95,11 +96,13 @@ def _subset(swings: SwingInputs, n: int) -> SwingInputs:
         "initial_knee_angle_rad", "initial_knee_velocity_rad_s", "walking_speed_m_s")))
 
 
-def _median_latency_s(swings: SwingInputs, params: object, device: DeviceProfile) -> float:
+def _median_latency_s(swings: SwingInputs, params: object, device: DeviceProfile,
+                      drive_model: PwmDriveParams | None = None) -> float:
+    simulate_swing(swings, "optimized_swing", device, params, drive_model=drive_model)  # type: ignore[arg-type]
     times = []
     for _ in range(LATENCY_CALLS):
         start = time.perf_counter()
-        simulate_swing(swings, "optimized_swing", device, params)  # type: ignore[arg-type]
+        simulate_swing(swings, "optimized_swing", device, params, drive_model=drive_model)  # type: ignore[arg-type]
         times.append(time.perf_counter() - start)
     return median(times)
 
@@ -122,6 +125,8 @@ def run() -> list[dict[str, object]]:
         ivp_times.append((time.perf_counter() - start) / N_IVP)
     ivp_per_s = 1.0 / median(ivp_times)
     predict_s = _median_latency_s(_subset(swings, N_PREDICT), params[:N_PREDICT], device)
+    pwm = PWM_DRIVE_PRESETS["table3.2"]
+    predict_pwm_s = _median_latency_s(_subset(swings, N_PREDICT), params[:N_PREDICT], device, drive_model=pwm)
     single_s = _median_latency_s(_row(swings, 0), params[0], device)
     return [
         {"name": "swing_batch_rk4", "value": per_s, "unit": "swings/s", "peer": "solve_ivp loop", "ratio": per_s / ivp_per_s,
@@ -130,6 +135,8 @@ def run() -> list[dict[str, object]]:
          "note": f"RK45 rtol 1e-6, {N_IVP} swings timed and extrapolated per swing, median of {REPEATS}"},
         {"name": "swing_predict_20_latency", "value": predict_s * 1e3, "unit": "ms", "target": "well under 100 ms",
          "note": f"{N_PREDICT}-stride batch x {N_STEPS} steps, end to end, median of {LATENCY_CALLS}"},
+        {"name": "swing_predict_20_latency_pwm_drive", "value": predict_pwm_s * 1e3, "unit": "ms", "target": "well under 100 ms",
+         "note": f"as swing_predict_20_latency with the {pwm.name} passive PWM drive (feedforward e_% 0.1 %, M = 5 at every sample)"},
         {"name": "swing_single_latency", "value": single_s * 1e3, "unit": "ms",
          "note": f"one swing x {N_STEPS} steps, end to end, median of {LATENCY_CALLS}"},
     ]

@@ -71,15 +71,18 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """`regenlab simulate`: swing phases of the reference gait under each configuration."""
+    """`regenlab simulate`: swing phases of the reference gait under each configuration, with the
+    ideal damper or a passive PWM drive (`--drive`)."""
+    from .pwm.cli import load_motor
     from .report import simulation_table, simulation_to_dict
     from .simulate import simulate_swing_reference
 
     device = _load_device(args.device) or DeviceProfile()
+    drive_model = None if args.drive == "ideal" else load_motor(args.drive)
     rows = []
     for speed in args.speeds:
         for configuration in args.configurations:
-            result = simulate_swing_reference(speed, configuration, device)
+            result = simulate_swing_reference(speed, configuration, device, drive_model=drive_model)
             rows.append(simulation_to_dict(speed, configuration, result))
     if args.json:
         _print_json({"simulations": rows})
@@ -131,7 +134,12 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 
 
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
-    """analyze, simulate and generate-trial: everything that runs with no server."""
+    """analyze, simulate and generate-trial: everything that runs with no server.
+
+    Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
+    """
+    from .pwm.cli import register_drive_commands
+
     analyze = commands.add_parser("analyze", help="per-stride energy of a trial log (MCAP or CSV)")
     analyze.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
     analyze.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
@@ -147,6 +155,12 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
         help="controller configurations, comma-separated",
     )
     simulate.add_argument("--device", help="device profile JSON")
+    simulate.add_argument(
+        "--drive",
+        default="ideal",
+        metavar="ideal|table3.2|table4.1|FILE",
+        help="motor drive: the ideal damper (default), a passive PWM preset, or a regenlab.pwm_drive JSON file",
+    )
     simulate.add_argument("--json", action="store_true", help="print JSON")
     simulate.set_defaults(run=cmd_simulate)
 
@@ -162,6 +176,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     generate.add_argument("--unchunked", action="store_true", help="write an unchunked MCAP")
     generate.add_argument("--device", help="device profile JSON")
     generate.set_defaults(run=cmd_generate_trial)
+    register_drive_commands(commands)
 
 
 def main(argv: Sequence[str] | None = None, registrars: Sequence[Registrar] = ()) -> int:

@@ -33,45 +33,65 @@ def stride_table(result: Any) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _supply_fields(energy: Any) -> dict[str, float | None]:
+    """E_supply and the losses of one phase of a PWM drive run (None for the ideal damper)."""
+    if energy is None:
+        return {"supply_j": None, "losses_j": None}
+    return {"supply_j": float(np.ravel(energy.supply_j)[0]), "losses_j": float(np.ravel(energy.losses_j)[0])}
+
+
 def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dict[str, Any]:
-    """JSON-ready summary of one simulated swing (the first set of a batch result)."""
+    """JSON-ready summary of one simulated swing (the first set of a batch result).
+
+    With a PWM drive model, `supply_j` is the energy into the supply (3.24) (negative =
+    regeneration), `losses_j` = supply_j − electrical_j ≥ 0 and `n_unachievable` the samples
+    beyond the passive limits; they are None with the ideal damper."""
 
     def first(value: Any) -> float:
         return float(np.ravel(value)[0])
 
     flexion, extension = result.swing_flexion, result.swing_extension
     joint = first(result.swing.joint_mech_j)
+    pwm = result.pwm
     return {
         "walking_speed_m_s": speed_m_s,
         "configuration": configuration,
+        "drive": "ideal" if pwm is None else pwm.drive.name,
         "peak_flexion_rad": first(result.peak_flexion_rad),
         "terminal_knee_velocity_rad_s": first(result.terminal_knee_velocity_rad_s),
         "n_saturated": int(first(result.n_saturated)),
+        "n_unachievable": None if pwm is None else int(first(pwm.n_unachievable)),
         "phases": {
             name: {
                 "joint_mech_j": first(phase.joint_mech_j),
                 "motor_mech_j": first(phase.motor_mech_j),
                 "electrical_j": first(phase.electrical_j),
+                **_supply_fields(None if pwm is None else getattr(pwm, name)),
             }
             for name, phase in (("swing_flexion", flexion), ("swing_extension", extension))
         },
         "joint_mech_j": joint,
         "electrical_j": first(result.swing.electrical_j),
+        **_supply_fields(None if pwm is None else pwm.swing),
         "regen_efficiency": first(result.regeneration_efficiency) if joint < 0 else None,
     }
 
 
 def simulation_table(rows: list[dict[str, Any]]) -> str:
-    """One line per simulated swing: peak flexion, terminal velocity, energies [J], saturations."""
+    """One line per simulated swing: peak flexion, terminal velocity, energies [J] (with a PWM
+    drive also the energy into the supply and the losses), saturations and unachievable samples."""
     header = (
-        f"{'w [m/s]':>7} {'configuration':<24}{'peak [deg]':>10} {'v_end [deg/s]':>13} "
-        f"{'E_K [J]':>8} {'E_E [J]':>8} {'eta_reg':>7} {'sat':>5}"
+        f"{'w [m/s]':>7} {'configuration':<24}{'drive':<10}{'peak [deg]':>10} {'v_end [deg/s]':>13} "
+        f"{'E_K [J]':>8} {'E_E [J]':>8} {'E_sup [J]':>9} {'loss [J]':>8} {'eta_reg':>7} {'sat':>5} {'unach':>5}"
     )
     lines = [header]
     for row in rows:
+        unachievable = "-" if row["n_unachievable"] is None else str(row["n_unachievable"])
         lines.append(
-            f"{row['walking_speed_m_s']:>7.2f} {row['configuration']:<24}{math.degrees(row['peak_flexion_rad']):>10.1f} "
+            f"{row['walking_speed_m_s']:>7.2f} {row['configuration']:<24}{row['drive']:<10}"
+            f"{math.degrees(row['peak_flexion_rad']):>10.1f} "
             f"{math.degrees(row['terminal_knee_velocity_rad_s']):>13.1f} {row['joint_mech_j']:>8.3f} "
-            f"{row['electrical_j']:>8.3f} {_fmt(row['regen_efficiency']):>7} {row['n_saturated']:>5}"
+            f"{row['electrical_j']:>8.3f} {_fmt(row['supply_j']):>9} {_fmt(row['losses_j']):>8} "
+            f"{_fmt(row['regen_efficiency']):>7} {row['n_saturated']:>5} {unachievable:>5}"
         )
     return "\n".join(lines) + "\n"

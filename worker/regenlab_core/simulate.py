@@ -26,6 +26,15 @@ angle-addition identity with series for sin h·θ̇_S and cos h·θ̇_S.  Its ri
 damping and the current (`drive.current_for_knee_damping`, to rounding) are recorded from it at
 every sample.  Tests hold the compiled laws, saturation and current to those numpy functions and
 the trajectory to scipy's solve_ivp.
+
+Drive model.  By default the motor is an ideal damper: the saturated command is realised
+exactly.  With a `PwmDriveParams` (`drive_model=`) the motor is braked by passive PWM
+(`pwm.knee_drive`, chapters 3–4): at each grid sample the saturated command becomes a duty
+cycle by the feedforward inversion (3.17)–(3.19) of the averaged model (3.15), held until the
+next sample, and the RK stages see the average current (3.11)/(3.12) it produces at their own
+motor speed.  The power into the supply (3.24) gives E_supply per phase beside (5.3).  The
+kernel is compiled separately for each case (its `circuit` is None for the ideal damper), so
+the ideal damper's results and speed are those of a kernel without the PWM drive.
 """
 
 from __future__ import annotations
@@ -38,13 +47,14 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams
+from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams, PwmDriveParams
 
 from . import control
 from . import drive as drive_model
 from .energy import PowerIntegrals, power_integrals
 from .errors import ParameterError
 from .leg import STANDARD_GRAVITY_M_S2
+from .pwm import knee_drive
 from .reference_gait import ReferenceStride, reference_stride
 
 FloatArray = npt.NDArray[np.float64]
@@ -120,7 +130,7 @@ class SwingResult:
     shank_angle_rad: FloatArray
     shank_velocity_rad_s: FloatArray
     motor_current_a: FloatArray
-    knee_damping_nms_rad: FloatArray  # realised (saturated) command
+    knee_damping_nms_rad: FloatArray  # realised: the saturated command, or n²·|z(u, ω)| with a PWM drive
     commanded_damping_nms_rad: FloatArray  # law output before saturation
     saturated: BoolArray
     phase: npt.NDArray[np.int8]  # PHASE_SWING_FLEXION / _EXTENSION / _AT_EXTENSION_STOP
@@ -134,6 +144,8 @@ class SwingResult:
     swing_flexion: PowerIntegrals
     swing_extension: PowerIntegrals
     swing: PowerIntegrals  # sum of the two phases
+    drive_model: PwmDriveParams | None = None  # None: the ideal damper
+    pwm: knee_drive.PwmSwingRecord | None = None  # what the PWM drive did, with a drive model
 
     @property
     def n_sets(self) -> int:
@@ -268,6 +280,12 @@ def _command(knee: float, n_sq: float, t: float, extension: bool, laws: FloatArr
 
 
 @numba.njit(cache=True, inline="always")
+def _transmission(knee: float, m: FloatArray) -> float:
+    """n(θ_K) of (5.2) from `m` = (α0, α1, α2, ...)."""
+    return (m[2] * knee + m[1]) * knee + m[0]
+
+
+@numba.njit(cache=True, inline="always")
 def _drive(th: float, om: float, thigh: float, thigh_vel: float, t: float, extension: bool, laws: FloatArray, i: int,
            ext_gain: float, ext_onset: float, t_onset: float, flex_motor: bool, ext_optimized: bool,
            m: FloatArray) -> tuple[float, float, float, float, float, float]:
@@ -276,7 +294,7 @@ def _drive(th: float, om: float, thigh: float, thigh_vel: float, t: float, exten
     `m` = (α0, α1, α2, k²/R, b_v, τ_C, β, k, 1/I, m·l/I, g, v_c)."""
     knee = thigh - th
     knee_vel = thigh_vel - om
-    n = (m[2] * knee + m[1]) * knee + m[0]  # (5.2)
+    n = _transmission(knee, m)
     n_sq = n * n
     cmd = _command(knee, n_sq, t, extension, laws, i, ext_gain, ext_onset, t_onset, flex_motor, ext_optimized)
     b = min(max(cmd, 0.0), m[3] * n_sq)  # 0 <= b <= (k·n)²/R
@@ -291,15 +309,49 @@ def _accel(tau: float, s: float, c: float, ax: float, ay: float, m: FloatArray) 
     return -(tau * m[8]) - m[9] * (ax * c + (ay + m[10]) * s)
 
 
+@numba.njit(cache=True, inline="always")
+def _current_torque(n: float, knee_vel: float, current: float, m: FloatArray) -> float:
+    """τ_K of (5.1) for a motor current i: n·k·i − b_v·θ̇_K − (τ_C + β|i|)·sgn θ̇_K (smoothed sign)."""
+    return n * m[7] * current - m[4] * knee_vel - (m[5] + m[6] * abs(current)) * _sign(knee_vel, m[11])
+
+
+@numba.njit(cache=True, inline="always")
+def _pwm_sample(knee: float, knee_vel: float, b: float, u: float, c: FloatArray, m: FloatArray, records: FloatArray,
+                codes: npt.NDArray[np.int8], i: int, j: int) -> tuple[float, float, float, float]:
+    """The PWM drive at a sample: the feedforward duty for z_DES = b/n² (`knee_drive.feedforward_sample`,
+    held over the next step) -> (realised knee damping n²·|z|, current, τ_K of (5.1), u)."""
+    n = _transmission(knee, m)
+    u, current, z = knee_drive.feedforward_sample(b / (n * n), n * knee_vel, u, c, records, codes, i, j)
+    return n * n * z, current, _current_torque(n, knee_vel, current, m), u
+
+
+@numba.njit(cache=True, inline="always")
+def _stage_torque(th: float, om: float, thigh: float, thigh_vel: float, t: float, extension: bool, laws: FloatArray,
+                  i: int, ext_gain: float, ext_onset: float, t_onset: float, flex_motor: bool, ext_optimized: bool,
+                  m: FloatArray, c: FloatArray | None, u: float) -> float:  # pragma: no cover - compiled
+    """τ_K at an RK stage: the ideal damper (`c` None) evaluates its law there (`_drive`); the PWM
+    drive holds the sample's duty cycle u and realises the current `knee_drive.held_current`.
+    `c is None` is decided when numba compiles, so each case gets its own machine code."""
+    if c is None:
+        return _drive(th, om, thigh, thigh_vel, t, extension, laws, i, ext_gain, ext_onset, t_onset, flex_motor,
+                      ext_optimized, m)[5]
+    knee_vel = thigh_vel - om
+    n = _transmission(thigh - th, m)
+    return _current_torque(n, knee_vel, knee_drive.held_current(u, n * knee_vel, c), m)
+
+
 # Rows of the kernel's sample output.
 _SHANK, _SHANK_VEL, _KNEE, _KNEE_VEL, _COMMAND, _DAMPING, _CURRENT = range(7)
 
 
 @numba.njit(cache=True)
-def _swing_kernel(t, thigh, thigh_vel, ax, ay, knee0, knee_vel0, laws, flex_motor, ext_optimized, m,
-                  out, phase, saturated, impact):  # pragma: no cover - compiled
+def _swing_kernel(t, thigh, thigh_vel, ax, ay, knee0, knee_vel0, laws, flex_motor, ext_optimized, m, circuit,
+                  out, phase, saturated, impact, records, codes):  # pragma: no cover - compiled
     """RK4 over the grid, one set after another.  Fills out[_SHANK.._CURRENT] (set, sample), the
-    phase and saturation at every sample, and the impact velocity (NaN without a hard stop)."""
+    phase and saturation at every sample, and the impact velocity (NaN without a hard stop).
+    `circuit` None runs the ideal damper; `knee_drive.circuit_array` selects the PWM drive, which
+    also fills `records` and `codes` (`knee_drive.feedforward_sample`).  None branches are pruned
+    at compile time: the ideal damper's machine code has no PWM in it."""
     n_sets, n_steps = t.shape
     for i in range(n_sets):
         th = thigh[i, 0] - knee0[i]
@@ -309,15 +361,18 @@ def _swing_kernel(t, thigh, thigh_vel, ax, ay, knee0, knee_vel0, laws, flex_moto
         ph = PHASE_SWING_FLEXION
         gain, onset, t_on = 0.0, 0.0, math.inf
         impact[i] = math.nan
+        u = knee_drive.DUTY_AT_START
         for j in range(n_steps):
             tj = t[i, j]
             ext = ph != PHASE_SWING_FLEXION
             th0, tv0, ax0, ay0 = thigh[i, j], thigh_vel[i, j], ax[i, j], ay[i, j]
             knee, knee_vel, cmd, b, current, tau = _drive(th, om, th0, tv0, tj, ext, laws, i, gain, onset, t_on, flex_motor,
                                                           ext_optimized, m)
+            phase[i, j], saturated[i, j] = ph, b != cmd
+            if circuit is not None:
+                b, current, tau, u = _pwm_sample(knee, knee_vel, b, u, circuit, m, records, codes, i, j)
             out[_SHANK, i, j], out[_SHANK_VEL, i, j], out[_KNEE, i, j], out[_KNEE_VEL, i, j] = th, om, knee, knee_vel
             out[_COMMAND, i, j], out[_DAMPING, i, j], out[_CURRENT, i, j] = cmd, b, current
-            phase[i, j], saturated[i, j] = ph, b != cmd
             if j == n_steps - 1:
                 break
             th1, tv1, ax1, ay1 = thigh[i, j + 1], thigh_vel[i, j + 1], ax[i, j + 1], ay[i, j + 1]
@@ -330,15 +385,18 @@ def _swing_kernel(t, thigh, thigh_vel, ax, ay, knee0, knee_vel0, laws, flex_moto
             k1a = _accel(tau, s0, c0, ax0, ay0, m)
             k2v = om + half * k1a
             s, c = _rotate(s0, c0, half * k1v)
-            tau = _drive(th + half * k1v, k2v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            tau = _stage_torque(th + half * k1v, k2v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor,
+                                ext_optimized, m, circuit, u)
             k2a = _accel(tau, s, c, axm, aym, m)
             k3v = om + half * k2a
             s, c = _rotate(s0, c0, half * k2v)
-            tau = _drive(th + half * k2v, k3v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            tau = _stage_torque(th + half * k2v, k3v, thm, tvm, tj + half, ext, laws, i, gain, onset, t_on, flex_motor,
+                                ext_optimized, m, circuit, u)
             k3a = _accel(tau, s, c, axm, aym, m)
             k4v = om + dt * k3a
             s, c = _rotate(s0, c0, dt * k3v)
-            tau = _drive(th + dt * k3v, k4v, th1, tv1, tj + dt, ext, laws, i, gain, onset, t_on, flex_motor, ext_optimized, m)[5]
+            tau = _stage_torque(th + dt * k3v, k4v, th1, tv1, tj + dt, ext, laws, i, gain, onset, t_on, flex_motor,
+                                ext_optimized, m, circuit, u)
             k4a = _accel(tau, s, c, ax1, ay1, m)
             th = th + dt / 6.0 * (k1v + 2.0 * (k2v + k3v) + k4v)
             om = om + dt / 6.0 * (k1a + 2.0 * (k2a + k3a) + k4a)
@@ -365,12 +423,41 @@ _CHUNK = 128
 
 
 def _phase_integrals(t: FloatArray, knee: FloatArray, knee_vel: FloatArray, current: FloatArray, t_peak: FloatArray,
-                     drive: DriveParams) -> FloatArray:
+                     drive: DriveParams, supply_power_w: FloatArray | None = None) -> FloatArray:
     """power_integrals over [toe-off, peak] and [peak, heel strike] in one call: time clipped to
-    each window (axis 0) makes every interval outside it weigh zero.  -> (window, field, set)"""
+    each window (axis 0) makes every interval outside it weigh zero.  With `supply_power_w`, the
+    energy into the supply −∫P dt of (3.24) by the same rule is a fourth field.  -> (window, field, set)"""
     windows = np.stack([np.minimum(t, t_peak[:, None]), np.maximum(t, t_peak[:, None])])
     both = power_integrals(windows, knee, knee_vel, current, drive)
-    return np.stack([np.asarray(getattr(both, f)) for f in _ENERGY_FIELDS], axis=1)
+    fields = [np.asarray(getattr(both, f)) for f in _ENERGY_FIELDS]
+    if supply_power_w is not None:
+        fields.append(-np.trapezoid(supply_power_w, windows, axis=-1))
+    return np.stack(fields, axis=1)
+
+
+def _law_table(config: control.ControllerConfiguration, batch: _Batch, drive: DriveParams) -> FloatArray:
+    """The kernel's per-set law constants (see `_command`)."""
+    p, w = batch.params, batch.speed
+    if config.swing_flexion == "baseline":
+        flex = control.baseline_flexion_damping_knee(w, p)  # (5.7), at the knee
+    else:
+        flex = control.optimized_swing_flexion_damping_motor(batch.knee0, w, p, drive)  # (5.8), at the motor
+    return np.column_stack([
+        flex, p.extension_delta1_rad_per_m_s * w, p.extension_delta0_rad, p.extension_delta_m_nms_per_rad_per_m_s * w,
+        p.baseline_extension_onset_knee_angle_rad, p.baseline_extension_terminal_damping_nms_per_rad,
+        p.baseline_extension_time_constant_s,
+    ])
+
+
+def _model_array(drive: DriveParams, leg: LegParams, coulomb_velocity_scale_rad_s: float) -> FloatArray:
+    """The kernel's `m` (see `_drive`)."""
+    return np.array([
+        drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
+        drive_model.short_circuit_damping_motor(drive), drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+        drive.friction_current_sensitivity_nm_per_a, drive.torque_constant_nm_per_a, 1.0 / leg.inertia_about_knee_kg_m2,
+        leg.shank_foot_mass_kg * leg.com_distance_m / leg.inertia_about_knee_kg_m2, STANDARD_GRAVITY_M_S2,
+        coulomb_velocity_scale_rad_s,
+    ], dtype=np.float64)
 
 
 def simulate_swing(
@@ -380,34 +467,30 @@ def simulate_swing(
     params: ControllerParams | Sequence[ControllerParams] = ControllerParams(),
     *,
     coulomb_velocity_scale_rad_s: float = SMOOTH_COULOMB_VELOCITY_RAD_S,
+    drive_model: PwmDriveParams | None = None,
 ) -> SwingResult:
-    """Simulate swing flexion and extension for a batch of strides / parameter sets."""
+    """Simulate swing flexion and extension for a batch of strides / parameter sets.
+
+    `drive_model` None realises the saturated command exactly (ideal damper, i of
+    `drive.current_for_knee_damping`); a `PwmDriveParams` brakes the motor by passive PWM
+    (`pwm.knee_drive`: feedforward (3.17)-(3.19) at each sample, duty held, averaged current
+    (3.11)/(3.12) in (5.1), supply power (3.24)), with the set's motor k, R_W in place of the
+    device's (`knee_drive.knee_drive_params`)."""
     config = control.configuration(configuration)
     batch = _batch(inputs, params)
-    drive, leg, p, w = device.drive, device.leg, batch.params, batch.speed
-    if config.swing_flexion == "baseline":
-        flex = control.baseline_flexion_damping_knee(w, p)  # (5.7), at the knee
-    else:
-        flex = control.optimized_swing_flexion_damping_motor(batch.knee0, w, p, drive)  # (5.8), at the motor
-    laws = np.column_stack([
-        flex, p.extension_delta1_rad_per_m_s * w, p.extension_delta0_rad, p.extension_delta_m_nms_per_rad_per_m_s * w,
-        p.baseline_extension_onset_knee_angle_rad, p.baseline_extension_terminal_damping_nms_per_rad,
-        p.baseline_extension_time_constant_s,
-    ])
-    model = np.array([
-        drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
-        drive_model.short_circuit_damping_motor(drive), drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
-        drive.friction_current_sensitivity_nm_per_a, drive.torque_constant_nm_per_a, 1.0 / leg.inertia_about_knee_kg_m2,
-        leg.shank_foot_mass_kg * leg.com_distance_m / leg.inertia_about_knee_kg_m2, STANDARD_GRAVITY_M_S2,
-        coulomb_velocity_scale_rad_s,
-    ], dtype=np.float64)
+    drive = device.drive if drive_model is None else knee_drive.knee_drive_params(device.drive, drive_model)
+    laws = _law_table(config, batch, drive)
+    model = _model_array(drive, device.leg, coulomb_velocity_scale_rad_s)
     shape = batch.t.shape
     out = np.empty((7, *shape))
     phase = np.empty(shape, dtype=np.int8)
     saturated = np.empty(shape, dtype=bool)
     impact = np.empty(shape[0])
+    circuit = None if drive_model is None else knee_drive.circuit_array(drive_model)
+    records, codes = (None, None) if drive_model is None else knee_drive.sample_arrays(shape)
     _swing_kernel(batch.t, batch.thigh, batch.thigh_vel, batch.ax, batch.ay, batch.knee0, batch.knee_vel0, laws,
-                  config.swing_flexion == "optimized", config.swing_extension == "optimized", model, out, phase, saturated, impact)
+                  config.swing_flexion == "optimized", config.swing_extension == "optimized", model, circuit, out, phase,
+                  saturated, impact, records, codes)
     knee, knee_vel, current = out[_KNEE], out[_KNEE_VEL], out[_CURRENT]
     extended = phase != PHASE_SWING_FLEXION
     reached_peak = extended.any(axis=1)
@@ -415,12 +498,15 @@ def simulate_swing(
     rows = np.arange(shape[0])
     t_peak = batch.t[rows, peak_index]
     reached_stop = ~np.isnan(impact)
-    energies = np.empty((2, len(_ENERGY_FIELDS), shape[0]))
+    supply_power = None if records is None else records[knee_drive.SUPPLY_POWER]
+    energies = np.empty((2, len(_ENERGY_FIELDS) + (supply_power is not None), shape[0]))
     for start in range(0, shape[0], _CHUNK):
         c = slice(start, start + _CHUNK)
-        energies[:, :, c] = _phase_integrals(batch.t[c], knee[c], knee_vel[c], current[c], t_peak[c], drive)
-    flexion, extension = (PowerIntegrals(*energies[k]) for k in range(2))
-    total = PowerIntegrals(*(energies[0] + energies[1]))
+        energies[:, :, c] = _phase_integrals(batch.t[c], knee[c], knee_vel[c], current[c], t_peak[c], drive,
+                                             None if supply_power is None else supply_power[c])
+    flexion, extension = (PowerIntegrals(*energies[k, :3]) for k in range(2))
+    total = PowerIntegrals(*(energies[0, :3] + energies[1, :3]))
+    pwm = None if codes is None else knee_drive.swing_record(drive_model, records, codes, energies[:, 3], energies[:, 2])
     return SwingResult(
         configuration=config.label,
         t_s=batch.t,
@@ -444,6 +530,8 @@ def simulate_swing(
         swing_flexion=flexion,
         swing_extension=extension,
         swing=total,
+        drive_model=drive_model,
+        pwm=pwm,
     )
 
 
@@ -454,7 +542,10 @@ def simulate_swing_reference(
     params: ControllerParams = ControllerParams(),
     *,
     sample_rate_hz: float = 1000.0,
+    drive_model: PwmDriveParams | None = None,
 ) -> SwingResult:
-    """One swing of the reference gait at a walking speed (a batch of one)."""
+    """One swing of the reference gait at a walking speed (a batch of one), with the ideal
+    damper or a PWM `drive_model` (see `simulate_swing`)."""
     ref = reference_stride(walking_speed_m_s, sample_rate_hz=sample_rate_hz)
-    return simulate_swing(SwingInputs.from_reference(ref), configuration, device or DeviceProfile(), params)
+    return simulate_swing(SwingInputs.from_reference(ref), configuration, device or DeviceProfile(), params,
+                          drive_model=drive_model)
