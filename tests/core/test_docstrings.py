@@ -11,7 +11,18 @@ import pytest
 
 import regenlab_core
 
-PHYSICS_MODULES = ("regenlab_core.drive", "regenlab_core.leg", "regenlab_core.control")
+PHYSICS_MODULES = (
+    "regenlab_core.drive",
+    "regenlab_core.leg",
+    "regenlab_core.control",
+    "regenlab_core.pwm.averaged",
+    "regenlab_core.pwm.damping_emulation",
+    "regenlab_core.pwm.emulation_linear",
+    "regenlab_core.pwm.emulation_sim",
+    "regenlab_core.pwm.inversion",
+    "regenlab_core.pwm.metrics",
+    "regenlab_core.pwm.switching",
+)
 CITATION = re.compile(r"\((?:\d\.\d+|W\d+)\)|Table \d|section \d|transmission \(5\.2\)")
 
 
