@@ -1,14 +1,16 @@
-"""Service figures on loopback against a real `regenlab serve` process (SQLite, embedded workers).
+"""Service figures on loopback against a real `regenlab serve` process (SQLite, embedded workers,
+its default number of HTTP worker processes).
 
 - upload-to-results: POST a 10-minute 500 Hz per-sample log, follow its job to `succeeded`
-  (target <= 6 s end to end);
+  (target <= 6 s end to end); every upload does the work of a new log (see `_forget_columns`);
 - GET /api/trials/{id}/strides for 1,000 strides under 20 concurrent clients: p95 latency
-  (target <= 50 ms).
+  (target <= 50 ms) and throughput (with 20 closed-loop clients p95 >= 20 / throughput).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import socket
 import statistics
 import subprocess
@@ -66,6 +68,12 @@ def _start(data_dir: Path, port: int) -> subprocess.Popen[bytes]:
     raise RuntimeError("server did not start")
 
 
+def _forget_columns(data_dir: Path) -> None:
+    """The same bytes uploaded again would find the columns the previous upload decoded; drop
+    them so that each upload is measured as a new log would be."""
+    shutil.rmtree(data_dir / "cache" / "columns", ignore_errors=True)
+
+
 def _upload_to_results(client: httpx.Client, log: Path) -> float:
     start = time.perf_counter()
     with log.open("rb") as stream:
@@ -94,24 +102,26 @@ def _fill_strides(data_dir: Path, trial_id: str, n: int) -> None:
 
 WRK_REPORT = """
 done = function(summary, latency, requests)
-  io.write(string.format("p95_us %d\\nrequests %d\\nerrors %d\\n", latency:percentile(95), summary.requests,
+  io.write(string.format("p95_us %d\\nrequests %d\\nduration_us %d\\nerrors %d\\n", latency:percentile(95),
+    summary.requests, summary.duration,
     summary.errors.status + summary.errors.connect + summary.errors.read + summary.errors.write + summary.errors.timeout))
 end
 """
 
 
-def _concurrent_p95_ms(base_url: str, headers: dict[str, str], url: str, folder: Path) -> float:
-    """p95 latency [ms] of `url` under CLIENTS concurrent connections, measured by wrk
-    (Debian package), a load generator in its own process so the client costs nothing here."""
+def _concurrent_load(base_url: str, headers: dict[str, str], url: str, folder: Path) -> tuple[float, float]:
+    """(p95 latency [ms], throughput [req/s]) of `url` under CLIENTS concurrent connections, measured
+    by wrk (Debian package), a load generator in its own process so the client costs nothing here."""
     script = folder / "report.lua"
     script.write_text(WRK_REPORT)
     header_args = [arg for name, value in headers.items() for arg in ("-H", f"{name}: {value}")]
     done = subprocess.run(["wrk", "-t2", f"-c{CLIENTS}", "-d10s", "--latency", "-s", str(script), *header_args,
                            base_url + url], capture_output=True, text=True, check=True, timeout=120)
-    report = dict(line.split() for line in done.stdout.splitlines() if line.startswith(("p95_us", "requests", "errors")))
+    report = dict(line.split() for line in done.stdout.splitlines()
+                  if line.startswith(("p95_us", "requests", "duration_us", "errors")))
     if int(report["errors"]) or int(report["requests"]) < CLIENTS:
         raise RuntimeError(f"wrk saw errors:\n{done.stdout}")
-    return int(report["p95_us"]) / 1000.0
+    return int(report["p95_us"]) / 1000.0, int(report["requests"]) / (int(report["duration_us"]) / 1e6)
 
 
 def run() -> list[dict]:
@@ -127,10 +137,14 @@ def run() -> list[dict]:
             token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
             headers = {"Authorization": f"Bearer {token['access_token']}"}
             with httpx.Client(base_url=base_url, headers=headers, timeout=120) as client:
-                seconds = [_upload_to_results(client, log) for _ in range(UPLOADS)]
+                seconds = []
+                for _ in range(UPLOADS):
+                    _forget_columns(data_dir)
+                    seconds.append(_upload_to_results(client, log))
                 trial_id = client.get("/api/trials").json()[0]["id"]
             _fill_strides(data_dir, trial_id, 1000)
-            p95 = _concurrent_p95_ms(base_url, {**headers, "Accept-Encoding": "gzip"}, f"/api/trials/{trial_id}/strides", Path(folder))
+            p95, per_s = _concurrent_load(base_url, {**headers, "Accept-Encoding": "gzip"},
+                                          f"/api/trials/{trial_id}/strides", Path(folder))
         finally:
             server.terminate()
             server.wait(timeout=60)
@@ -139,6 +153,8 @@ def run() -> list[dict]:
          "target": "<= 6 s"},
         {"name": f"GET strides (1,000) p95, {CLIENTS} concurrent clients", "value": p95, "unit": "ms",
          "target": "<= 50 ms"},
+        {"name": f"GET strides (1,000) throughput, {CLIENTS} concurrent clients", "value": per_s, "unit": "req/s",
+         "target": ">= ~450 req/s (p95 <= 50 ms)"},
     ]
 
 

@@ -18,6 +18,7 @@ from regenlab_core.synthetic import TrialSpec, generate_trial
 
 from . import crud
 from .blobs import BlobStore
+from .column_cache import ColumnCache
 from .config import Settings
 from .db import make_engine, make_session_factory, session_scope
 from .migrate import upgrade_to_head
@@ -125,5 +126,6 @@ def _seed_trial(settings: Settings, factory: sessionmaker[Session], clinic_id: s
         staged = store.stage_file(path, max_bytes=settings.regenlab_max_upload_bytes)
         result = crud.ingest_trial(session, store=store, staged=staged, clinic_id=clinic_id,
                                    user_id=user.id if user else None, filename=path.name,
-                                   max_attempts=settings.regenlab_job_max_attempts)
+                                   max_attempts=settings.regenlab_job_max_attempts,
+                                   columns=ColumnCache.in_data_dir(settings.regenlab_data_dir))
         return result.trial.id, result.job.id

@@ -48,6 +48,9 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
     from .api import api_router
 
     app.include_router(api_router, prefix="/api")
+    from .api.fast_paths import StridesFastPath
+
+    app.add_middleware(StridesFastPath)
     from .frontend import mount_frontend
 
     mount_frontend(app)

@@ -27,7 +27,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
         print(f"RegenLab: http://{args.host}:{args.port}/  (demo login {DEMO_EMAIL} / {DEMO_PASSWORD})", flush=True)
     else:
         print(f"RegenLab: http://{args.host}:{args.port}/", flush=True)
-    serve(args.host, args.port, settings)
+    serve(args.host, args.port, settings, workers=args.workers, access_log=args.access_log)
     return 0
 
 
@@ -57,12 +57,24 @@ def cmd_seed_demo(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more, not {value}")
+    return value
+
+
 def register_service_commands(commands: argparse._SubParsersAction) -> None:
     """serve, worker and admin subcommands."""
     serve = commands.add_parser("serve", help="run the web service and its worker pool")
     serve.add_argument("--host", default="127.0.0.1", help="address to listen on")
     serve.add_argument("--port", type=int, default=8000, help="port to listen on")
     serve.add_argument("--demo", action="store_true", help="create the demo clinic, login and trials first")
+    serve.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                       help="HTTP worker processes (default: one per CPU, 2 to 4); job dispatch runs once, in the "
+                            "supervising process")
+    serve.add_argument("--access-log", action="store_true",
+                       help="log every request (off by default: it costs throughput)")
     serve.set_defaults(run=cmd_serve)
 
     worker = commands.add_parser("worker", help="run a worker for an external scheduler (REGENLAB_SCHEDULER_ADDRESS)")

@@ -9,15 +9,18 @@ import datetime as dt
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Text, cast, select
+from sqlalchemy import Connection, Text, cast, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from regenlab_core.logio import read_trial
+from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
 
 from . import security
+from .auth_cache import AuthenticatedUser
 from .blobs import BlobStore, StagedBlob
+from .column_cache import ColumnCache
 from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
 
 ANALYZE_TRIAL = "analyze_trial"
@@ -83,19 +86,23 @@ def issue_token(session: Session, *, user: User, ttl_s: int) -> str:
     return token
 
 
-def user_for_token(session: Session, *, token: str) -> User | None:
-    """The active user a live token belongs to (one query), else None."""
-    row = session.execute(
-        select(User, AccessToken.expires_at)
-        .join(AccessToken, AccessToken.user_id == User.id)
-        .where(AccessToken.token_sha256 == security.token_digest(token))
-    ).first()
+_TOKEN_OWNER = (
+    select(User.id, User.clinic_id, User.email, User.role, User.is_active, AccessToken.expires_at)
+    .join(AccessToken, AccessToken.user_id == User.id)
+)
+
+
+def token_owner(db: Session | Connection, *, digest: str) -> tuple[AuthenticatedUser, dt.datetime] | None:
+    """The active user a live token (given by its digest) belongs to, and the token's expiry
+    (aware UTC), else None.  One column query: no ORM objects are built."""
+    row = db.execute(_TOKEN_OWNER.where(AccessToken.token_sha256 == digest)).first()
     if row is None:
         return None
-    user, expires_at = row
-    if not user.is_active or utc(expires_at) <= dt.datetime.now(dt.UTC):
+    user_id, clinic_id, email, role, is_active, expires_at = row
+    expires_at = utc(expires_at)
+    if not is_active or expires_at <= dt.datetime.now(dt.UTC):
         return None
-    return user
+    return AuthenticatedUser(id=user_id, clinic_id=clinic_id, email=email, role=Role(role)), expires_at
 
 
 def revoke_token(session: Session, *, token: str) -> None:
@@ -151,10 +158,10 @@ class IngestResult:
     duplicate: bool
 
 
-def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None) -> None:
-    """Raise LogFormatError (naming `filename`, never the server path) unless the staged log reads."""
+def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None) -> TrialSamples:
+    """The staged log's samples; LogFormatError (naming `filename`, never the server path) unless it reads."""
     staged.close()
-    read_trial(staged.path, device=device, name=filename)
+    return read_trial(staged.path, device=device, name=filename)
 
 
 def ingest_trial(
@@ -168,20 +175,25 @@ def ingest_trial(
     patient_id: str | None = None,
     device: Device | None = None,
     max_attempts: int = 3,
+    columns: ColumnCache | None = None,
 ) -> IngestResult:
     """Validate a staged upload, publish its blob and add Blob (if new), Trial and a queued Job.
 
     A log that does not read leaves nothing behind: the staged file is discarded and the
-    LogFormatError propagates.  The caller commits.
+    LogFormatError propagates.  The columns the validation decoded go to `columns`, where the
+    analysis job finds them, before the job exists.  The caller commits.
     """
     profile = DeviceProfile.model_validate(device.profile) if device is not None else None
     try:
-        validate_log(staged, filename=filename, device=profile)
+        samples = validate_log(staged, filename=filename, device=profile)
     except BaseException:
         staged.discard()
         raise
     sha256, size_bytes = staged.sha256, staged.size_bytes
     store.publish(staged)
+    if columns is not None:
+        columns.store(sha256, samples, device_is_the_logs=profile is None)
+    del samples
     duplicate = session.scalar(
         select(Trial.id).where(Trial.clinic_id == clinic_id, Trial.blob_sha256 == sha256).limit(1)) is not None
     if session.get(Blob, sha256) is None:
@@ -220,9 +232,10 @@ def list_trials(session: Session, *, clinic_id: str) -> list[Trial]:
         select(Trial).where(Trial.clinic_id == clinic_id).order_by(Trial.uploaded_at.desc(), Trial.id)))
 
 
-def trial_results_version(session: Session, *, trial_id: str, clinic_id: str) -> int | None:
-    """The version of a trial's stored results (bumped on every rewrite); None if no such trial."""
-    return session.execute(
+def trial_results_version(db: Session | Connection, *, trial_id: str, clinic_id: str) -> int | None:
+    """The version of a trial's stored results (bumped on every rewrite); None if no such trial
+    in this clinic.  On a Connection this is one Core query, without the ORM session layer."""
+    return db.execute(
         select(Trial.results_version).where(Trial.id == trial_id, Trial.clinic_id == clinic_id)
     ).scalar_one_or_none()
 

@@ -8,6 +8,7 @@ from typing import Protocol
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
+from .auth_cache import TokenCache
 from .config import Settings
 from .response_cache import ResponseCache
 
@@ -23,9 +24,15 @@ class JobRunner(Protocol):
 
 @dataclass
 class Services:
+    """What every request of one API process shares; `token_cache` follows the settings' TTL."""
+
     settings: Settings
     engine: Engine
     session_factory: sessionmaker[Session]
     job_runner: JobRunner | None = None
     response_cache: ResponseCache = field(default_factory=ResponseCache)
     extras: dict[str, object] = field(default_factory=dict)
+    token_cache: TokenCache = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.token_cache = TokenCache(self.settings.regenlab_auth_cache_ttl_s)

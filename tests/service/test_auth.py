@@ -79,6 +79,8 @@ def test_logout_ends_the_session_and_only_that_one(client: TestClient, alice: Ac
 
 
 def test_expired_tokens_and_inactive_users_are_refused(client: TestClient, services: Services, alice: Account) -> None:
+    ttl_clock = [0.0]
+    services.token_cache.clock = lambda: ttl_clock[0]
     with session_scope(services.session_factory) as session:
         row = session.get(AccessToken, security.token_digest(alice.token))
         row.expires_at = dt.datetime.now(dt.UTC) - dt.timedelta(seconds=1)
@@ -86,8 +88,9 @@ def test_expired_tokens_and_inactive_users_are_refused(client: TestClient, servi
         fresh = crud.issue_token(session, user=user, ttl_s=60)
     assert client.get("/api/auth/me", headers=alice.headers).status_code == 401
     assert client.get("/api/auth/me", headers={"Authorization": f"Bearer {fresh}"}).status_code == 200
-    with session_scope(services.session_factory) as session:
+    with session_scope(services.session_factory) as session:  # as an admin tool in another process would
         session.get(User, alice.user_id).is_active = False
+    ttl_clock[0] += services.token_cache.ttl_s  # the documented bound for a change made elsewhere
     assert client.get("/api/auth/me", headers={"Authorization": f"Bearer {fresh}"}).status_code == 401
     assert client.post("/api/auth/token", data={"username": alice.email, "password": PASSWORD}).status_code == 401
 

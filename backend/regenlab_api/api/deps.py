@@ -6,18 +6,21 @@ from collections.abc import Iterator
 from typing import Annotated, TypeVar
 
 from fastapi import Depends, HTTPException, Request
+from sqlalchemy import Connection
 from sqlalchemy.orm import Session
+from starlette.concurrency import run_in_threadpool
 
-from .. import crud
+from .. import crud, security
+from ..auth_cache import AuthenticatedUser
 from ..blobs import BlobStore
-from ..models import User
 from ..problems import Problem, not_found
 from ..services import Services
 
 T = TypeVar("T")
 
 
-def get_services(request: Request) -> Services:
+async def get_services(request: Request) -> Services:
+    """The process's long-lived parts (async: no I/O, so no threadpool round trip)."""
     return request.app.state.services
 
 
@@ -64,14 +67,38 @@ def _unauthenticated(detail: str) -> HTTPException:
     return HTTPException(401, detail, headers={"WWW-Authenticate": "Bearer"})
 
 
-def current_user(request: Request, session: SessionDep) -> User:
+def look_up_caller(services: Services, db: Session | Connection, digest: str) -> AuthenticatedUser | None:
+    """The caller a token digest stands for, from the database, remembered in the token cache
+    (see `auth_cache` for how long); None for an unknown, expired or revoked token."""
+    cache = services.token_cache
+    started_s = cache.now_s()
+    found = crud.token_owner(db, digest=digest)
+    if found is None:
+        return None
+    user, expires_at = found
+    cache.put(digest, user, expires_at, looked_up_at_s=started_s)
+    return user
+
+
+def _look_up_caller_now(services: Services, digest: str) -> AuthenticatedUser | None:
+    with services.engine.connect() as connection:
+        return look_up_caller(services, connection, digest)
+
+
+async def current_user(request: Request, services: ServicesDep) -> AuthenticatedUser:
     """The caller; 401 without valid credentials, 403 for a cookie-authenticated unsafe request
-    without the CSRF header (a cross-site form cannot set it)."""
+    without the CSRF header (a cross-site form cannot set it).
+
+    A token the token cache vouches for costs no query and no thread; otherwise one query
+    runs in the threadpool (never on the event loop)."""
     found = request_token(request)
     if found is None:
         raise _unauthenticated("log in first: send 'Authorization: Bearer <token>' or the session cookie")
     token, how = found
-    user = crud.user_for_token(session, token=token)
+    digest = security.token_digest(token)
+    user = services.token_cache.get(digest)
+    if user is None:
+        user = await run_in_threadpool(_look_up_caller_now, services, digest)
     if user is None:
         raise _unauthenticated("the token or session is invalid or has expired; log in again")
     if how == "cookie" and request.method not in SAFE_METHODS and request.headers.get(CSRF_HEADER) != CSRF_VALUE:
@@ -80,12 +107,12 @@ def current_user(request: Request, session: SessionDep) -> User:
     return user
 
 
-CurrentUser = Annotated[User, Depends(current_user)]
+CurrentUser = Annotated[AuthenticatedUser, Depends(current_user)]
 
 _KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "parameter_sets": "parameter set"}
 
 
-def get_owned(session: Session, model: type[T], object_id: str, user: User) -> T:
+def get_owned(session: Session, model: type[T], object_id: str, user: AuthenticatedUser) -> T:
     """The caller's clinic's object with this id; 404 otherwise (also for another clinic's object)."""
     found = crud.owned(session, model, object_id=object_id, clinic_id=user.clinic_id)
     if found is None:
@@ -93,7 +120,8 @@ def get_owned(session: Session, model: type[T], object_id: str, user: User) -> T
     return found
 
 
-def get_blob_store(services: ServicesDep) -> BlobStore:
+async def get_blob_store(services: ServicesDep) -> BlobStore:
+    """The process's blob store (async: no I/O)."""
     store = services.extras.get("blob_store")
     if not isinstance(store, BlobStore):
         store = BlobStore(services.settings.blob_dir)

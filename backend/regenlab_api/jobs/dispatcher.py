@@ -1,7 +1,9 @@
 """The dispatcher: claims job rows and runs them on Dask, re-running attempts that were lost.
 
-One background thread per API process.  Each tick (every `regenlab_dispatch_interval_s`, or
-at once after `notify()`) it collects finished futures, renews the leases of its attempts in
+One background thread, in the supervising process of `regenlab serve` (or in the API process
+of `create_app(run_jobs=True)`).  Each tick (every `regenlab_dispatch_interval_s`, or
+at once after `notify()`, which a job queued or cancelled and an attempt finishing all call) it
+collects finished futures, renews the leases of its attempts in
 flight, and claims as many jobs as the cluster has free threads.  A worker that dies makes
 its future fail with `KilledWorker` (the embedded scheduler allows no silent retries), and the
 job goes back to the queue for a new attempt; a dispatcher that dies stops renewing, and any
@@ -156,6 +158,7 @@ class Dispatcher:
             key=f"{job.kind}-{job.id}-{job.lease_owner.rsplit('/', 1)[1]}", pure=False, retries=0,
         )
         self._in_flight[job.id] = _InFlight(future, job.lease_owner)
+        future.add_done_callback(lambda _done: self.notify())  # its slot is free: claim the next job now
         log.info("job %s attempt %d submitted", job.id, job.attempt)
 
     def _collect(self) -> None:

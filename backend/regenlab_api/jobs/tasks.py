@@ -17,12 +17,13 @@ from typing import Any
 from sqlalchemy import delete, insert, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
-from regenlab_core import LogFormatError, ParameterError
+from regenlab_core import LogFormatError, ParameterError, TrialSamples
 from regenlab_core.analysis import TrialAnalysis, analyze
 from regenlab_core.logio import read_trial
 from regenlab_schema import DeviceProfile
 
 from ..blobs import BlobStore
+from ..column_cache import ColumnCache
 from ..config import Settings
 from ..db import make_engine, make_session_factory, session_scope
 from ..models import Device, Job, Stride, Trial, TrialStatus
@@ -82,8 +83,8 @@ def run_analysis_job(job_id: str, database_url: str, data_dir: str, lease_owner:
     attempt = _Attempt(session_factory_for(database_url, data_dir), job_id, lease_owner, lease_s)
     try:
         attempt.step(5, "reading the log")
-        trial_id, path, device, filename = _load_trial(attempt, data_dir)
-        samples = read_trial(path, device=device, name=filename)
+        trial_id, sha256, device, filename = _load_trial(attempt)
+        samples = trial_samples(data_dir, sha256, device=device, filename=filename)
         attempt.step(60, "analysing strides")
         _test_delay(attempt, test_delay_s)
         analysis = analyze(samples)
@@ -106,7 +107,19 @@ def _permanent_failure(attempt: _Attempt, problem: dict[str, Any]) -> str:
     return "discarded" if state is None else state.value
 
 
-def _load_trial(attempt: _Attempt, data_dir: str) -> tuple[str, Path, DeviceProfile | None, str]:
+def trial_samples(data_dir: str | Path, sha256: str, *, device: DeviceProfile | None, filename: str) -> TrialSamples:
+    """The samples of a trial's blob: the columns its upload decoded and validated when the
+    column cache holds them, else a parse of the blob (whose columns are then cached)."""
+    columns = ColumnCache.in_data_dir(data_dir)
+    cached = columns.samples(sha256, device=device, source=filename)
+    if cached is not None:
+        return cached
+    samples = read_trial(blob_path(data_dir, sha256), device=device, name=filename)
+    columns.store(sha256, samples, device_is_the_logs=device is None)
+    return samples
+
+
+def _load_trial(attempt: _Attempt) -> tuple[str, str, DeviceProfile | None, str]:
     with attempt.factory() as session:
         trial = session.execute(select(Trial).join(Job, Job.trial_id == Trial.id)
                                 .where(Job.id == attempt.job_id)).scalar_one()
@@ -114,7 +127,7 @@ def _load_trial(attempt: _Attempt, data_dir: str) -> tuple[str, Path, DeviceProf
         if trial.device_id is not None:
             profile = session.execute(select(Device.profile).where(Device.id == trial.device_id)).scalar_one_or_none()
         device = DeviceProfile.model_validate(profile) if profile is not None else None
-        return trial.id, blob_path(data_dir, trial.blob_sha256), device, trial.filename
+        return trial.id, trial.blob_sha256, device, trial.filename
 
 
 def _test_delay(attempt: _Attempt, delay_s: float) -> None:

@@ -7,8 +7,9 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Request, Response
 from fastapi.security import OAuth2PasswordRequestForm
 
-from ... import crud
-from ...models import Clinic, User
+from ... import crud, security
+from ...auth_cache import AuthenticatedUser
+from ...models import Clinic
 from ...problems import Problem
 from ...schemas import LoginIn, MeOut, TokenOut
 from ..deps import SESSION_COOKIE, CurrentUser, ServicesDep, SessionDep, request_token
@@ -22,7 +23,7 @@ def _bad_credentials() -> Problem:
                    error="invalid_grant")
 
 
-def _me(session: SessionDep, user: User) -> MeOut:
+def _me(session: SessionDep, user: AuthenticatedUser) -> MeOut:
     clinic = session.get(Clinic, user.clinic_id)
     assert clinic is not None
     return MeOut(id=user.id, email=user.email, role=user.role.value, clinic={"id": clinic.id, "name": clinic.name})
@@ -57,12 +58,14 @@ def login(body: LoginIn, response: Response, session: SessionDep, services: Serv
 
 
 @router.post("/logout", status_code=204)
-def logout(request: Request, _user: CurrentUser, session: SessionDep) -> Response:
-    """Ends this token or session (other sessions of the user stay valid)."""
+def logout(request: Request, _user: CurrentUser, session: SessionDep, services: ServicesDep) -> Response:
+    """Ends this token or session (other sessions of the user stay valid).  This process refuses
+    it at once; other API processes within the token cache's TTL."""
     found = request_token(request)
     if found is not None:
         crud.revoke_token(session, token=found[0])
         session.commit()
+        services.token_cache.evict(security.token_digest(found[0]))
     response = Response(status_code=204)
     response.delete_cookie(SESSION_COOKIE, path="/")
     return response

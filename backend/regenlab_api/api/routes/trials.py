@@ -6,12 +6,9 @@ import csv
 import gzip
 import io
 import math
-import os
 import re
-import shutil
-import tempfile
 from dataclasses import dataclass, field
-from pathlib import Path, PurePosixPath
+from pathlib import PurePosixPath
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -27,9 +24,11 @@ from regenlab_core.logio import read_trial
 from regenlab_schema import DeviceProfile
 
 from ... import crud
+from ...auth_cache import AuthenticatedUser
 from ...blobs import BlobStore, StagedBlob, UploadTooLarge
+from ...column_cache import ColumnCache
 from ...db import session_scope
-from ...models import Blob, Device, Patient, Trial, User
+from ...models import Blob, Device, Patient, Trial
 from ...problems import Problem, not_found
 from ...schemas import StridesOut, TimeseriesOut, TrialDetailOut, TrialSummaryOut, UploadOut
 from ...services import Services
@@ -167,7 +166,7 @@ async def _receive(request: Request, store: BlobStore, max_bytes: int) -> _Uploa
     return upload
 
 
-def _finish_upload(services: Services, store: BlobStore, upload: _Upload, user: User) -> UploadOut:
+def _finish_upload(services: Services, store: BlobStore, upload: _Upload, user: AuthenticatedUser) -> UploadOut:
     assert upload.staged is not None
     try:
         with session_scope(services.session_factory) as session:
@@ -179,7 +178,7 @@ def _finish_upload(services: Services, store: BlobStore, upload: _Upload, user: 
             result = crud.ingest_trial(
                 session, store=store, staged=upload.staged, clinic_id=user.clinic_id, user_id=user.id,
                 filename=upload.filename, patient_id=patient_id, device=device,
-                max_attempts=services.settings.regenlab_job_max_attempts)
+                max_attempts=services.settings.regenlab_job_max_attempts, columns=column_cache(services))
             out = UploadOut(trial_id=result.trial.id, job_id=result.job.id, blob_sha256=result.trial.blob_sha256,
                             duplicate=result.duplicate)
     finally:
@@ -226,39 +225,75 @@ def get_trial(trial_id: str, user: CurrentUser, session: SessionDep) -> TrialDet
                           blob_sha256=trial.blob_sha256, size_bytes=blob.size_bytes if blob else 0)
 
 
+StridesFormat = Literal["json", "csv"]
+
+
+def strides_variant(output_format: str, accept_encoding: str) -> str:
+    """Which cached body answers: "csv", "json.gz" (the client accepts gzip) or "json"."""
+    if output_format == "csv":
+        return "csv"
+    return "json.gz" if "gzip" in accept_encoding else "json"
+
+
+def strides_headers(trial_id: str, version: int, output_format: str, variant: str) -> dict[str, str]:
+    """The headers of a strides answer (200 or 304): ETag per results version and format, and
+    the cache, encoding and download headers of the variant."""
+    headers = {"ETag": f'"{trial_id}-{version}-{output_format}"', "Cache-Control": "private, no-cache"}
+    if variant == "csv":
+        headers["Content-Disposition"] = f'attachment; filename="{trial_id}-strides.csv"'
+    else:
+        headers["Vary"] = "Accept-Encoding"
+        if variant == "json.gz":
+            headers["Content-Encoding"] = "gzip"
+    return headers
+
+
+_NOT_MODIFIED_HEADERS = ("ETag", "Cache-Control", "Vary")
+
+
+def not_modified_headers(headers: dict[str, str]) -> dict[str, str]:
+    """What a 304 repeats of the 200's headers (RFC 9110 15.4.5): validator and caching fields only."""
+    return {name: value for name, value in headers.items() if name in _NOT_MODIFIED_HEADERS}
+
+
+STRIDES_MEDIA_TYPES = {"csv": "text/csv; charset=utf-8", "json": "application/json", "json.gz": "application/json"}
+
+
+def strides_cache_key(trial_id: str, version: int, variant: str) -> tuple[str, int, str]:
+    """The response-cache key of one body: a new results version never meets an old body."""
+    return (trial_id, version, variant)
+
+
 @router.get("/{trial_id}/strides", responses={200: {
     "model": StridesOut,
     "description": "The core's stride records; `?format=csv` gives one row per stride, phases flattened as "
                    "phase.field",
     "content": {"text/csv": {"schema": {"type": "string"}}}}})
 def get_strides(trial_id: str, request: Request, user: CurrentUser, session: SessionDep, services: ServicesDep,
-                output_format: Annotated[Literal["json", "csv"], Query(alias="format")] = "json") -> Response:
-    """The trial's stride records.  Bodies are cached per results version and carry an ETag."""
-    version = crud.trial_results_version(session, trial_id=trial_id, clinic_id=user.clinic_id)
+                output_format: Annotated[StridesFormat, Query(alias="format")] = "json") -> Response:
+    """The trial's stride records.  Bodies are cached per results version and carry an ETag.
+    (`api.fast_paths` answers the common cached case of this route without FastAPI.)"""
+    version = crud.trial_results_version(session.connection(), trial_id=trial_id, clinic_id=user.clinic_id)
     if version is None:
         raise not_found("trial", trial_id)
-    etag = f'"{trial_id}-{version}-{output_format}"'
-    headers = {"ETag": etag, "Cache-Control": "private, no-cache"}
-    if request.headers.get("if-none-match") == etag:
-        return Response(status_code=304, headers=headers)
+    variant = strides_variant(output_format, request.headers.get("accept-encoding", ""))
+    headers = strides_headers(trial_id, version, output_format, variant)
+    if request.headers.get("if-none-match") == headers["ETag"]:
+        return Response(status_code=304, headers=not_modified_headers(headers))
 
     def rows() -> list[str]:
         return crud.stride_json_rows(session, trial_id=trial_id, clinic_id=user.clinic_id) or []
 
-    if output_format == "csv":
-        body = services.response_cache.get_or_build(
-            (trial_id, version, "csv"), lambda: strides_csv([orjson.loads(row) for row in rows()]).encode())
-        headers["Content-Disposition"] = f'attachment; filename="{trial_id}-strides.csv"'
-        return Response(body, media_type="text/csv; charset=utf-8", headers=headers)
-    headers["Vary"] = "Accept-Encoding"
-    if "gzip" in request.headers.get("accept-encoding", ""):
-        # 1,000 strides are ~1.4 MB of JSON; compressed once per results version, sent many times
-        body = services.response_cache.get_or_build(
-            (trial_id, version, "json.gz"), lambda: gzip.compress(strides_json(rows()), compresslevel=6, mtime=0))
-        headers["Content-Encoding"] = "gzip"
-    else:
-        body = services.response_cache.get_or_build((trial_id, version, "json"), lambda: strides_json(rows()))
-    return Response(body, media_type="application/json", headers=headers)
+    def build() -> bytes:
+        if variant == "csv":
+            return strides_csv([orjson.loads(row) for row in rows()]).encode()
+        if variant == "json.gz":
+            # 1,000 strides are ~1.4 MB of JSON; compressed once per results version, sent many times
+            return gzip.compress(strides_json(rows()), compresslevel=6, mtime=0)
+        return strides_json(rows())
+
+    body = services.response_cache.get_or_build(strides_cache_key(trial_id, version, variant), build)
+    return Response(body, media_type=STRIDES_MEDIA_TYPES[variant], headers=headers)
 
 
 def strides_json(rows: list[str]) -> bytes:
@@ -286,31 +321,26 @@ def strides_csv(records: list[dict[str, Any]]) -> str:
 # --- time series ------------------------------------------------------------------------
 
 
-def _column_dir(services: Services, sha256: str) -> Path:
-    return services.settings.regenlab_data_dir / "cache" / "columns" / sha256
+def column_cache(services: Services) -> ColumnCache:
+    """The decoded-column cache of the deployment's data directory (see `column_cache`)."""
+    return ColumnCache.in_data_dir(services.settings.regenlab_data_dir)
 
 
 def load_columns(services: Services, store: BlobStore, sha256: str, filename: str) -> dict[str, np.ndarray]:
-    """The numeric columns of a blob (t_s included), memory-mapped from a decoded cache.
+    """The numeric columns of a blob (t_s included), memory-mapped from the decoded-column cache.
 
-    Blobs never change, so a cache entry never goes stale; it is built once, into a
-    temporary directory that is renamed into place.
+    The upload stored them; a blob without an entry (uploaded before the cache existed) is
+    parsed once here and its entry written, into a temporary directory renamed into place.
     """
-    directory = _column_dir(services, sha256)
-    if not directory.is_dir():
-        samples = read_trial(store.path(sha256), name=filename)
-        directory.parent.mkdir(parents=True, exist_ok=True)
-        building = Path(tempfile.mkdtemp(dir=directory.parent, prefix=".building-"))
-        np.save(building / "t_s.npy", samples.t_s)
-        (building / "device.json").write_text(samples.device.model_dump_json())
-        for name, values in samples.signals.items():
-            if values.dtype.kind == "f":
-                np.save(building / f"{name}.npy", values)
-        try:
-            os.rename(building, directory)
-        except OSError:  # another request built it first
-            shutil.rmtree(building, ignore_errors=True)
-    return {path.stem: np.load(path, mmap_mode="r") for path in sorted(directory.glob("*.npy"))}
+    columns = column_cache(services)
+    found = columns.numeric(sha256)
+    if found is None:
+        columns.store(sha256, read_trial(store.path(sha256), name=filename), device_is_the_logs=True)
+        found = columns.numeric(sha256)
+    if found is None:
+        raise Problem(503, "Service unavailable", "the decoded columns of this log cannot be stored; try again",
+                      code="column_cache_unavailable")
+    return found
 
 
 def decimate_min_max(t_s: np.ndarray, signals: dict[str, np.ndarray], max_points: int
@@ -356,9 +386,16 @@ DERIVED_POWERS_W = ("joint_power_w", "motor_power_w", "electrical_power_w", "bat
 _POWER_INPUTS = ("knee_angle_rad", "knee_velocity_rad_s", "motor_current_a", "battery_current_a", "battery_voltage_v")
 
 
-def _log_device(services: Services, sha256: str) -> DeviceProfile:
-    path = _column_dir(services, sha256) / "device.json"
-    return DeviceProfile.model_validate_json(path.read_bytes()) if path.exists() else DeviceProfile()
+def _log_device(services: Services, store: BlobStore, sha256: str, filename: str) -> DeviceProfile:
+    """The log's own device profile: from the cache, else (the upload named a device, so the
+    log's record was never read) from one parse of the blob, remembered in the cache."""
+    columns = column_cache(services)
+    device = columns.log_device(sha256)
+    if device is None:
+        samples = read_trial(store.path(sha256), name=filename)
+        columns.store(sha256, samples, device_is_the_logs=True)
+        device = samples.device
+    return device
 
 
 def with_derived_powers(columns: dict[str, np.ndarray], lo: int, hi: int, device: DeviceProfile) -> dict[str, np.ndarray]:
@@ -387,7 +424,7 @@ def _pick_fields(columns: dict[str, np.ndarray], fields: str | None) -> list[str
     return wanted
 
 
-def _owned_trial(session: Session, trial_id: str, user: User) -> tuple[str, str, DeviceProfile | None]:
+def _owned_trial(session: Session, trial_id: str, user: AuthenticatedUser) -> tuple[str, str, DeviceProfile | None]:
     trial = get_owned(session, Trial, trial_id, user)
     device = session.get(Device, trial.device_id) if trial.device_id else None
     profile = DeviceProfile.model_validate(device.profile) if device is not None else None
@@ -409,7 +446,7 @@ def get_timeseries(
     columns = load_columns(services, store, sha256, filename)
     t_all = columns["t_s"]
     lo, hi, start, end = _window(t_all, t0, t1)
-    window = with_derived_powers(columns, lo, hi, device or _log_device(services, sha256))
+    window = with_derived_powers(columns, lo, hi, device or _log_device(services, store, sha256, filename))
     names = _pick_fields(window, fields)
     t_out, signals, decimation = decimate_min_max(window["t_s"], {name: window[name] for name in names}, max_points)
     body = {"t_s": t_out, "signals": signals, "t0": start, "t1": end, "n_total": hi - lo, "decimation": decimation}
