@@ -5,6 +5,7 @@ import { setUnauthorizedHandler } from "./api/client";
 import { logout, me } from "./api/endpoints";
 import { clear, el } from "./lib/dom";
 import { loginUrl, parseRoute } from "./lib/route";
+import { renderDrive } from "./pages/drive";
 import { renderLogin } from "./pages/login";
 import type { Cleanup, PageContext } from "./pages/page";
 import { renderTrial } from "./pages/trial";
@@ -25,7 +26,8 @@ function renderNav(): void {
       navigate("/login");
     });
   });
-  nav.append(el("a", { href: "/trials", "data-link": true }, "Trials"), el("span", { class: "muted", "data-testid": "user-email" }, userEmail), out);
+  nav.append(el("a", { href: "/trials", "data-link": true }, "Trials"),
+    el("a", { href: "/drive", "data-link": true, "data-testid": "nav-drive" }, "Drive designer"), el("span", { class: "muted", "data-testid": "user-email" }, userEmail), out);
 }
 
 const ctx: PageContext = {
@@ -58,6 +60,7 @@ async function render(): Promise<void> {
   if (!(await ensureUser())) return;
   if (route.page === "trials") cleanup = renderTrials(app);
   else if (route.page === "trial") cleanup = renderTrial(app, route.id);
+  else if (route.page === "drive") cleanup = renderDrive(app, route.search);
   else app.append(el("h1", {}, "Not found"), el("p", {}, `No page at ${route.path}. `, el("a", { href: "/trials", "data-link": true }, "Go to the trials.")));
 }
 

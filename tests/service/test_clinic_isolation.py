@@ -26,6 +26,11 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/devices"): "creates in the caller's clinic",
     ("GET", "/api/trials"): "list: checked below",
     ("POST", "/api/trials"): "another clinic's patient_id/device_id: checked below",
+    ("GET", "/api/drive/presets"): "built-in reference data, no clinic objects",
+    ("POST", "/api/drive/surface"): "computed from the request body alone (test_drive_api)",
+    ("POST", "/api/drive/metrics"): "computed from the request body alone (test_drive_api)",
+    ("POST", "/api/drive/emulation"): "computed from the request body alone (test_drive_api)",
+    ("POST", "/api/drive/lookup-table"): "computed from the request body alone (test_drive_api)",
 }
 BODIES = {("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0}}
 _PARAM = re.compile(r"\{(\w+)\}")

@@ -14,3 +14,4 @@ for _module in (health, auth, patients, devices, trials):
 # The jobs routes are built separately; include them once the module exists.
 if importlib.util.find_spec(f"{__name__}.routes.jobs") is not None:
     api_router.include_router(importlib.import_module(f"{__name__}.routes.jobs").router)
+api_router.include_router(importlib.import_module(f"{__name__}.routes.drive").router)

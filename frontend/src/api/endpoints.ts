@@ -2,6 +2,11 @@
 
 import { getJson, request, sendJson } from "./client";
 import type { Job, Me, Patient, StridesResponse, TimeSeries, TrialDetail, TrialSummary } from "./types";
+import { dispositionFilename } from "../lib/drive-fields";
+import type {
+  DrivePresets, EmulationRequest, EmulationResult, LookupFormat, LookupRequest, MetricsRequest, MetricsResult,
+  SurfaceRequest, SurfaceResult,
+} from "../lib/drive-types";
 
 type Id = string | number;
 const enc = (id: Id): string => encodeURIComponent(String(id));
@@ -43,3 +48,26 @@ export function timeseriesUrl(id: Id, query: TimeSeriesQuery): string {
 
 export const getTimeseries = (id: Id, query: TimeSeriesQuery): Promise<TimeSeries> =>
   getJson<TimeSeries>(timeseriesUrl(id, query));
+
+// --- drive designer (passive PWM braking, dissertation chapters 3–4) ---------------------
+
+export const getDrivePresets = (): Promise<DrivePresets> => getJson<DrivePresets>("/api/drive/presets");
+export const driveSurface = (body: SurfaceRequest): Promise<SurfaceResult> =>
+  sendJson<SurfaceResult>("POST", "/api/drive/surface", body);
+export const driveMetrics = (body: MetricsRequest): Promise<MetricsResult> =>
+  sendJson<MetricsResult>("POST", "/api/drive/metrics", body);
+export const driveEmulation = (body: EmulationRequest): Promise<EmulationResult> =>
+  sendJson<EmulationResult>("POST", "/api/drive/emulation", body);
+export const lookupTableUrl = (format: LookupFormat): string => `/api/drive/lookup-table?format=${format}`;
+
+export interface Download {
+  blob: Blob;
+  filename: string;
+}
+
+/** The feedforward table as the server's download (JSON or C header) and its filename. */
+export async function driveLookupTable(body: LookupRequest, format: LookupFormat): Promise<Download> {
+  const response = await request(lookupTableUrl(format), { method: "POST", json: body });
+  const fallback = `regenlab-feedforward.${format === "c" ? "h" : "json"}`;
+  return { blob: await response.blob(), filename: dispositionFilename(response.headers.get("content-disposition"), fallback) };
+}

@@ -35,7 +35,8 @@ export interface paths {
         put?: never;
         /**
          * Logout
-         * @description Ends this token or session (other sessions of the user stay valid).
+         * @description Ends this token or session (other sessions of the user stay valid).  This process refuses
+         *     it at once; other API processes within the token cache's TTL.
          */
         post: operations["auth-logout"];
         delete?: never;
@@ -122,6 +123,111 @@ export interface paths {
          * @description `profile`, when given, replaces the whole profile (validated as a DeviceProfile).
          */
         patch: operations["devices-update_device"];
+        trace?: never;
+    };
+    "/api/drive/emulation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Emulation
+         * @description Damping emulation with conventional (complementary) and passive switching under a
+         *     sinusoidal torque (Figs 4.4–4.5), the root locus of (4.10) over B (Fig 4.3) with its
+         *     stability limit B_crit, and the short-circuit limit B_MAX.  Runs last at most 3 s.
+         */
+        post: operations["drive-emulation"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/lookup-table": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Lookup Table
+         * @description Plane fit and discontinuous-regime duty table of the feedforward (4.15), with its error
+         *     report against the averaged model (JSON field `report`, and the C header's comment).
+         */
+        post: operations["drive-lookup_table"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/metrics": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Metrics
+         * @description Range, linearity and generation scores (3.22)–(3.25) at ω_D, and their sweeps over supply
+         *     voltage (1–48 V) and PWM frequency (50 Hz–200 kHz) with the other parameters kept (Fig 3.5).
+         */
+        post: operations["drive-metrics"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/presets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Presets
+         * @description The built-in drive parameter sets, emulation controller gains and the Figs 4.4–4.5 cases.
+         */
+        get: operations["drive-presets"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/surface": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Surface
+         * @description z(u, ω) with its regime boundary (Fig 3.4) and the passively reachable torque–velocity
+         *     region at the gear output with duty contours (Fig 4.12).
+         */
+        post: operations["drive-surface"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
         trace?: never;
     };
     "/api/health": {
@@ -271,6 +377,7 @@ export interface paths {
         /**
          * Get Strides
          * @description The trial's stride records.  Bodies are cached per results version and carry an ETag.
+         *     (`api.fast_paths` answers the common cached case of this route without FastAPI.)
          */
         get: operations["trials-get_strides"];
         put?: never;
@@ -336,6 +443,103 @@ export interface components {
             id: string;
             /** Name */
             name: string;
+        };
+        /**
+         * ControllabilityOut
+         * @description S_R (3.22), S_L (3.23), S_P (3.25) of the requested drive at ω_D.
+         */
+        ControllabilityOut: {
+            /** Best Duty */
+            best_duty: number;
+            /** Generation Score */
+            generation_score: number;
+            /** Ideal Supply Power W */
+            ideal_supply_power_w: number;
+            /** Linearity Error Estimate */
+            linearity_error_estimate: number;
+            /** Linearity Score */
+            linearity_score: number;
+            /** Max Supply Power W */
+            max_supply_power_w: number;
+            /** Omega Design Rad S */
+            omega_design_rad_s: number;
+            /** Range Score */
+            range_score: number;
+        };
+        /**
+         * ControllerIn
+         * @description PI current controller, velocity filter and digital-loop delays (sections 4.2–4.4).
+         */
+        ControllerIn: {
+            /**
+             * Duty Delay S
+             * @description Delay from the PI output to the bridge [s]
+             * @default 0.0002586206896551724
+             */
+            duty_delay_s: number;
+            /**
+             * Integral Gain Per A S
+             * @description k_I [1/(A·s)]
+             * @default 200
+             */
+            integral_gain_per_a_s: number;
+            /**
+             * Proportional Gain Per A
+             * @description k_P, duty per ampere [1/A]
+             * @default 0.02
+             */
+            proportional_gain_per_a: number;
+            /**
+             * Reference Delay S
+             * @description Delay from q̂ to i_REF [s]
+             * @default 0.002
+             */
+            reference_delay_s: number;
+            /**
+             * Velocity Filter Time Constant S
+             * @description T_F, velocity filter [s]
+             * @default 0.005
+             */
+            velocity_filter_time_constant_s: number;
+        };
+        /** CurrentAxisOut */
+        CurrentAxisOut: {
+            /** Count */
+            count: number;
+            /** Max A */
+            max_a: number;
+            /** Min A */
+            min_a: number;
+            /** Step A */
+            step_a: number;
+        };
+        /**
+         * DampingSurfaceOut
+         * @description Fig 3.4 (a): |z(u, ω)| at the motor shaft, (3.15); grids indexed [speed][duty].
+         */
+        DampingSurfaceOut: {
+            /** Avg Current A */
+            avg_current_a: number[][];
+            /** Boundary Damping Nms Per Rad */
+            boundary_damping_nms_per_rad: number[];
+            /** Boundary Duty */
+            boundary_duty: number[];
+            /** Boundary Omega Rad S */
+            boundary_omega_rad_s: number[];
+            /** Damping Nms Per Rad */
+            damping_nms_per_rad: number[][];
+            /** Duty */
+            duty: number[];
+            /** Max Speed Rad S */
+            max_speed_rad_s: number;
+            /** Omega Rad S */
+            omega_rad_s: number[];
+            /** Regime */
+            regime: number[][];
+            /** Regime Names */
+            regime_names: string[];
+            /** Short Circuit Damping Nms Per Rad */
+            short_circuit_damping_nms_per_rad: number;
         };
         /** DeviceIn */
         DeviceIn: {
@@ -451,6 +655,183 @@ export interface components {
              */
             winding_resistance_ohm: number;
         };
+        /** DrivePresetOut */
+        DrivePresetOut: {
+            /** Description */
+            description: string;
+            /** Id */
+            id: string;
+            params: components["schemas"]["PwmDriveParams"];
+        };
+        /**
+         * DrivePresetsOut
+         * @description Built-in parameter sets: drives (Tables 3.2, 4.1), emulation controllers and cases.
+         */
+        DrivePresetsOut: {
+            /** Controllers */
+            controllers: {
+                [key: string]: components["schemas"]["ControllerIn"];
+            };
+            /** Drives */
+            drives: components["schemas"]["DrivePresetOut"][];
+            /** Emulation Cases */
+            emulation_cases: components["schemas"]["EmulationCaseOut"][];
+            rig: components["schemas"]["RigIn"];
+        };
+        /** EmulationCaseOut */
+        EmulationCaseOut: {
+            /** Controller Preset */
+            controller_preset: string;
+            /** Description */
+            description: string;
+            /** Id */
+            id: string;
+            scenario: components["schemas"]["ScenarioIn"];
+        };
+        /** EmulationIn */
+        EmulationIn: {
+            /** @description Explicit gains instead of a preset */
+            controller?: components["schemas"]["ControllerIn"] | null;
+            /**
+             * Controller Preset
+             * @description Built-in gains; used when `controller` is not given (default: high)
+             */
+            controller_preset?: ("high" | "moderate") | null;
+            drive?: components["schemas"]["PwmDriveParams"];
+            /**
+             * Locus Points
+             * @description B samples of the root locus, 0–10·B_MAX
+             * @default 400
+             */
+            locus_points: number;
+            /**
+             * Max Points
+             * @description Samples per returned trace, at most
+             * @default 2000
+             */
+            max_points: number;
+            rig?: components["schemas"]["RigIn"];
+            scenario?: components["schemas"]["ScenarioIn"];
+        };
+        /** EmulationOut */
+        EmulationOut: {
+            /**
+             * B Crit Nms Per Rad
+             * @description Stability limit of conventional emulation (4.10); null: stable up to 10·B_MAX
+             */
+            b_crit_nms_per_rad: number | null;
+            /**
+             * B Max Nms Per Rad
+             * @description B_MAX = (k·n)²/R at the output, section 4.6
+             */
+            b_max_nms_per_rad: number;
+            /** @description The gains used */
+            controller: components["schemas"]["ControllerIn"];
+            conventional: components["schemas"]["EmulationRunOut"];
+            /**
+             * Decimation
+             * @description Every how many simulated samples one is returned
+             */
+            decimation: number;
+            passive: components["schemas"]["EmulationRunOut"];
+            /**
+             * Passive Pole Real Per S
+             * @description Eigenvalues of A in (4.13), independent of B
+             */
+            passive_pole_real_per_s: number[];
+            root_locus: components["schemas"]["RootLocusOut"];
+        };
+        /** EmulationRunOut */
+        EmulationRunOut: {
+            summary: components["schemas"]["EmulationSummaryOut"];
+            trace: components["schemas"]["EmulationTraceOut"];
+        };
+        /**
+         * EmulationSummaryOut
+         * @description Figures of one run against the ideal damper (4.9); null where a value is undefined.
+         */
+        EmulationSummaryOut: {
+            /** Active Energy J */
+            active_energy_j: number;
+            /** Active Time Fraction */
+            active_time_fraction: number;
+            /** Diverged */
+            diverged: boolean;
+            /** Diverged At S */
+            diverged_at_s: number | null;
+            /** Final Amplitude Ratio */
+            final_amplitude_ratio: number | null;
+            /** Ideal Peak Velocity Before Step Rad S */
+            ideal_peak_velocity_before_step_rad_s: number | null;
+            /** Ideal Peak Velocity Final Rad S */
+            ideal_peak_velocity_final_rad_s: number;
+            /** Max Magnetic Energy J */
+            max_magnetic_energy_j: number;
+            /** Net Motor Energy J */
+            net_motor_energy_j: number;
+            /** Peak Velocity Before Step Rad S */
+            peak_velocity_before_step_rad_s: number | null;
+            /** Peak Velocity Final Rad S */
+            peak_velocity_final_rad_s: number | null;
+            /** Saturated */
+            saturated: boolean;
+            /** Saturated Fraction */
+            saturated_fraction: number;
+            /** Scheme */
+            scheme: string;
+            /** Supply Energy J */
+            supply_energy_j: number;
+        };
+        /**
+         * EmulationTraceOut
+         * @description One run's samples (see `EmulationRun`): SI units in the names; power positive into the mechanism.
+         */
+        EmulationTraceOut: {
+            /** Active Energy J */
+            active_energy_j: number[];
+            /** Damping Nms Per Rad */
+            damping_nms_per_rad: number[];
+            /** Diverged */
+            diverged: boolean;
+            /** Diverged At S */
+            diverged_at_s: number | null;
+            /** Duty */
+            duty: number[];
+            /** Filtered Velocity Rad S */
+            filtered_velocity_rad_s: number[];
+            /** Ideal Damper Torque Nm */
+            ideal_damper_torque_nm: number[];
+            /** Magnetic Energy J */
+            magnetic_energy_j: number[];
+            /** Motor Current A */
+            motor_current_a: number[];
+            /** Motor Energy J */
+            motor_energy_j: number[];
+            /** Motor Power W */
+            motor_power_w: number[];
+            /** Motor Torque Nm */
+            motor_torque_nm: number[];
+            /** Resistive Energy J */
+            resistive_energy_j: number[];
+            /** Scheme */
+            scheme: string;
+            /** Supply Energy J */
+            supply_energy_j: number[];
+            /** Time S */
+            time_s: number[];
+            /** Velocity Rad S */
+            velocity_rad_s: number[];
+        };
+        /**
+         * ErrorReportOut
+         * @description Accuracy against the averaged model on a test grid `density` times finer than the cells.
+         */
+        ErrorReportOut: {
+            /** Density */
+            density: number;
+            plane: components["schemas"]["RegionErrorOut"];
+            table: components["schemas"]["RegionErrorOut"];
+        };
         /** HTTPValidationError */
         HTTPValidationError: {
             /** Detail */
@@ -520,6 +901,38 @@ export interface components {
             /** Password */
             password: string;
         };
+        /** LookupTableIn */
+        LookupTableIn: {
+            drive?: components["schemas"]["PwmDriveParams"];
+            resolution?: components["schemas"]["TableResolutionIn"];
+        };
+        /**
+         * LookupTableOut
+         * @description The feedforward of section 4.4.2: int16 duties (units 1/duty_scale, −1 = use the plane (4.15)).
+         */
+        LookupTableOut: {
+            current_axis: components["schemas"]["CurrentAxisOut"];
+            /** Duty */
+            duty: number[][];
+            /** Duty Scale */
+            duty_scale: number;
+            /** Evaluation */
+            evaluation: string;
+            /** Format */
+            format: string;
+            /** Format Version */
+            format_version: number;
+            params: components["schemas"]["PwmDriveParams"];
+            plane: components["schemas"]["PlaneOut"];
+            report: components["schemas"]["ErrorReportOut"] | null;
+            /** Units */
+            units: {
+                [key: string]: string;
+            };
+            /** Use Plane Sentinel */
+            use_plane_sentinel: number;
+            velocity_axis: components["schemas"]["VelocityAxisOut"];
+        };
         /** MeOut */
         MeOut: {
             clinic: components["schemas"]["ClinicOut"];
@@ -529,6 +942,48 @@ export interface components {
             id: string;
             /** Role */
             role: string;
+        };
+        /**
+         * MetricSweepOut
+         * @description Fig 3.5: the metrics along `axis` (a PwmDriveParams field) at `values`.
+         */
+        MetricSweepOut: {
+            /** Axis */
+            axis: string;
+            /** Best Duty */
+            best_duty: number[];
+            /** Full Range Voltage V */
+            full_range_voltage_v: number;
+            /** Generation Score */
+            generation_score: number[];
+            /** Linearity Score */
+            linearity_score: number[];
+            /** Omega Design Rad S */
+            omega_design_rad_s: number;
+            /** Range Score */
+            range_score: number[];
+            /** Time Constant S */
+            time_constant_s: number;
+            /** Values */
+            values: number[];
+        };
+        /** MetricsIn */
+        MetricsIn: {
+            drive?: components["schemas"]["PwmDriveParams"];
+            /**
+             * Omega Design Rad S
+             * @description ω_D, design speed [rad/s]
+             * @default 700
+             */
+            omega_design_rad_s: number;
+        };
+        /** MetricsOut */
+        MetricsOut: {
+            design: components["schemas"]["ControllabilityOut"];
+            /** @description 50 Hz–200 kHz at the drive's supply voltage */
+            pwm_frequency: components["schemas"]["MetricSweepOut"];
+            /** @description 1–48 V at the drive's PWM frequency */
+            supply_voltage: components["schemas"]["MetricSweepOut"];
         };
         /** PatientIn */
         PatientIn: {
@@ -603,6 +1058,204 @@ export interface components {
              * @description Motor mechanical energy E_M, integral of P_M = n(θ_K)·k·i·θ̇_K [J]
              */
             motor_mech_j: number;
+        };
+        /** PlaneOut */
+        PlaneOut: {
+            /** Alpha1 A */
+            alpha1_a: number;
+            /** Alpha2 A S Per Rad */
+            alpha2_a_s_per_rad: number;
+            /** Alpha3 A */
+            alpha3_a: number;
+            /** Fit Current Max A */
+            fit_current_max_a: number | null;
+            /** Fit Velocity Max Rad S */
+            fit_velocity_max_rad_s: number;
+            /** Max Residual A */
+            max_residual_a: number;
+            /** Points */
+            points: number;
+            /** Rms Residual A */
+            rms_residual_a: number;
+        };
+        /**
+         * PwmDriveParams
+         * @description Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols).
+         */
+        PwmDriveParams: {
+            /**
+             * Diode Forward Voltage V
+             * @description Diode forward voltage v_D [V]
+             * @default 0.65
+             */
+            diode_forward_voltage_v: number;
+            /**
+             * Diode Resistance Ohm
+             * @description Diode series resistance R_D [Ω]
+             * @default 0.0182
+             */
+            diode_resistance_ohm: number;
+            /**
+             * Gear Ratio
+             * @description Transmission ratio n, motor speed / output speed [1]
+             * @default 1
+             */
+            gear_ratio: number;
+            /**
+             * Inductance H
+             * @description Motor winding inductance L [H]
+             * @default 0.0000283
+             */
+            inductance_h: number;
+            /**
+             * Name
+             * @description Label shown with results
+             * @default custom
+             */
+            name: string;
+            /**
+             * Pwm Frequency Hz
+             * @description PWM frequency 1/T_PWM [Hz]
+             * @default 45000
+             */
+            pwm_frequency_hz: number;
+            /**
+             * Schema Version
+             * @description Version of this parameter set's layout
+             * @default 1
+             */
+            schema_version: number;
+            /**
+             * Supply Resistance Ohm
+             * @description Supply series resistance R_E [Ω]
+             * @default 0.1
+             */
+            supply_resistance_ohm: number;
+            /**
+             * Supply Voltage V
+             * @description Supply (EPS) voltage v_E [V]
+             * @default 24
+             */
+            supply_voltage_v: number;
+            /**
+             * Switch On Resistance Ohm
+             * @description MOSFET on resistance R_ON [Ω]
+             * @default 0.0081
+             */
+            switch_on_resistance_ohm: number;
+            /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A]
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a: number;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R_W [Ω]
+             * @default 0.323
+             */
+            winding_resistance_ohm: number;
+        };
+        /** RegionErrorOut */
+        RegionErrorOut: {
+            /** Max Abs Current Error A */
+            max_abs_current_error_a: number;
+            /** Max Abs Damping Error Nms Per Rad */
+            max_abs_damping_error_nms_per_rad: number;
+            /** Max Damping Error Fraction Of Max */
+            max_damping_error_fraction_of_max: number;
+            /** Points */
+            points: number;
+            /** Rms Current Error A */
+            rms_current_error_a: number;
+            /** Rms Damping Error Nms Per Rad */
+            rms_damping_error_nms_per_rad: number;
+        };
+        /**
+         * RigIn
+         * @description The damping-emulation rig at the gearhead output (Table 4.1).
+         */
+        RigIn: {
+            /**
+             * Coulomb Friction Nm
+             * @description τ_0, Coulomb friction [N·m]
+             * @default 0.0173
+             */
+            coulomb_friction_nm: number;
+            /**
+             * Damping Nms Per Rad
+             * @description B_0, intrinsic viscous damping [N·m·s/rad]
+             * @default 0.013
+             */
+            damping_nms_per_rad: number;
+            /**
+             * Inertia Kg M2
+             * @description I_0, moment of inertia [kg·m²]
+             * @default 0.002
+             */
+            inertia_kg_m2: number;
+        };
+        /**
+         * RootLocusOut
+         * @description Poles of (4.10) over B (Fig 4.3); pole arrays indexed [B sample][pole].
+         */
+        RootLocusOut: {
+            /** Damping Nms Per Rad */
+            damping_nms_per_rad: number[];
+            /** Max Real Part Per S */
+            max_real_part_per_s: number[];
+            /** Pole Imag Rad S */
+            pole_imag_rad_s: number[][];
+            /** Pole Real Per S */
+            pole_real_per_s: number[][];
+        };
+        /**
+         * ScenarioIn
+         * @description External torque a·sin(2πft) and the damping command B, stepping once (section 4.3.3).
+         */
+        ScenarioIn: {
+            /**
+             * Damping After Nms Per Rad
+             * @description B after the step [N·m·s/rad]
+             * @default 1.5
+             */
+            damping_after_nms_per_rad: number;
+            /**
+             * Damping Nms Per Rad
+             * @description B before the step [N·m·s/rad]
+             * @default 0.1
+             */
+            damping_nms_per_rad: number;
+            /**
+             * Duration S
+             * @description Simulated time [s]
+             * @default 2
+             */
+            duration_s: number;
+            /**
+             * Frequency Hz
+             * @description f, forcing frequency [Hz]
+             * @default 5
+             */
+            frequency_hz: number;
+            /**
+             * Include Coulomb Friction
+             * @description Add the rig's τ_0 to (4.7)
+             * @default false
+             */
+            include_coulomb_friction: boolean;
+            /**
+             * Step Time S
+             * @description Time of the B step [s]; null: no step
+             * @default 1
+             */
+            step_time_s: number | null;
+            /**
+             * Torque Amplitude Nm
+             * @description a, external torque amplitude [N·m]
+             * @default 0.5
+             */
+            torque_amplitude_nm: number;
         };
         /**
          * StridePhases
@@ -729,6 +1382,95 @@ export interface components {
             /** Strides */
             strides: components["schemas"]["StrideRecord"][];
         };
+        /** SurfaceIn */
+        SurfaceIn: {
+            /**
+             * Boundary Points
+             * @description Samples of the regime boundary
+             * @default 121
+             */
+            boundary_points: number;
+            drive?: components["schemas"]["PwmDriveParams"];
+            /**
+             * Duty Levels
+             * @description Duty contours of Fig 4.12 [1]
+             * @default [
+             *       0.1,
+             *       0.2,
+             *       0.3,
+             *       0.4,
+             *       0.5,
+             *       0.6,
+             *       0.7,
+             *       0.8,
+             *       0.9
+             *     ]
+             */
+            duty_levels: number[];
+            /**
+             * Duty Points
+             * @description Duty samples of the z grid
+             * @default 101
+             */
+            duty_points: number;
+            /**
+             * Omega Max Rad S
+             * @description Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX
+             */
+            omega_max_rad_s?: number | null;
+            /**
+             * Omega Points
+             * @description Speed samples of the z grid
+             * @default 121
+             */
+            omega_points: number;
+            /**
+             * Output Speed Max Rad S
+             * @description Output speed range ±q̇_max of Fig 4.12 [rad/s]; null: 1.25·ω_MAX/n
+             */
+            output_speed_max_rad_s?: number | null;
+            /**
+             * Speed Points
+             * @description Output speed samples of Fig 4.12
+             * @default 201
+             */
+            speed_points: number;
+        };
+        /** SurfaceOut */
+        SurfaceOut: {
+            surface: components["schemas"]["DampingSurfaceOut"];
+            torque_velocity: components["schemas"]["TorqueVelocityOut"];
+        };
+        /**
+         * TableResolutionIn
+         * @description Table axes: current rows 0–current_max_a, motor speed columns 0–velocity_max_rad_s.
+         */
+        TableResolutionIn: {
+            /**
+             * Current Max A
+             * @description Top current row [A]
+             * @default 2
+             */
+            current_max_a: number;
+            /**
+             * N Current
+             * @description Current rows
+             * @default 400
+             */
+            n_current: number;
+            /**
+             * N Velocity
+             * @description Speed columns
+             * @default 130
+             */
+            n_velocity: number;
+            /**
+             * Velocity Max Rad S
+             * @description Top speed column [rad/s]
+             * @default 1200
+             */
+            velocity_max_rad_s: number;
+        };
         /** TimeseriesOut */
         TimeseriesOut: {
             /**
@@ -779,6 +1521,36 @@ export interface components {
              * @constant
              */
             token_type: "bearer";
+        };
+        /**
+         * TorqueVelocityOut
+         * @description Fig 4.12: passively reachable torque at the gear output; contour j has duty duty_levels[j].
+         */
+        TorqueVelocityOut: {
+            /** Contour Current A */
+            contour_current_a: number[][];
+            /** Contour Torque Nm */
+            contour_torque_nm: number[][];
+            /** Duty Levels */
+            duty_levels: number[];
+            /** Gear Ratio */
+            gear_ratio: number;
+            /** Motor Speed Rad S */
+            motor_speed_rad_s: number[];
+            /** Open Current A */
+            open_current_a: number[];
+            /** Open Torque Nm */
+            open_torque_nm: number[];
+            /** Output Max Speed Rad S */
+            output_max_speed_rad_s: number;
+            /** Output Short Circuit Damping Nms Per Rad */
+            output_short_circuit_damping_nms_per_rad: number;
+            /** Output Speed Rad S */
+            output_speed_rad_s: number[];
+            /** Shorted Current A */
+            shorted_current_a: number[];
+            /** Shorted Torque Nm */
+            shorted_torque_nm: number[];
         };
         /** TrialDetailOut */
         TrialDetailOut: {
@@ -864,6 +1636,17 @@ export interface components {
             msg: string;
             /** Error Type */
             type: string;
+        };
+        /** VelocityAxisOut */
+        VelocityAxisOut: {
+            /** Count */
+            count: number;
+            /** Max Rad S */
+            max_rad_s: number;
+            /** Min Rad S */
+            min_rad_s: number;
+            /** Step Rad S */
+            step_rad_s: number;
         };
     };
     responses: never;
@@ -1113,6 +1896,161 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["DeviceOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-emulation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["EmulationIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EmulationOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-lookup_table": {
+        parameters: {
+            query?: {
+                format?: "json" | "c";
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["LookupTableIn"];
+            };
+        };
+        responses: {
+            /** @description The table as a download: JSON (`?format=json`) or a C99 header (`?format=c`) */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LookupTableOut"];
+                    "text/x-c": string;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-metrics": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["MetricsIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["MetricsOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-presets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DrivePresetsOut"];
+                };
+            };
+        };
+    };
+    "drive-surface": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SurfaceIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SurfaceOut"];
                 };
             };
             /** @description Validation Error */

@@ -4,6 +4,7 @@ export type Route =
   | { page: "login"; next: string }
   | { page: "trials" }
   | { page: "trial"; id: string }
+  | { page: "drive"; search: string }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -13,6 +14,7 @@ export function parseRoute(pathname: string, search = ""): Route {
     return { page: "login", next: safeNext(next) };
   }
   if (path === "/" || path === "/trials") return { page: "trials" };
+  if (path === "/drive") return { page: "drive", search };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
