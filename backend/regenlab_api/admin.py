@@ -56,6 +56,10 @@ class DemoSeed:
     job_ids: tuple[str, ...]
     log_paths: tuple[Path, ...]
 
+    def __str__(self) -> str:
+        logs = ", ".join(str(path) for path in self.log_paths)
+        return f"demo clinic ready: {len(self.trial_ids)} demo trials from {logs}"
+
 
 def create_user_command(settings: Settings, email: str, password: str, clinic: str, role: str) -> CreatedUser:
     """`regenlab admin create-user`: the clinic is created if new; an existing email is an error."""
