@@ -94,3 +94,18 @@ def test_a_new_results_version_is_served_fresh(client: TestClient, services: Ser
     assert rebuilt.status_code == 200 and rebuilt.headers["etag"] != first.headers["etag"]
     assert fast_answers == [200]  # the route built the new version's body
     assert rebuilt.json() == first.json()
+
+
+def test_each_representation_has_its_own_etag_and_if_none_match_lists_are_understood(
+        client: TestClient, alice: Account, analysed: str) -> None:
+    url = f"/api/trials/{analysed}/strides"
+    plain = client.get(url, headers={**alice.headers, "Accept-Encoding": "identity"})
+    gzipped = client.get(url, headers={**alice.headers, "Accept-Encoding": "gzip"})
+    assert "content-encoding" not in plain.headers and gzipped.headers["content-encoding"] == "gzip"
+    assert plain.headers["etag"] != gzipped.headers["etag"]
+    # the plain body's tag does not validate the gzip representation
+    cross = client.get(url, headers={**alice.headers, "Accept-Encoding": "gzip", "If-None-Match": plain.headers["etag"]})
+    assert cross.status_code == 200
+    for condition in (f'"other", {gzipped.headers["etag"]}', f'W/{gzipped.headers["etag"]}', "*"):
+        again = client.get(url, headers={**alice.headers, "Accept-Encoding": "gzip", "If-None-Match": condition})
+        assert again.status_code == 304, condition

@@ -24,6 +24,7 @@ from ..services import Services
 from .deps import look_up_caller, request_token
 from .routes.trials import (
     STRIDES_MEDIA_TYPES,
+    etag_matches,
     not_modified_headers,
     strides_cache_key,
     strides_headers,
@@ -69,7 +70,7 @@ class StridesFastPath:
             return False
         variant = strides_variant(output_format, request.headers.get("accept-encoding", ""))
         headers = strides_headers(trial_id, known.version, output_format, variant)
-        if request.headers.get("if-none-match") == headers["ETag"]:
+        if etag_matches(request.headers.get("if-none-match"), headers["ETag"]):
             await _send(send, 304, not_modified_headers(headers), b"", None)
             return True
         body = services.response_cache.get(strides_cache_key(trial_id, known.version, variant))

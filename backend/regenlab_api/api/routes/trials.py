@@ -236,9 +236,10 @@ def strides_variant(output_format: str, accept_encoding: str) -> str:
 
 
 def strides_headers(trial_id: str, version: int, output_format: str, variant: str) -> dict[str, str]:
-    """The headers of a strides answer (200 or 304): ETag per results version and format, and
-    the cache, encoding and download headers of the variant."""
-    headers = {"ETag": f'"{trial_id}-{version}-{output_format}"', "Cache-Control": "private, no-cache"}
+    """The headers of a strides answer (200 or 304): an ETag per results version and variant
+    (a gzip body is another representation, RFC 9110 8.8.3), and the cache, encoding and
+    download headers of the variant."""
+    headers = {"ETag": f'"{trial_id}-{version}-{variant}"', "Cache-Control": "private, no-cache"}
     if variant == "csv":
         headers["Content-Disposition"] = f'attachment; filename="{trial_id}-strides.csv"'
     else:
@@ -249,6 +250,15 @@ def strides_headers(trial_id: str, version: int, output_format: str, variant: st
 
 
 _NOT_MODIFIED_HEADERS = ("ETag", "Cache-Control", "Vary")
+
+
+def etag_matches(if_none_match: str | None, etag: str) -> bool:
+    """If-None-Match against our ETag with the weak comparison RFC 9110 13.1.2 prescribes:
+    a list of tags, W/ prefixes and "*" are understood."""
+    if not if_none_match:
+        return False
+    tags = [tag.strip() for tag in if_none_match.split(",")]
+    return "*" in tags or etag in (tag.removeprefix("W/") for tag in tags)
 
 
 def not_modified_headers(headers: dict[str, str]) -> dict[str, str]:
@@ -278,7 +288,7 @@ def get_strides(trial_id: str, request: Request, user: CurrentUser, session: Ses
         raise not_found("trial", trial_id)
     variant = strides_variant(output_format, request.headers.get("accept-encoding", ""))
     headers = strides_headers(trial_id, version, output_format, variant)
-    if request.headers.get("if-none-match") == headers["ETag"]:
+    if etag_matches(request.headers.get("if-none-match"), headers["ETag"]):
         return Response(status_code=304, headers=not_modified_headers(headers))
 
     def rows() -> list[str]:
