@@ -343,3 +343,16 @@ def test_runs_are_deterministic_and_plain_for_plotting(fig44_passive: EmulationR
     assert plain["scheme"] == "passive" and plain["diverged"] is False
     with pytest.raises(ParameterError, match="every"):
         fig44_passive.to_dict(every=0)
+
+
+def test_a_run_stops_with_a_clear_error_when_it_exceeds_its_solver_budget() -> None:
+    from regenlab_core.errors import RegenLabError
+    from regenlab_core.pwm.emulation_sim import SolverBudgetExceeded
+
+    tight = replace(FIG_4_5, max_solver_evaluations=1_000)
+    with pytest.raises(SolverBudgetExceeded, match="after 1,000 solver evaluations") as error:
+        simulate_conventional(DRIVE, RIG, HIGH, tight)
+    assert isinstance(error.value, RegenLabError)
+    with pytest.raises(ParameterError) as bad:
+        replace(FIG_4_5, max_solver_evaluations=0)
+    assert bad.value.parameter == "max_solver_evaluations"

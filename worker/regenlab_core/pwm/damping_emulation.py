@@ -168,6 +168,8 @@ class EmulationScenario:
     imposed velocity (τ_E is then ignored).  A run stops and is marked diverged when
     |q̇| exceeds `divergence_factor`·v_E/K, the speed at which the back-EMF equals the
     supply (section 4.4.2).  `output_step_s` is the spacing of the returned samples.
+    `max_solver_evaluations` bounds the work of one run: a conventional loop saturating in a
+    fast limit cycle can otherwise need millions of right-hand-side evaluations.
     """
 
     torque_amplitude_nm: float = 0.5
@@ -180,6 +182,7 @@ class EmulationScenario:
     include_coulomb_friction: bool = False
     divergence_factor: float = 10.0
     output_step_s: float = 2.0e-4
+    max_solver_evaluations: int = 400_000
 
     def __post_init__(self) -> None:
         _require("torque_amplitude_nm", self.torque_amplitude_nm, 0.0, 1.0e3)
@@ -193,6 +196,7 @@ class EmulationScenario:
             _require("imposed_velocity_rad_s", self.imposed_velocity_rad_s, -1.0e4, 1.0e4)
         _require("divergence_factor", self.divergence_factor, 0.0, 1.0e6, low_open=True)
         _require("output_step_s", self.output_step_s, 0.0, self.duration_s, low_open=True)
+        _require("max_solver_evaluations", self.max_solver_evaluations, 1.0, 1.0e9)
 
     def damping_at(self, time_s: FloatArray) -> FloatArray:
         """Commanded B(t) [N·m·s/rad] on a time array [s]."""

@@ -179,6 +179,30 @@ def _segments(scenario: EmulationScenario) -> list[tuple[float, float, float]]:
     ]
 
 
+class SolverBudgetExceeded(RegenLabError):
+    """A run needed more right-hand-side evaluations than its scenario allows."""
+
+
+class _EvaluationBudget:
+    """Counts right-hand-side evaluations across a run's segments and stops the run at the limit."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        self.used = 0
+
+    def counted(self, rhs: Rhs) -> Rhs:
+        def guarded(t: float, x: FloatArray) -> FloatArray:
+            self.used += 1
+            if self.used > self.limit:
+                raise SolverBudgetExceeded(
+                    f"damping emulation stopped at t = {t:.3f} s after {self.limit:,} solver evaluations "
+                    "(a saturated fast limit cycle); shorten the duration or lower the PI gains"
+                )
+            return rhs(t, x)
+
+        return guarded
+
+
 def _integrate(
     make_rhs: Callable[[float], Rhs], scenario: EmulationScenario, velocity_limit: float
 ) -> tuple[FloatArray, FloatArray, float | None]:
@@ -192,6 +216,7 @@ def _integrate(
         return velocity_limit - abs(x[_QD])
 
     runaway.terminal = True  # type: ignore[attr-defined]
+    budget = _EvaluationBudget(scenario.max_solver_evaluations)
     grid = np.arange(0.0, scenario.duration_s + 0.5 * scenario.output_step_s, scenario.output_step_s)
     times, states, state = [], [], _initial_state(scenario)
     max_step = 1.0 / (40.0 * scenario.frequency_hz)
@@ -199,7 +224,7 @@ def _integrate(
         last = end >= scenario.duration_s
         t_eval = grid[(grid >= start) & ((grid <= end) if last else (grid < end))]
         sol = solve_ivp(
-            make_rhs(damping), (start, end), state, method="LSODA", t_eval=t_eval,
+            budget.counted(make_rhs(damping)), (start, end), state, method="LSODA", t_eval=t_eval,
             rtol=1e-7, atol=_ATOL, max_step=max_step, events=runaway,
         )  # fmt: skip
         if sol.status < 0:
