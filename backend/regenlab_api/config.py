@@ -25,6 +25,9 @@ class Settings(BaseSettings):
     regenlab_token_ttl_s: int = Field(12 * 3600, gt=0, description="lifetime of an access token [s]")
     regenlab_auth_cache_ttl_s: float = Field(
         2.0, ge=0, description="how long one API process believes a token it found valid [s] (see auth_cache); 0 = off")
+    regenlab_login_max_failures: int = Field(
+        10, ge=1, description="failed logins of one account within the window before it is refused (see login_throttle)")
+    regenlab_login_window_s: float = Field(300.0, gt=0, description="the failed-login window [s]")
     regenlab_job_lease_s: float = Field(30.0, gt=0, description="a running job's lease [s]; renewed by heartbeats")
     regenlab_job_max_attempts: int = Field(3, ge=1, description="attempts before a job is failed")
     regenlab_dispatch_interval_s: float = Field(1.0, gt=0, description="how often the dispatcher looks for work [s]")

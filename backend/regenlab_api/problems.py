@@ -17,15 +17,18 @@ PROBLEM_JSON = "application/problem+json"
 class Problem(Exception):
     """Raise in routes and dependencies; becomes a problem+json response."""
 
-    def __init__(self, status: int, title: str, detail: str, *, code: str | None = None, **extra: Any) -> None:
+    def __init__(self, status: int, title: str, detail: str, *, code: str | None = None,
+                 headers: dict[str, str] | None = None, **extra: Any) -> None:
         super().__init__(detail)
         self.status, self.title, self.detail, self.code, self.extra = status, title, detail, code, extra
+        self.headers = headers
 
 
-def problem_response(status: int, title: str, detail: str, **extra: Any) -> JSONResponse:
+def problem_response(status: int, title: str, detail: str, *, headers: dict[str, str] | None = None,
+                     **extra: Any) -> JSONResponse:
     body = {"type": "about:blank", "title": title, "status": status, "detail": detail}
     body.update({key: value for key, value in extra.items() if value is not None})
-    return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON)
+    return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
 
 
 def not_found(kind: str, object_id: str) -> Problem:
@@ -37,7 +40,7 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(Problem)
     async def _problem(_request: Request, exc: Problem) -> JSONResponse:
-        return problem_response(exc.status, exc.title, exc.detail, code=exc.code, **exc.extra)
+        return problem_response(exc.status, exc.title, exc.detail, code=exc.code, headers=exc.headers, **exc.extra)
 
     @app.exception_handler(LogFormatError)
     async def _log_format(_request: Request, exc: LogFormatError) -> JSONResponse:

@@ -9,6 +9,7 @@ from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from .auth_cache import TokenCache
+from .login_throttle import LoginThrottle
 from .config import Settings
 from .response_cache import ResponseCache
 
@@ -33,6 +34,9 @@ class Services:
     response_cache: ResponseCache = field(default_factory=ResponseCache)
     extras: dict[str, object] = field(default_factory=dict)
     token_cache: TokenCache = field(init=False)
+    login_throttle: LoginThrottle = field(init=False)
 
     def __post_init__(self) -> None:
         self.token_cache = TokenCache(self.settings.regenlab_auth_cache_ttl_s)
+        self.login_throttle = LoginThrottle(self.settings.regenlab_login_max_failures,
+                                            self.settings.regenlab_login_window_s)

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, Request, Response
 from fastapi.security import OAuth2PasswordRequestForm
+from sqlalchemy.orm import Session
 
 from ... import crud, security
 from ...auth_cache import AuthenticatedUser
-from ...models import Clinic
+from ...models import Clinic, User
 from ...problems import Problem
 from ...schemas import LoginIn, MeOut, TokenOut
+from ...services import Services
 from ..deps import SESSION_COOKIE, CurrentUser, ServicesDep, SessionDep, request_token
 
 router = APIRouter(prefix="/auth", tags=["auth"])
@@ -21,6 +24,23 @@ def _bad_credentials() -> Problem:
     # `error` is the OAuth2 name (RFC 6749 5.2) for clients that look for it.
     return Problem(401, "Invalid credentials", "the email or password is wrong", code="invalid_credentials",
                    error="invalid_grant")
+
+
+def _checked_login(services: Services, session: Session, email: str, password: str) -> User:
+    """The account for these credentials; 401 when wrong, 429 while the account's recent failures
+    are at the limit (`login_throttle`), without checking the password then."""
+    throttle = services.login_throttle
+    wait_s = throttle.retry_after_s(email)
+    if wait_s is not None:
+        seconds = max(math.ceil(wait_s), 1)
+        raise Problem(429, "Too many failed logins", f"too many failed logins for {email}; try again in {seconds} s",
+                      code="too_many_failed_logins", headers={"Retry-After": str(seconds)})
+    user = crud.authenticate(session, email=email, password=password)
+    if user is None:
+        throttle.failed(email)
+        raise _bad_credentials()
+    throttle.succeeded(email)
+    return user
 
 
 def _me(session: SessionDep, user: AuthenticatedUser) -> MeOut:
@@ -33,9 +53,7 @@ def _me(session: SessionDep, user: AuthenticatedUser) -> MeOut:
 def token(form: Annotated[OAuth2PasswordRequestForm, Depends()], session: SessionDep,
           services: ServicesDep) -> TokenOut:
     """OAuth2 password flow: form fields `username` (the email) and `password`."""
-    user = crud.authenticate(session, email=form.username, password=form.password)
-    if user is None:
-        raise _bad_credentials()
+    user = _checked_login(services, session, form.username, form.password)
     ttl_s = services.settings.regenlab_token_ttl_s
     issued = crud.issue_token(session, user=user, ttl_s=ttl_s)
     session.commit()
@@ -45,9 +63,7 @@ def token(form: Annotated[OAuth2PasswordRequestForm, Depends()], session: Sessio
 @router.post("/login", response_model=MeOut)
 def login(body: LoginIn, response: Response, session: SessionDep, services: ServicesDep) -> MeOut:
     """Browser login: sets the HttpOnly session cookie and returns the user."""
-    user = crud.authenticate(session, email=body.email, password=body.password)
-    if user is None:
-        raise _bad_credentials()
+    user = _checked_login(services, session, body.email, body.password)
     settings = services.settings
     issued = crud.issue_token(session, user=user, ttl_s=settings.regenlab_token_ttl_s)
     me = _me(session, user)
