@@ -16,6 +16,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import orjson  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 
 from regenlab_core.analysis import analyze  # noqa: E402
@@ -51,6 +52,13 @@ def _bare_iteration(path: Path) -> None:
             message.data  # noqa: B018 - touch every message
 
 
+def _bare_iteration_json(path: Path) -> None:
+    """Bare iteration plus orjson.loads of every message: the floor of any JSON-decoding reader."""
+    with open(path, "rb") as stream:
+        for _schema, _channel, message in make_reader(stream).iter_messages():
+            orjson.loads(message.data)
+
+
 def _peak_mib(work) -> float:
     tracemalloc.start()
     work()
@@ -81,6 +89,12 @@ def run() -> list[dict]:
                     "ratio": ours / bare,
                     "target": f"<= {target_s} s, ratio goal <= 1.5",
                 }
+            )
+            json_floor = _median_seconds(lambda: _bare_iteration_json(path))
+            figures.append(
+                {"name": f"bare mcap iteration + orjson.loads only, {encoding}", "value": json_floor, "unit": "s",
+                 "peer": "bare mcap iteration", "ratio": json_floor / bare,
+                 "target": "floor of the 1.5x goal for JSON messages"}
             )
             figures.append(
                 {"name": f"analyze {encoding}: peak traced memory", "value": _peak_mib(full), "unit": "MiB",
