@@ -13,7 +13,7 @@ import pytest
 from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
-from browser_support import LiveServer
+from browser_support import LiveServer, session_client
 
 JOB_TIMEOUT_MS = 180_000
 PAGE_TIMEOUT_MS = 30_000
@@ -67,8 +67,9 @@ def test_upload_follow_job_and_read_energies(browser, live_server: LiveServer, t
         page.locator('[data-testid="overlay-status"][data-state="done"]').wait_for(timeout=PAGE_TIMEOUT_MS)
         assert page.get_by_test_id("trial-status").inner_text() == "analyzed"
 
-        response = context.request.get(f"{live_server.base_url}/api/trials/{trial_id}/strides")
-        assert response.status == 200
+        with session_client(context, live_server) as api:
+            response = api.get(f"/api/trials/{trial_id}/strides")
+        assert response.status_code == 200
         api_strides = response.json()["strides"]
         assert len(api_strides) == len(SPEC.speeds_m_s) * SPEC.strides_per_speed
         for field in ("electrical_j", "joint_mech_j"):
@@ -81,8 +82,9 @@ def test_upload_follow_job_and_read_energies(browser, live_server: LiveServer, t
         for testid in ("speed-summary", "phase-bars-electrical_j", "phase-bars-joint_mech_j", "overlay-knee-angle"):
             box = page.get_by_test_id(testid).bounding_box()
             assert box is not None and box["height"] > 200, testid
-        csv = context.request.get(f"{live_server.base_url}{page.get_by_test_id('strides-csv').get_attribute('href')}")
-        assert csv.status == 200 and csv.headers["content-type"].startswith("text/csv")
+        with session_client(context, live_server) as api:
+            csv = api.get(page.get_by_test_id("strides-csv").get_attribute("href"))
+        assert csv.status_code == 200 and csv.headers["content-type"].startswith("text/csv")
         shot = tmp_path / "trial_page.png"
         page.screenshot(path=str(shot), full_page=True)
         print(f"screenshot: {shot}")
@@ -103,7 +105,8 @@ def test_bad_upload_shows_the_server_problem(browser, live_server: LiveServer, t
         error = page.get_by_test_id("upload-error")
         error.wait_for(timeout=PAGE_TIMEOUT_MS)
         assert "truncated" in error.inner_text() and "cut_short.mcap" in error.inner_text()
-        trials = context.request.get(f"{live_server.base_url}/api/trials").json()
+        with session_client(context, live_server) as api:
+            trials = api.get("/api/trials").json()
         assert trials == []
     finally:
         context.close()
@@ -130,11 +133,10 @@ def test_power_overlays_are_drawn(browser, live_server: LiveServer, trial_log: P
     page = context.new_page()
     try:
         _log_in(page, live_server)
-        accepted = context.request.post(
-            f"{live_server.base_url}/api/trials", headers={"X-Requested-With": "regenlab"},
-            multipart={"file": {"name": trial_log.name, "mimeType": "application/octet-stream",
-                                "buffer": trial_log.read_bytes()}})
-        assert accepted.status == 202, accepted.text()
+        with session_client(context, live_server) as api:
+            accepted = api.post("/api/trials", files={"file": (trial_log.name, trial_log.read_bytes(),
+                                                                "application/octet-stream")})
+        assert accepted.status_code == 202, accepted.text
         page.goto(f"{live_server.base_url}/trials/{accepted.json()['trial_id']}")
         page.locator('[data-testid="overlay-status"][data-state="done"]').wait_for(timeout=JOB_TIMEOUT_MS)
         assert "unavailable" not in page.get_by_test_id("overlay-status").inner_text()
