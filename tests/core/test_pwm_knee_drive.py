@@ -148,10 +148,10 @@ def test_realised_damping_meets_the_command_where_achievable(speed: float, confi
     capped = record.feedforward_iterations[0] == FEEDFORWARD_MAX_ITERATIONS
     converged = record.achievable[0] & moving & ~capped
     assert np.all(np.abs(realised - command)[converged] <= FEEDFORWARD_REL_TOL * command[converged])
-    # The warm start converges within M except right after a step of the command: at most one
-    # sample per law switch (peak flexion, extension onset).
+    # The warm start converges within M even right after a step of the command (peak flexion,
+    # extension onset): after open leads (u = 0) the search restarts from u0 = 0.5.
     missed = record.achievable[0] & moving & capped & (np.abs(realised - command) > FEEDFORWARD_REL_TOL * command)
-    assert missed.sum() <= 2
+    assert missed.sum() == 0
     # Realisation: i = −sgn(θ̇_K)·|i_AVG|, knee damping n²·|z|, motor term n·k·i = −n²·z·θ̇_K of (5.1).
     v = r.knee_velocity_rad_s[0]
     np.testing.assert_array_equal(r.motor_current_a[0], -np.sign(v) * record.avg_current_a[0])

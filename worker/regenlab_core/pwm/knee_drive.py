@@ -114,10 +114,15 @@ def feedforward_sample(
     """One controller sample: u = Newton-Raphson inverse (3.17)-(3.19) of z_DES at |ω_M| warm-started
     at `u_previous`, then the operating point it realises there.  Writes records[:, i, j] (DUTY,
     AVG_CURRENT, COMMANDED_DAMPING, DAMPING, SUPPLY_POWER) and codes[:, i, j] (REGIME, ITERATIONS,
-    ACHIEVABLE); returns (u, signed current [A], realised motor damping |z| [N·m·s/rad])."""
+    ACHIEVABLE); returns (u, signed current [A], realised motor damping |z| [N·m·s/rad]).
+
+    A previous duty of 0 (leads open, e.g. before the (5.9) extension onset) says nothing about
+    the next command, and Newton's slope is nearly flat there, so the search restarts from the
+    seed's start-up guess u0 = 0.5 (section 3.3.2.1) instead."""
+    u_start = u_previous if u_previous > 0.0 else 0.5
     u, iterations, achievable = invert_kernel(
         motor_damping_nms_per_rad, motor_velocity_rad_s, c[_K], c[_L], c[_R_P], c[_R_R], c[_CLAMP], c[_T],
-        u_previous, c[_TOL], int(c[_MAX_IT]))
+        u_start, c[_TOL], int(c[_MAX_IT]))
     magnitude, z, power, regime = _operating_point(u, motor_velocity_rad_s, c)
     records[DUTY, i, j], records[AVG_CURRENT, i, j] = u, magnitude
     records[COMMANDED_DAMPING, i, j], records[DAMPING, i, j], records[SUPPLY_POWER, i, j] = motor_damping_nms_per_rad, z, power
