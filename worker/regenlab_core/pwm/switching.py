@@ -1,7 +1,8 @@
 """Switch-level simulation of passive PWM braking, dissertation section 3.3.1, Fig 3.3.
 
 The RL circuit of Fig 3.3 (a) is integrated through individual PWM periods, independently of
-the averaged closed form in `averaged`.  Each period starts with the low-side switches on
+the averaged closed form in `averaged` (only the element sums of Table 3.1, `SwitchingCircuit`,
+are shared).  Each period starts with the low-side switches on
 for t_P = u·T_PWM and then opens all switches for t_R = (1 − u)·T_PWM (Table 3.1):
 
 * phase P (leads shorted):       L di/dt = −(R_W + 2R_ON)·i − v_EMF
@@ -37,6 +38,7 @@ from scipy.integrate import solve_ivp
 from regenlab_schema import PwmDriveParams
 
 from ..errors import ParameterError
+from .averaged import SwitchingCircuit
 
 FloatArray = npt.NDArray[np.float64]
 SpeedInput = float | Callable[[float], float]
@@ -60,34 +62,6 @@ class Phase(IntEnum):
 
 
 PHASE_LABELS = ("P", "R", "N")
-
-
-@dataclass(frozen=True)
-class _Circuit:
-    """Fig 3.3 (a) element values, straight from the parameter set."""
-
-    k: float
-    inductance_h: float
-    shorted_ohm: float  # R_W + 2R_ON
-    regenerating_ohm: float  # R_W + 2R_D + R_E
-    clamp_v: float  # v_E + 2v_D
-    supply_v: float
-    diode_v: float
-    period_s: float
-
-    @classmethod
-    def of(cls, params: PwmDriveParams) -> "_Circuit":
-        return cls(
-            k=params.torque_constant_nm_per_a,
-            inductance_h=params.inductance_h,
-            shorted_ohm=params.winding_resistance_ohm + 2.0 * params.switch_on_resistance_ohm,
-            regenerating_ohm=params.winding_resistance_ohm + 2.0 * params.diode_resistance_ohm
-            + params.supply_resistance_ohm,
-            clamp_v=params.supply_voltage_v + 2.0 * params.diode_forward_voltage_v,
-            supply_v=params.supply_voltage_v,
-            diode_v=params.diode_forward_voltage_v,
-            period_s=params.pwm_period_s,
-        )
 
 
 @dataclass(frozen=True)
@@ -208,23 +182,23 @@ class _Segment:
 class _Integrator:
     """Integrates the augmented state y = [i, ∫|i|dt (R only), ∫−kωi dt, ∫R·i² dt, ∫i dt]."""
 
-    def __init__(self, circuit: _Circuit, speed: Callable[[float], float], scale_a: float,
+    def __init__(self, circuit: SwitchingCircuit, speed: Callable[[float], float], scale_a: float,
                  samples_per_phase: int, speed_varies: bool) -> None:
         self.c = circuit
         self.speed = speed
         self.samples = samples_per_phase
         self.speed_varies = speed_varies
-        charge = scale_a * circuit.period_s
-        energy = scale_a * scale_a * circuit.shorted_ohm * circuit.period_s
+        charge = scale_a * circuit.pwm_period_s
+        energy = scale_a * scale_a * circuit.shorted_resistance_ohm * circuit.pwm_period_s
         self.atol = _ATOL_FRACTION * np.array([scale_a, charge, energy, energy, charge])
 
     def emf_v(self, t_s: float) -> float:
         """v_EMF = k·ω(t)."""
-        return self.c.k * self.speed(t_s)
+        return self.c.torque_constant_nm_per_a * self.speed(t_s)
 
     def shorted(self, t0: float, t1: float, current: float) -> _Segment:
         """Phase P over [t0, t1]."""
-        return self._integrate(Phase.SHORTED, t0, t1, current, self.c.shorted_ohm, 0.0, 0.0)
+        return self._integrate(Phase.SHORTED, t0, t1, current, self.c.shorted_resistance_ohm, 0.0, 0.0)
 
     def off(self, t0: float, t1: float, current: float) -> list[_Segment]:
         """All switches off over [t0, t1]: R while the diodes conduct, N while they block."""
@@ -234,12 +208,12 @@ class _Integrator:
             if len(segments) >= _MAX_SEGMENTS_PER_PHASE:
                 raise RuntimeError("switch-level integration: diode conduction chatters within one off phase")
             emf = self.emf_v(t)
-            if current == 0.0 and abs(emf) <= self.c.clamp_v:
+            if current == 0.0 and abs(emf) <= self.c.clamp_voltage_v:
                 segment = self._blocked(t, t1)
             else:
                 direction = math.copysign(1.0, current) if current != 0.0 else -math.copysign(1.0, emf)
-                segment = self._integrate(Phase.REGENERATING, t, t1, current, self.c.regenerating_ohm,
-                                          self.c.clamp_v * direction, direction)
+                segment = self._integrate(Phase.REGENERATING, t, t1, current, self.c.regenerating_resistance_ohm,
+                                          self.c.clamp_voltage_v * direction, direction)
             segments.append(segment)
             t, current = segment.end_s, segment.end_current_a
         return segments
@@ -251,7 +225,7 @@ class _Integrator:
 
         def rhs(t: float, y: FloatArray) -> list[float]:
             i = y[0]
-            emf = c.k * speed(t)
+            emf = c.torque_constant_nm_per_a * speed(t)
             return [(-resistance_ohm * i - clamp_v - emf) / c.inductance_h, direction * i, -emf * i,
                     resistance_ohm * i * i, i]
 
@@ -281,7 +255,7 @@ class _Integrator:
         end_s = t1
         if self.speed_varies:
             def diodes_forward(t: float, _y: FloatArray) -> float:
-                return abs(self.emf_v(t)) - self.c.clamp_v
+                return abs(self.emf_v(t)) - self.c.clamp_voltage_v
             diodes_forward.terminal = True  # type: ignore[attr-defined]
             diodes_forward.direction = 1.0  # type: ignore[attr-defined]
             solution = solve_ivp(lambda _t, _y: [0.0], (t0, t1), [0.0], events=[diodes_forward],
@@ -296,7 +270,7 @@ class _Integrator:
 class _Recorder:
     """Collects segments and per-period sums."""
 
-    circuit: _Circuit
+    circuit: SwitchingCircuit
     integrator: _Integrator
     times: list[FloatArray]
     currents: list[FloatArray]
@@ -308,9 +282,9 @@ class _Recorder:
     def period(self, index: int, duty: float, current: float) -> float:
         """Integrates period `index` from `current`; records it and returns the end current."""
         c = self.circuit
-        t0 = index * c.period_s
-        t_switch = t0 + duty * c.period_s
-        t1 = (index + 1) * c.period_s
+        t0 = index * c.pwm_period_s
+        t_switch = t0 + duty * c.pwm_period_s
+        t1 = (index + 1) * c.pwm_period_s
         segments: list[_Segment] = []
         start = current
         if duty > 0.0:
@@ -322,7 +296,7 @@ class _Recorder:
         self._store(segments)
         zero = next((s.end_s - t0 for s in segments if s.hit_zero), math.nan)
         supply_q = sum(s.supply_charge_c for s in segments)
-        period = c.period_s
+        period = c.pwm_period_s
         self.rows.append({
             "start_s": t0,
             "avg_current_a": sum(s.motor_charge_c for s in segments) / period,
@@ -331,8 +305,8 @@ class _Recorder:
             "end_current_a": current,
             "mechanical_power_w": sum(s.mechanical_j for s in segments) / period,
             "resistive_loss_w": sum(s.resistive_j for s in segments) / period,
-            "diode_forward_loss_w": 2.0 * c.diode_v * supply_q / period,
-            "supply_power_w": c.supply_v * supply_q / period,
+            "diode_forward_loss_w": (c.clamp_voltage_v - c.supply_voltage_v) * supply_q / period,  # 2·v_D
+            "supply_power_w": c.supply_voltage_v * supply_q / period,
             "inductor_energy_change_j": 0.5 * c.inductance_h * (current * current - start * start),
             "zero_time_s": zero,
         })
@@ -372,10 +346,10 @@ def _speed_function(omega_rad_s: SpeedInput) -> tuple[Callable[[float], float], 
 
 def _recorder(params: PwmDriveParams, speed: Callable[[float], float], varies: bool, horizon_s: float,
               samples_per_phase: int) -> _Recorder:
-    circuit = _Circuit.of(params)
+    circuit = SwitchingCircuit.from_params(params)
     probe = np.linspace(0.0, horizon_s, 65) if varies else np.zeros(1)
-    peak_emf = max(max(abs(speed(float(t))) for t in probe) * circuit.k, circuit.clamp_v)
-    scale_a = peak_emf / circuit.shorted_ohm
+    peak_emf = max(max(abs(speed(float(t))) for t in probe) * circuit.torque_constant_nm_per_a, circuit.clamp_voltage_v)
+    scale_a = peak_emf / circuit.shorted_resistance_ohm
     integrator = _Integrator(circuit, speed, scale_a, samples_per_phase, varies)
     return _Recorder(circuit, integrator, [], [], [], [], [], [])
 
@@ -385,7 +359,7 @@ def _run(u: float, recorder: _Recorder, steady: SteadyState | None) -> Switching
     time_s = np.concatenate(recorder.times)
     return SwitchingRun(
         duty=u,
-        pwm_period_s=recorder.circuit.period_s,
+        pwm_period_s=recorder.circuit.pwm_period_s,
         time_s=time_s,
         current_a=np.concatenate(recorder.currents),
         phase=np.concatenate(recorder.phases),
@@ -466,7 +440,7 @@ def _steady(recorder: _Recorder, first: int) -> SteadyState:
     def mean(name: str) -> float:
         return float(np.mean([row[name] for row in window]))
 
-    total_s = len(window) * recorder.circuit.period_s
+    total_s = len(window) * recorder.circuit.pwm_period_s
     stored_w = sum(row["inductor_energy_change_j"] for row in window) / total_s
     residual = (mean("mechanical_power_w") - mean("resistive_loss_w") - mean("diode_forward_loss_w")
                 - mean("supply_power_w") - stored_w)
