@@ -33,6 +33,8 @@ import numpy as np
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
 
+from .blobs import fsync_dir
+
 log = logging.getLogger("regenlab.columns")
 FORMAT = 1
 MANIFEST = "columns.json"
@@ -84,15 +86,15 @@ class ColumnCache:
             if device_is_the_logs:
                 _write_file(building / DEVICE, samples.device.model_dump_json().encode())
             _write_file(building / MANIFEST, json.dumps(manifest).encode())
-            _fsync_dir(building / TEXT_DIR)
-            _fsync_dir(building)
+            fsync_dir(building / TEXT_DIR)
+            fsync_dir(building)
             try:
                 os.rename(building, directory)
             except OSError:
                 if not directory.is_dir():
                     raise
                 return  # an identical upload published its entry first
-            _fsync_dir(self.root)
+            fsync_dir(self.root)
         finally:
             shutil.rmtree(building, ignore_errors=True)
 
@@ -221,14 +223,6 @@ def _write_atomically(path: Path, data: bytes) -> None:
     try:
         _write_file(Path(name), data)
         os.replace(name, path)
-        _fsync_dir(path.parent)
+        fsync_dir(path.parent)
     finally:
         Path(name).unlink(missing_ok=True)
-
-
-def _fsync_dir(directory: Path) -> None:
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

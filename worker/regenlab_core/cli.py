@@ -22,22 +22,9 @@ Command = Callable[[argparse.Namespace], int]
 
 
 def _load_device(path: str | None) -> DeviceProfile | None:
-    if path is None:
-        return None
-    from pydantic import ValidationError
+    from .model_files import load_model_file
 
-    try:
-        return DeviceProfile.model_validate_json(Path(path).read_bytes())
-    except OSError as exc:
-        raise _InputError(f"cannot read device profile {path}: {exc.strerror}") from exc
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
-        raise _InputError(f"device profile {path}: field {where}: {first['msg']}") from exc
-
-
-class _InputError(RegenLabError):
-    """A command-line argument or input file is unusable."""
+    return None if path is None else load_model_file(DeviceProfile, path, "device profile")
 
 
 def _print_json(value: object) -> None:

@@ -22,6 +22,7 @@ import orjson
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
 
 from ..errors import RegenLabError
+from ..model_files import load_model_file
 
 if TYPE_CHECKING:
     from .lookup import ErrorReport
@@ -40,16 +41,7 @@ def load_motor(spec: str) -> PwmDriveParams:
     """A preset name (`table3.2`, `table4.1`, Tables 3.2 and 4.1) or a PwmDriveParams JSON file."""
     if spec in PWM_DRIVE_PRESETS:
         return PWM_DRIVE_PRESETS[spec]
-    from pydantic import ValidationError
-
-    try:
-        return PwmDriveParams.model_validate_json(Path(spec).read_bytes())
-    except OSError as exc:
-        raise DriveInputError(f"cannot read motor parameter file {spec}: {exc.strerror}") from exc
-    except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
-        raise DriveInputError(f"motor parameter file {spec}: field {where}: {first['msg']}") from exc
+    return load_model_file(PwmDriveParams, spec, "motor parameter file")
 
 
 def _finite(name: str, value: float, *, minimum: float | None = None, maximum: float | None = None) -> float:
