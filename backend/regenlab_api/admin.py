@@ -17,6 +17,7 @@ from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
 from . import crud
+from .identity import normalize_email
 from .blobs import BlobStore
 from .column_cache import ColumnCache
 from .config import Settings
@@ -74,7 +75,7 @@ def create_user_command(settings: Settings, email: str, password: str, clinic: s
         upgrade_to_head(engine)
         with session_scope(make_session_factory(engine)) as session:
             if crud.find_user(session, email=email) is not None:
-                raise AdminError(f"a user with email {crud.normalize_email(email)!r} already exists")
+                raise AdminError(f"a user with email {normalize_email(email)!r} already exists")
             found, created = crud.get_or_create_clinic(session, name=clinic)
             user = crud.create_user(session, clinic=found, email=email, password=password, role=role)
             return CreatedUser(user.id, user.email, user.role.value, found.id, created)

@@ -107,6 +107,11 @@ class TokenCache:
             if len(self._evicted_at_s) > self.max_entries:
                 self._evicted_at_s = {key: at for key, at in self._evicted_at_s.items() if at > now - self.ttl_s}
 
+    def evict_user(self, user_id: str) -> None:
+        """Forget every token of one user now (their role, activity or password changed here)."""
+        for digest in [key for key, entry in list(self._entries.items()) if entry.user.id == user_id]:
+            self.evict(digest)
+
     def _make_room(self) -> None:
         now = self.clock()
         self._entries = {key: entry for key, entry in self._entries.items() if entry.fresh_until_s > now}

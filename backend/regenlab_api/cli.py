@@ -6,6 +6,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
+from regenlab_core.cli import EXIT_INPUT_ERROR
 from regenlab_core.cli import main as core_main
 
 
@@ -41,10 +42,16 @@ def cmd_worker(args: argparse.Namespace) -> int:
 
 def cmd_create_user(args: argparse.Namespace) -> int:
     """`regenlab admin create-user`: an account in a clinic (created if new)."""
-    from .admin import create_user_command
+    from .admin import AdminError, create_user_command
 
-    user = create_user_command(_settings(), email=args.email, password=args.password, clinic=args.clinic, role=args.role)
-    print(f"created {user.role.value} {user.email} in clinic {args.clinic!r}")
+    try:
+        user = create_user_command(_settings(), email=args.email, password=args.password, clinic=args.clinic,
+                                   role=args.role)
+    except AdminError as error:
+        print(f"regenlab admin create-user: error: {error}", file=sys.stderr)
+        return EXIT_INPUT_ERROR
+    clinic = "new clinic" if user.clinic_created else "clinic"
+    print(f"created {user.role} {user.email} in {clinic} {args.clinic.strip()!r}")
     return 0
 
 

@@ -9,7 +9,7 @@ import datetime as dt
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import Connection, Text, cast, select
+from sqlalchemy import Connection, Text, cast, delete, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -21,13 +21,10 @@ from . import security
 from .auth_cache import AuthenticatedUser
 from .blobs import BlobStore, StagedBlob
 from .column_cache import ColumnCache
+from .identity import normalize_email
 from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
 
 ANALYZE_TRIAL = "analyze_trial"
-
-
-def normalize_email(email: str) -> str:
-    return email.strip().lower()
 
 
 def utc(value: dt.datetime) -> dt.datetime:
@@ -61,6 +58,22 @@ def create_user(session: Session, *, clinic: Clinic, email: str, password: str, 
     session.add(user)
     session.flush()
     return user
+
+
+def list_users(session: Session, *, clinic_id: str) -> list[User]:
+    return list(session.scalars(select(User).where(User.clinic_id == clinic_id).order_by(User.email)))
+
+
+def clinic_of(session: Session, clinic_id: str) -> Clinic:
+    clinic = session.get(Clinic, clinic_id)
+    if clinic is None:
+        raise LookupError(f"no clinic {clinic_id!r}")
+    return clinic
+
+
+def revoke_user_tokens(session: Session, *, user_id: str) -> None:
+    """Every token and session of the user ends (after a deactivation or a password change)."""
+    session.execute(delete(AccessToken).where(AccessToken.user_id == user_id))
 
 
 def authenticate(session: Session, *, email: str, password: str) -> User | None:

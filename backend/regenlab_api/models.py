@@ -76,6 +76,15 @@ class AccessToken(Base):
     expires_at: Mapped[dt.datetime] = mapped_column()
 
 
+class LoginThrottleRow(Base):
+    """Recent failed logins of one account key (`identity.normalize_email`), see `login_throttle`."""
+
+    __tablename__ = "login_throttle"
+    account_key: Mapped[str] = mapped_column(String(320), primary_key=True)
+    failed_at_s: Mapped[list[Any]] = mapped_column(JSON)  # unix times [s] of the failures in the window
+    last_failed_at_s: Mapped[float] = mapped_column(Float, index=True)
+
+
 class Patient(Base):
     __tablename__ = "patients"
     __table_args__ = (UniqueConstraint("clinic_id", "code"),)

@@ -8,6 +8,8 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from regenlab_schema import DeviceProfile
+
+from .identity import normalize_email
 from regenlab_schema.records import StrideRecord
 
 
@@ -50,7 +52,45 @@ class MeOut(BaseModel):
     id: str
     email: str
     role: str
+    permissions: list[str] = Field(description="What this account may do (see the role matrix in the README)")
     clinic: ClinicOut
+
+
+# --- users (clinic admins) --------------------------------------------------------------
+
+RoleName = Literal["admin", "clinician", "researcher"]
+Password = Annotated[str, Field(min_length=8, max_length=1024)]
+
+
+def _email_address(value: str) -> str:
+    email = normalize_email(value)
+    local, at, domain = email.partition("@")
+    if not (local and at and domain) or "@" in domain or any(char.isspace() for char in email):
+        raise ValueError("not an email address (name@domain)")
+    return email
+
+
+EmailAddress = Annotated[str, Field(min_length=3, max_length=320), AfterValidator(_email_address)]
+
+
+class UserIn(_In):
+    email: EmailAddress
+    password: Password
+    role: RoleName
+
+
+class UserPatch(_In):
+    role: RoleName | None = None
+    is_active: bool | None = None
+    password: Password | None = None
+
+
+class UserOut(_Out):
+    id: str
+    email: str
+    role: str
+    is_active: bool
+    created_at: UtcDateTime
 
 
 # --- patients ---------------------------------------------------------------------------

@@ -38,5 +38,5 @@ class Services:
 
     def __post_init__(self) -> None:
         self.token_cache = TokenCache(self.settings.regenlab_auth_cache_ttl_s)
-        self.login_throttle = LoginThrottle(self.settings.regenlab_login_max_failures,
+        self.login_throttle = LoginThrottle(self.engine, self.settings.regenlab_login_max_failures,
                                             self.settings.regenlab_login_window_s)

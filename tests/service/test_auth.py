@@ -24,6 +24,8 @@ def test_token_flow_gives_a_bearer_token_for_me(client: TestClient, alice: Accou
     me = client.get("/api/auth/me", headers={"Authorization": f"Bearer {body['access_token']}"})
     assert me.status_code == 200
     assert me.json() == {"id": alice.user_id, "email": "alice@north.example", "role": "clinician",
+                         "permissions": ["approve", "compute", "manage_devices", "manage_jobs", "manage_patients",
+                                         "read", "save_revisions", "upload"],
                          "clinic": {"id": alice.clinic_id, "name": "North Clinic"}}
 
 

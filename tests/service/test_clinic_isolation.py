@@ -13,7 +13,8 @@ from fastapi import APIRouter, FastAPI
 from fastapi.routing import APIRoute, iter_route_contexts
 from fastapi.testclient import TestClient
 
-from service_support import Account, TrialLog, upload
+from regenlab_api.services import Services
+from service_support import Account, TrialLog, make_account, upload
 
 PUBLIC = {("GET", "/api/health"): "liveness probe", ("POST", "/api/auth/token"): "obtains credentials",
           ("POST", "/api/auth/login"): "obtains credentials"}
@@ -26,6 +27,8 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/devices"): "creates in the caller's clinic",
     ("GET", "/api/trials"): "list: checked below",
     ("POST", "/api/trials"): "another clinic's patient_id/device_id: checked below",
+    ("GET", "/api/users"): "list: checked below",
+    ("POST", "/api/users"): "creates in the caller's clinic",
     ("GET", "/api/drive/presets"): "built-in reference data, no clinic objects",
     ("POST", "/api/drive/surface"): "computed from the request body alone (test_drive_api)",
     ("POST", "/api/drive/metrics"): "computed from the request body alone (test_drive_api)",
@@ -63,7 +66,7 @@ def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog) -> 
     device = client.post("/api/devices", json={"name": "B knee"}, headers=bob.headers).json()
     uploaded = upload(client, bob, trial_log.content, patient_id=patient["id"], device_id=device["id"]).json()
     return {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
-            "jobs": uploaded["job_id"]}
+            "jobs": uploaded["job_id"], "users": bob.user_id}
 
 
 def _fill(path: str, object_id: str) -> str:
@@ -81,8 +84,11 @@ def test_every_route_needs_credentials(app: FastAPI, client: TestClient) -> None
         assert response.headers["content-type"] == "application/problem+json"
 
 
-def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: TestClient, alice: Account,
+def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: TestClient, services: Services,
                                                         bob: Account, trial_log: TrialLog) -> None:
+    # Admins of both clinics, so that no route is refused for the role (test_roles walks the roles).
+    alice = make_account(services, clinic="North Clinic", email="admin@north.example", role="admin")
+    bob_admin = make_account(services, clinic="South Clinic", email="admin@south.example", role="admin")
     objects = _clinic_b_objects(client, bob, trial_log)
     covered, unlisted = routes_with_ids(app, set(objects))
     assert unlisted == [], "list these routes in ROUTES_WITHOUT_IDS or give their resource an object"
@@ -95,11 +101,12 @@ def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: Te
         assert response.json()["code"] == "not_found" and objects[resource] in response.json()["detail"]
         # The same id works for its own clinic (streams are only opened, not read to their end).
         with client.stream("GET" if method == "DELETE" else method, _fill(path, objects[resource]),
-                           headers=bob.headers, json=BODIES.get((method, path), {})) as own:
+                           headers=bob_admin.headers, json=BODIES.get((method, path), {})) as own:
             assert own.status_code < 400, (method, path, own.status_code)
     # The objects survived alice's attempts (DELETE included).
     for resource in ("patients", "devices", "trials"):
         assert client.get(f"/api/{resource}/{objects[resource]}", headers=bob.headers).status_code == 200
+    assert [user["id"] for user in client.get("/api/users", headers=alice.headers).json()] == [alice.user_id]
 
 
 def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
@@ -107,7 +114,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets/{widget_id}", lambda widget_id: {}, methods=["GET"])
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
-    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs"})
+    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 

@@ -13,6 +13,7 @@ from starlette.concurrency import run_in_threadpool
 from .. import crud, security
 from ..auth_cache import AuthenticatedUser
 from ..blobs import BlobStore
+from ..permissions import PUBLIC, SIGNED_IN, Permission, RouteRule, allows, refusal
 from ..problems import Problem, not_found
 from ..services import Services
 
@@ -109,7 +110,55 @@ async def current_user(request: Request, services: ServicesDep) -> Authenticated
 
 CurrentUser = Annotated[AuthenticatedUser, Depends(current_user)]
 
-_KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "parameter_sets": "parameter set"}
+
+# --- access rules (see `permissions`) ---------------------------------------------------
+
+
+class AccessRule:
+    """A route's one access rule, as a dependency; `rule` is what OpenAPI publishes."""
+
+    rule: RouteRule
+
+
+class _Public(AccessRule):
+    rule = PUBLIC
+
+    async def __call__(self) -> None:
+        return None
+
+
+class _SignedIn(AccessRule):
+    rule = SIGNED_IN
+
+    async def __call__(self, user: CurrentUser) -> AuthenticatedUser:
+        return user
+
+
+class _Needs(AccessRule):
+    def __init__(self, permission: Permission) -> None:
+        self.permission, self.rule = permission, permission.value
+
+    async def __call__(self, user: CurrentUser) -> AuthenticatedUser:
+        if not allows(user.role, self.permission):
+            raise Problem(403, "Forbidden", refusal(user.role, self.permission), code="permission_denied",
+                          permission=self.permission.value, role=user.role.value)
+        return user
+
+
+_NEEDS = {permission: _Needs(permission) for permission in Permission}  # one instance each: FastAPI caches per call
+
+PublicRoute = Depends(_Public())  #: `dependencies=[PublicRoute]` on a route open to everyone
+SignedIn = Annotated[AuthenticatedUser, Depends(_SignedIn())]  #: any account, acting on itself
+CanRead = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.read])]
+CanUpload = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.upload])]
+CanCompute = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.compute])]
+CanManagePatients = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_patients])]
+CanManageDevices = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_devices])]
+CanManageJobs = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_jobs])]
+CanManageUsers = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_users])]
+
+_KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "users": "user",
+         "parameter_sets": "parameter set"}
 
 
 def get_owned(session: Session, model: type[T], object_id: str, user: AuthenticatedUser) -> T:

@@ -11,11 +11,13 @@ from sqlalchemy.orm import Session
 
 from ... import crud, security
 from ...auth_cache import AuthenticatedUser
+from ...login_throttle import LoginThrottled
 from ...models import Clinic, User
+from ...permissions import ROLE_PERMISSIONS
 from ...problems import Problem
 from ...schemas import LoginIn, MeOut, TokenOut
 from ...services import Services
-from ..deps import SESSION_COOKIE, CurrentUser, ServicesDep, SessionDep, request_token
+from ..deps import SESSION_COOKIE, PublicRoute, ServicesDep, SessionDep, SignedIn, request_token
 
 router = APIRouter(prefix="/auth", tags=["auth"])
 
@@ -30,26 +32,29 @@ def _checked_login(services: Services, session: Session, email: str, password: s
     """The account for these credentials; 401 when wrong, 429 while the account's recent failures
     are at the limit (`login_throttle`), without checking the password then."""
     throttle = services.login_throttle
-    wait_s = throttle.retry_after_s(email)
-    if wait_s is not None:
-        seconds = max(math.ceil(wait_s), 1)
-        raise Problem(429, "Too many failed logins", f"too many failed logins for {email}; try again in {seconds} s",
-                      code="too_many_failed_logins", headers={"Retry-After": str(seconds)})
+    try:
+        key = throttle.reserve(email)
+    except LoginThrottled as refused:
+        seconds = max(math.ceil(refused.retry_after_s), 1)
+        raise Problem(429, "Too many failed logins",
+                      f"too many failed logins for {refused.account}; try again in {seconds} s",
+                      code="too_many_failed_logins", headers={"Retry-After": str(seconds)}) from None
     user = crud.authenticate(session, email=email, password=password)
     if user is None:
-        throttle.failed(email)
         raise _bad_credentials()
-    throttle.succeeded(email)
+    throttle.succeeded(key)
     return user
 
 
 def _me(session: SessionDep, user: AuthenticatedUser) -> MeOut:
     clinic = session.get(Clinic, user.clinic_id)
     assert clinic is not None
-    return MeOut(id=user.id, email=user.email, role=user.role.value, clinic={"id": clinic.id, "name": clinic.name})
+    return MeOut(id=user.id, email=user.email, role=user.role.value,
+                 permissions=sorted(permission.value for permission in ROLE_PERMISSIONS[user.role]),
+                 clinic={"id": clinic.id, "name": clinic.name})
 
 
-@router.post("/token", response_model=TokenOut)
+@router.post("/token", response_model=TokenOut, dependencies=[PublicRoute])
 def token(form: Annotated[OAuth2PasswordRequestForm, Depends()], session: SessionDep,
           services: ServicesDep) -> TokenOut:
     """OAuth2 password flow: form fields `username` (the email) and `password`."""
@@ -60,7 +65,7 @@ def token(form: Annotated[OAuth2PasswordRequestForm, Depends()], session: Sessio
     return TokenOut(access_token=issued, expires_in=ttl_s)
 
 
-@router.post("/login", response_model=MeOut)
+@router.post("/login", response_model=MeOut, dependencies=[PublicRoute])
 def login(body: LoginIn, response: Response, session: SessionDep, services: ServicesDep) -> MeOut:
     """Browser login: sets the HttpOnly session cookie and returns the user."""
     user = _checked_login(services, session, body.email, body.password)
@@ -74,7 +79,7 @@ def login(body: LoginIn, response: Response, session: SessionDep, services: Serv
 
 
 @router.post("/logout", status_code=204)
-def logout(request: Request, _user: CurrentUser, session: SessionDep, services: ServicesDep) -> Response:
+def logout(request: Request, _user: SignedIn, session: SessionDep, services: ServicesDep) -> Response:
     """Ends this token or session (other sessions of the user stay valid).  This process refuses
     it at once; other API processes within the token cache's TTL."""
     found = request_token(request)
@@ -88,5 +93,5 @@ def logout(request: Request, _user: CurrentUser, session: SessionDep, services: 
 
 
 @router.get("/me", response_model=MeOut)
-def me(user: CurrentUser, session: SessionDep) -> MeOut:
+def me(user: SignedIn, session: SessionDep) -> MeOut:
     return _me(session, user)

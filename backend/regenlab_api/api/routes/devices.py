@@ -7,30 +7,30 @@ from fastapi import APIRouter, Response
 from ... import crud
 from ...models import Device
 from ...schemas import DeviceIn, DeviceOut, DevicePatch
-from ..deps import CurrentUser, SessionDep, get_owned
+from ..deps import CanManageDevices, CanRead, SessionDep, get_owned
 
 router = APIRouter(prefix="/devices", tags=["devices"])
 
 
 @router.get("", response_model=list[DeviceOut])
-def list_devices(user: CurrentUser, session: SessionDep) -> list[Device]:
+def list_devices(user: CanRead, session: SessionDep) -> list[Device]:
     return crud.list_devices(session, clinic_id=user.clinic_id)
 
 
 @router.post("", response_model=DeviceOut, status_code=201)
-def create_device(body: DeviceIn, user: CurrentUser, session: SessionDep) -> Device:
+def create_device(body: DeviceIn, user: CanManageDevices, session: SessionDep) -> Device:
     device = crud.create_device(session, clinic_id=user.clinic_id, name=body.name, profile=body.profile)
     session.commit()
     return device
 
 
 @router.get("/{device_id}", response_model=DeviceOut)
-def get_device(device_id: str, user: CurrentUser, session: SessionDep) -> Device:
+def get_device(device_id: str, user: CanRead, session: SessionDep) -> Device:
     return get_owned(session, Device, device_id, user)
 
 
 @router.patch("/{device_id}", response_model=DeviceOut)
-def update_device(device_id: str, body: DevicePatch, user: CurrentUser, session: SessionDep) -> Device:
+def update_device(device_id: str, body: DevicePatch, user: CanManageDevices, session: SessionDep) -> Device:
     """`profile`, when given, replaces the whole profile (validated as a DeviceProfile)."""
     device = get_owned(session, Device, device_id, user)
     if body.name is not None:
@@ -42,7 +42,7 @@ def update_device(device_id: str, body: DevicePatch, user: CurrentUser, session:
 
 
 @router.delete("/{device_id}", status_code=204)
-def delete_device(device_id: str, user: CurrentUser, session: SessionDep) -> Response:
+def delete_device(device_id: str, user: CanManageDevices, session: SessionDep) -> Response:
     """Deletes the device; its trials stay, no longer linked to a device."""
     session.delete(get_owned(session, Device, device_id, user))
     session.commit()

@@ -60,7 +60,7 @@ from ...drive_schemas import (
 )
 from ...problems import Problem
 from ...services import Services
-from ..deps import CurrentUser, ServicesDep
+from ..deps import CanCompute, CanRead, ServicesDep
 
 router = APIRouter(prefix="/drive", tags=["drive"])
 
@@ -157,7 +157,7 @@ def _json_response(request: Request, services: Services, route: str, body: BaseM
 
 
 @router.get("/presets", response_model=DrivePresetsOut)
-def presets(_user: CurrentUser) -> DrivePresetsOut:
+def presets(_user: CanRead) -> DrivePresetsOut:
     """The built-in drive parameter sets, emulation controller gains and the Figs 4.4–4.5 cases."""
     return DrivePresetsOut(
         drives=[DrivePresetOut(id=name, description=DRIVE_DESCRIPTIONS.get(name, name), params=params)
@@ -184,7 +184,7 @@ def surface_data(body: SurfaceIn) -> dict[str, Any]:
 
 
 @router.post("/surface", response_model=SurfaceOut)
-def surface(body: SurfaceIn, request: Request, _user: CurrentUser, services: ServicesDep) -> Response:
+def surface(body: SurfaceIn, request: Request, _user: CanCompute, services: ServicesDep) -> Response:
     """z(u, ω) with its regime boundary (Fig 3.4) and the passively reachable torque–velocity
     region at the gear output with duty contours (Fig 4.12)."""
     return _json_response(request, services, "surface", body, lambda: surface_data(body))
@@ -206,7 +206,7 @@ def metrics_data(body: MetricsIn) -> dict[str, Any]:
 
 
 @router.post("/metrics", response_model=MetricsOut)
-def metrics(body: MetricsIn, request: Request, _user: CurrentUser, services: ServicesDep) -> Response:
+def metrics(body: MetricsIn, request: Request, _user: CanCompute, services: ServicesDep) -> Response:
     """Range, linearity and generation scores (3.22)–(3.25) at ω_D, and their sweeps over supply
     voltage (1–48 V) and PWM frequency (50 Hz–200 kHz) with the other parameters kept (Fig 3.5)."""
     return _json_response(request, services, "metrics", body, lambda: metrics_data(body))
@@ -266,7 +266,7 @@ def emulation_data(body: EmulationIn) -> dict[str, Any]:
 
 
 @router.post("/emulation", response_model=EmulationOut)
-def emulation(body: EmulationIn, request: Request, _user: CurrentUser, services: ServicesDep) -> Response:
+def emulation(body: EmulationIn, request: Request, _user: CanCompute, services: ServicesDep) -> Response:
     """Damping emulation with conventional (complementary) and passive switching under a
     sinusoidal torque (Figs 4.4–4.5), the root locus of (4.10) over B (Fig 4.3) with its
     stability limit B_crit, and the short-circuit limit B_MAX.  Runs last at most 3 s."""
@@ -292,7 +292,7 @@ def table_filename(drive_name: str, extension: str) -> str:
 @router.post("/lookup-table", response_model=LookupTableOut, responses={200: {
     "description": "The table as a download: JSON (`?format=json`) or a C99 header (`?format=c`)",
     "content": {"text/x-c": {"schema": {"type": "string"}}}}})
-def lookup_table(body: LookupTableIn, _user: CurrentUser, services: ServicesDep,
+def lookup_table(body: LookupTableIn, _user: CanCompute, services: ServicesDep,
                  output_format: Annotated[Literal["json", "c"], Query(alias="format")] = "json") -> Response:
     """Plane fit and discontinuous-regime duty table of the feedforward (4.15), with its error
     report against the averaged model (JSON field `report`, and the C header's comment)."""

@@ -5,12 +5,12 @@ from __future__ import annotations
 from fastapi import APIRouter
 from sqlalchemy import text
 
-from ..deps import ServicesDep
+from ..deps import PublicRoute, ServicesDep
 
 router = APIRouter(tags=["health"])
 
 
-@router.get("/health")
+@router.get("/health", dependencies=[PublicRoute])
 def health(services: ServicesDep) -> dict[str, str]:
     with services.engine.connect() as connection:
         connection.execute(text("SELECT 1"))

@@ -17,7 +17,7 @@ from ...jobs import store
 from ...models import Job
 from ...problems import Problem, not_found
 from ...schemas import JobOut
-from ..deps import CurrentUser, ServicesDep, SessionDep, get_owned
+from ..deps import CanManageJobs, CanRead, ServicesDep, SessionDep, get_owned
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 
@@ -33,13 +33,13 @@ def open_event_streams() -> int:
 
 
 @router.get("/{job_id}", response_model=JobOut)
-def get_job(job_id: str, user: CurrentUser, session: SessionDep) -> Job:
+def get_job(job_id: str, user: CanRead, session: SessionDep) -> Job:
     return get_owned(session, Job, job_id, user)
 
 
 @router.delete("/{job_id}", response_model=JobOut, status_code=202,
                responses={409: {"description": "the job has already finished"}})
-def cancel_job(job_id: str, user: CurrentUser, session: SessionDep, services: ServicesDep) -> Job:
+def cancel_job(job_id: str, user: CanManageJobs, session: SessionDep, services: ServicesDep) -> Job:
     """A queued job is cancelled at once; a running one stops at its next check (its trial ends
     failed with error code `cancelled`)."""
     job = get_owned(session, Job, job_id, user)
@@ -57,7 +57,7 @@ def cancel_job(job_id: str, user: CurrentUser, session: SessionDep, services: Se
 @router.get("/{job_id}/events", response_class=StreamingResponse,
             responses={200: {"content": {"text/event-stream": {}},
                              "description": "`event: job` with the Job JSON on every change, until it ends"}})
-async def job_events(job_id: str, user: CurrentUser, session: SessionDep, services: ServicesDep) -> StreamingResponse:
+async def job_events(job_id: str, user: CanRead, session: SessionDep, services: ServicesDep) -> StreamingResponse:
     """Server-sent events: the job now, then on every change; the stream ends after a terminal state."""
     get_owned(session, Job, job_id, user)
     clinic_id = user.clinic_id

@@ -32,7 +32,7 @@ from ...models import Blob, Device, Patient, Trial
 from ...problems import Problem, not_found
 from ...schemas import StridesOut, TimeseriesOut, TrialDetailOut, TrialSummaryOut, UploadOut
 from ...services import Services
-from ..deps import BlobStoreDep, CurrentUser, ServicesDep, SessionDep, get_owned
+from ..deps import BlobStoreDep, CanRead, CanUpload, ServicesDep, SessionDep, get_owned
 
 router = APIRouter(prefix="/trials", tags=["trials"])
 
@@ -191,7 +191,7 @@ def _finish_upload(services: Services, store: BlobStore, upload: _Upload, user: 
         "type": "object", "required": ["file"], "properties": {
             "file": {"type": "string", "format": "binary", "description": "MCAP or CSV trial log"},
             "patient_id": {"type": "string"}, "device_id": {"type": "string"}}}}}}})
-async def upload_trial(request: Request, user: CurrentUser, services: ServicesDep, store: BlobStoreDep) -> UploadOut:
+async def upload_trial(request: Request, user: CanUpload, services: ServicesDep, store: BlobStoreDep) -> UploadOut:
     """Upload a trial log.  It is validated before anything is stored; the analysis job is queued."""
     upload = await _receive(request, store, services.settings.regenlab_max_upload_bytes)
     out = await run_in_threadpool(_finish_upload, services, store, upload, user)
@@ -210,14 +210,14 @@ def _summary_fields(trial: Trial, job_id: str | None) -> dict[str, Any]:
 
 
 @router.get("", response_model=list[TrialSummaryOut])
-def list_trials(user: CurrentUser, session: SessionDep) -> list[TrialSummaryOut]:
+def list_trials(user: CanRead, session: SessionDep) -> list[TrialSummaryOut]:
     trials = crud.list_trials(session, clinic_id=user.clinic_id)
     jobs = crud.latest_job_ids(session, [trial.id for trial in trials])
     return [TrialSummaryOut(**_summary_fields(trial, jobs.get(trial.id))) for trial in trials]
 
 
 @router.get("/{trial_id}", response_model=TrialDetailOut)
-def get_trial(trial_id: str, user: CurrentUser, session: SessionDep) -> TrialDetailOut:
+def get_trial(trial_id: str, user: CanRead, session: SessionDep) -> TrialDetailOut:
     trial = get_owned(session, Trial, trial_id, user)
     blob = session.get(Blob, trial.blob_sha256)
     return TrialDetailOut(**_summary_fields(trial, crud.latest_job_ids(session, [trial.id]).get(trial.id)),
@@ -279,7 +279,7 @@ def strides_cache_key(trial_id: str, version: int, variant: str) -> tuple[str, i
     "description": "The core's stride records; `?format=csv` gives one row per stride, phases flattened as "
                    "phase.field",
     "content": {"text/csv": {"schema": {"type": "string"}}}}})
-def get_strides(trial_id: str, request: Request, user: CurrentUser, session: SessionDep, services: ServicesDep,
+def get_strides(trial_id: str, request: Request, user: CanRead, session: SessionDep, services: ServicesDep,
                 output_format: Annotated[StridesFormat, Query(alias="format")] = "json") -> Response:
     """The trial's stride records.  Bodies are cached per results version and carry an ETag.
     (`api.fast_paths` answers the common cached case of this route without FastAPI.)"""
@@ -443,7 +443,7 @@ def _owned_trial(session: Session, trial_id: str, user: AuthenticatedUser) -> tu
 
 @router.get("/{trial_id}/timeseries", response_model=TimeseriesOut)
 def get_timeseries(
-    trial_id: str, user: CurrentUser, session: SessionDep, services: ServicesDep, store: BlobStoreDep,
+    trial_id: str, user: CanRead, session: SessionDep, services: ServicesDep, store: BlobStoreDep,
     t0: Annotated[float | None, Query(description="Window start [s]")] = None,
     t1: Annotated[float | None, Query(description="Window end [s]")] = None,
     max_points: Annotated[int, Query(ge=4, le=200_000, description="Points per signal at most")] = 2000,
