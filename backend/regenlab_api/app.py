@@ -51,6 +51,9 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
     from .api.fast_paths import StridesFastPath
 
     app.add_middleware(StridesFastPath)
+    from .security_headers import SecurityHeaders
+
+    app.add_middleware(SecurityHeaders, production=settings.regenlab_env == "production")  # outermost
     from .frontend import mount_frontend
 
     mount_frontend(app)

@@ -55,7 +55,8 @@ def serve(host: str, port: int, settings: Settings | None = None, *, workers: in
     waker = WakeListener(dispatcher.notify)
     app_factory = functools.partial(worker_app, settings, waker.address, os.getpid())
     config = uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers or default_workers(),
-                            log_level="info", access_log=access_log, timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S)
+                            log_level="info", access_log=access_log, timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
+                            server_header=False)  # no "server: uvicorn" banner
     # A port in use ends this here, before any job is claimed; from here SIGINT/SIGTERM are queued
     # for the supervisor, so a stop during the cluster's start-up still hands the jobs back.
     supervisor = Multiprocess(config, sockets=[config.bind_socket()])

@@ -84,7 +84,7 @@ def live_server(tmp_path: Path, frontend_dist: Path) -> Iterator[LiveServer]:
     with log.open("wb") as sink:
         process = subprocess.Popen(
             [sys.executable, "-m", "uvicorn", "--factory", "regenlab_api.app:create_app",
-             "--host", "127.0.0.1", "--port", str(port)],
+             "--host", "127.0.0.1", "--port", str(port), "--no-server-header"],
             cwd=ROOT, env=env, stdout=sink, stderr=subprocess.STDOUT,
         )
     base_url = f"http://127.0.0.1:{port}"
@@ -100,13 +100,42 @@ def live_server(tmp_path: Path, frontend_dist: Path) -> Iterator[LiveServer]:
             process.wait(timeout=10)
 
 
+class _CheckedBrowser:
+    """Chromium whose contexts record every Content-Security-Policy violation their pages report."""
+
+    def __init__(self, chromium: object) -> None:
+        self._chromium = chromium
+        self.csp_violations: list[str] = []
+
+    def new_context(self, **options: object) -> object:
+        context = self._chromium.new_context(**options)  # type: ignore[attr-defined]
+        context.on("console", self._console)
+        return context
+
+    def _console(self, message: object) -> None:
+        text = message.text  # type: ignore[attr-defined]
+        if "Content Security Policy" in text:
+            self.csp_violations.append(text)
+
+    def __getattr__(self, name: str) -> object:
+        return getattr(self._chromium, name)
+
+
 @pytest.fixture(scope="session")
-def browser() -> Iterator[object]:
+def _chromium() -> Iterator[_CheckedBrowser]:
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as playwright:
         chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         try:
-            yield chromium
+            yield _CheckedBrowser(chromium)
         finally:
             chromium.close()
+
+
+@pytest.fixture
+def browser(_chromium: _CheckedBrowser) -> Iterator[_CheckedBrowser]:
+    """Chromium; the test fails if a page it opened reported a Content-Security-Policy violation."""
+    _chromium.csp_violations.clear()
+    yield _chromium
+    assert _chromium.csp_violations == [], "the app's pages break its own Content-Security-Policy"
