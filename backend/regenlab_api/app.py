@@ -20,12 +20,22 @@ def _operation_id(route: APIRoute) -> str:
     return f"{tag}-{route.name}"
 
 
+def sweep_leftovers(settings: Settings) -> None:
+    """What processes that died left half-written: staged uploads and column-cache builds."""
+    from .blobs import BlobStore
+    from .column_cache import ColumnCache
+
+    BlobStore(settings.blob_dir).sweep_staging()
+    ColumnCache.in_data_dir(settings.regenlab_data_dir).sweep_unfinished()
+
+
 def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> FastAPI:
     """Build the app.  `run_jobs=False` leaves job dispatch to another process (or a test)."""
     settings = settings or Settings()
     engine = make_engine(settings)
     upgrade_to_head(engine)
     services = Services(settings=settings, engine=engine, session_factory=make_session_factory(engine))
+    sweep_leftovers(settings)
     if run_jobs:
         from .jobs import make_job_runner
 

@@ -25,6 +25,7 @@ import logging
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +41,7 @@ FORMAT = 1
 MANIFEST = "columns.json"
 DEVICE = "device.json"
 TEXT_DIR = "text"
+BUILDING_STALE_S = 3600.0
 
 
 class ColumnCache:
@@ -52,6 +54,20 @@ class ColumnCache:
     def in_data_dir(cls, data_dir: str | os.PathLike[str]) -> "ColumnCache":
         """The cache of a deployment's data directory."""
         return cls(Path(data_dir) / "cache" / "columns")
+
+    def sweep_unfinished(self, older_than_s: float = BUILDING_STALE_S) -> list[Path]:
+        """Remove `.building-*` leftovers of processes that died while writing an entry (any build
+        finishes in seconds, so one older than `older_than_s` has no writer)."""
+        if not self.root.is_dir():
+            return []
+        now = time.time()
+        stale = [path for path in self.root.glob(".building-*") if now - path.stat().st_mtime > older_than_s]
+        for path in stale:
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
+        return stale
 
     def directory(self, sha256: str) -> Path:
         """Where the entry of a blob lives (whether or not it exists)."""
