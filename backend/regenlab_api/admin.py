@@ -17,6 +17,7 @@ from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
 from . import crud
+from .display_text import clean_display_text
 from .identity import normalize_email
 from .blobs import BlobStore
 from .column_cache import ColumnCache
@@ -45,6 +46,7 @@ class CreatedUser:
     email: str
     role: str
     clinic_id: str
+    clinic_name: str
     clinic_created: bool
 
 
@@ -68,7 +70,7 @@ def create_user_command(settings: Settings, email: str, password: str, clinic: s
         raise AdminError(f"role must be one of {', '.join(Role.__members__)}, got {role!r}")
     if len(password) < 8:
         raise AdminError("the password must have at least 8 characters")
-    if "@" not in email or not clinic.strip():
+    if "@" not in email or not clean_display_text(clinic):
         raise AdminError("give an email address and a clinic name")
     engine = make_engine(settings)
     try:
@@ -78,7 +80,7 @@ def create_user_command(settings: Settings, email: str, password: str, clinic: s
                 raise AdminError(f"a user with email {normalize_email(email)!r} already exists")
             found, created = crud.get_or_create_clinic(session, name=clinic)
             user = crud.create_user(session, clinic=found, email=email, password=password, role=role)
-            return CreatedUser(user.id, user.email, user.role.value, found.id, created)
+            return CreatedUser(user.id, user.email, user.role.value, found.id, found.name, created)
     finally:
         engine.dispose()
 

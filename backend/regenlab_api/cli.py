@@ -51,7 +51,7 @@ def cmd_create_user(args: argparse.Namespace) -> int:
         print(f"regenlab admin create-user: error: {error}", file=sys.stderr)
         return EXIT_INPUT_ERROR
     clinic = "new clinic" if user.clinic_created else "clinic"
-    print(f"created {user.role} {user.email} in {clinic} {args.clinic.strip()!r}")
+    print(f"created {user.role} {user.email} in {clinic} {user.clinic_name!r}")
     return 0
 
 

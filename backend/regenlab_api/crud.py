@@ -21,6 +21,7 @@ from . import security
 from .auth_cache import AuthenticatedUser
 from .blobs import BlobStore, StagedBlob
 from .column_cache import ColumnCache
+from .display_text import clean_display_text
 from .identity import normalize_email
 from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
 
@@ -35,14 +36,14 @@ def utc(value: dt.datetime) -> dt.datetime:
 
 
 def create_clinic(session: Session, *, name: str) -> Clinic:
-    clinic = Clinic(name=name.strip())
+    clinic = Clinic(name=clean_display_text(name))
     session.add(clinic)
     session.flush()
     return clinic
 
 
 def get_or_create_clinic(session: Session, *, name: str) -> tuple[Clinic, bool]:
-    clinic = session.scalar(select(Clinic).where(Clinic.name == name.strip()))
+    clinic = session.scalar(select(Clinic).where(Clinic.name == clean_display_text(name)))
     if clinic is not None:
         return clinic, False
     return create_clinic(session, name=name), True

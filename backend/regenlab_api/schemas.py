@@ -9,6 +9,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from regenlab_schema import DeviceProfile
 
+from .display_text import clean_display_text
 from .identity import normalize_email
 from regenlab_schema.records import StrideRecord
 
@@ -125,7 +126,14 @@ class PatientOut(_Out):
 
 # --- devices ----------------------------------------------------------------------------
 
-DeviceName = Annotated[str, Field(min_length=1, max_length=200)]
+def _display_name(value: str) -> str:
+    cleaned = clean_display_text(value)
+    if not cleaned:
+        raise ValueError("must contain visible characters")
+    return cleaned
+
+
+DeviceName = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_display_name)]
 
 
 class DeviceIn(_In):

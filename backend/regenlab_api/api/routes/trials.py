@@ -6,7 +6,6 @@ import csv
 import gzip
 import io
 import math
-import re
 from dataclasses import dataclass, field
 from pathlib import PurePosixPath
 from typing import Annotated, Any, Literal
@@ -28,6 +27,7 @@ from ...auth_cache import AuthenticatedUser
 from ...blobs import BlobStore, StagedBlob, UploadTooLarge
 from ...column_cache import ColumnCache
 from ...db import session_scope
+from ...display_text import clean_display_text
 from ...models import Blob, Device, Patient, Trial
 from ...problems import Problem, not_found
 from ...schemas import StridesOut, TimeseriesOut, TrialDetailOut, TrialSummaryOut, UploadOut
@@ -39,7 +39,6 @@ router = APIRouter(prefix="/trials", tags=["trials"])
 FORM_FIELDS = ("patient_id", "device_id")
 FORM_FIELD_MAX_BYTES = 256
 FORM_OVERHEAD_BYTES = 64 * 1024  # boundaries, part headers and the small fields
-_CONTROL_CHARS = re.compile(r"[\x00-\x1f\x7f]")
 
 
 def _invalid(field_name: str, detail: str, code: str = "invalid_request") -> Problem:
@@ -120,7 +119,7 @@ class _Upload:
 
 def _clean_filename(raw: str) -> str:
     name = PurePosixPath(raw.replace("\\", "/")).name
-    name = _CONTROL_CHARS.sub("", name).strip()[:255]
+    name = clean_display_text(name)[:255]
     return name or "upload"
 
 
