@@ -19,6 +19,9 @@ class Settings(BaseSettings):
     regenlab_data_dir: Path = Field(Path("var"), description="blobs, the default SQLite database, local state")
     database_url: str = Field("", description="SQLAlchemy URL; empty = SQLite in the data directory")
     regenlab_scheduler_address: str = Field("", description="Dask scheduler (tcp://host:port); empty = embedded cluster")
+    regenlab_dask_tls_ca_file: str = Field("", description="CA certificate (PEM) of an external Dask cluster's TLS")
+    regenlab_dask_tls_cert_file: str = Field("", description="this party's certificate (PEM), signed by that CA")
+    regenlab_dask_tls_key_file: str = Field("", description="the private key (PEM) of that certificate")
     regenlab_local_workers: int = Field(1, ge=1, le=64, description="processes of the embedded cluster")
     regenlab_max_upload_bytes: int = Field(DEFAULT_MAX_UPLOAD_BYTES, gt=0, description="upload size limit [bytes]")
     regenlab_secret_key: str = Field("changethis", description="secret for session cookies")
@@ -38,6 +41,19 @@ class Settings(BaseSettings):
         if value not in ("development", "production"):
             raise ValueError("REGENLAB_ENV must be development or production")
         return value
+
+    @model_validator(mode="after")
+    def _dask_tls_files_all_or_none(self) -> "Settings":
+        files = {"REGENLAB_DASK_TLS_CA_FILE": self.regenlab_dask_tls_ca_file,
+                 "REGENLAB_DASK_TLS_CERT_FILE": self.regenlab_dask_tls_cert_file,
+                 "REGENLAB_DASK_TLS_KEY_FILE": self.regenlab_dask_tls_key_file}
+        if any(files.values()):
+            missing = [name for name, path in files.items() if not path]
+            unreadable = [f"{name}={path}" for name, path in files.items() if path and not Path(path).is_file()]
+            if missing or unreadable:
+                raise ValueError(f"Dask TLS needs all three files: missing {missing or 'none'}, "
+                                 f"not a file {unreadable or 'none'}")
+        return self
 
     @model_validator(mode="after")
     def _no_default_secret_in_production(self) -> "Settings":

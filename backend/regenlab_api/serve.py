@@ -18,6 +18,7 @@ import sys
 
 import uvicorn
 from distributed import Nanny
+from distributed.security import Security
 from fastapi import FastAPI
 from uvicorn.supervisors import Multiprocess
 
@@ -25,6 +26,7 @@ from .app import create_app
 from .config import Settings
 from .db import make_engine, make_session_factory
 from .jobs import make_job_runner
+from .jobs.cluster_security import external_cluster_security
 from .jobs.wake import RemoteWake, WakeListener
 from .migrate import upgrade_to_head
 from .services import Services
@@ -96,15 +98,18 @@ def run_worker(settings: Settings | None = None, *, nthreads: int = 1, name: str
         raise SystemExit("regenlab worker: set REGENLAB_SCHEDULER_ADDRESS (tcp://host:port) of the Dask scheduler")
     local_dir = settings.regenlab_data_dir.resolve() / "dask"
     local_dir.mkdir(parents=True, exist_ok=True)
-    asyncio.run(_run_worker(address, nthreads=nthreads, name=name, local_directory=str(local_dir)))
+    asyncio.run(_run_worker(address, nthreads=nthreads, name=name, local_directory=str(local_dir),
+                            security=external_cluster_security(settings)))
 
 
-async def _run_worker(address: str, *, nthreads: int, name: str | None, local_directory: str) -> None:
+async def _run_worker(address: str, *, nthreads: int, name: str | None, local_directory: str,
+                      security: Security | None) -> None:
     stop = asyncio.Event()
     loop = asyncio.get_running_loop()
     for signum in (signal.SIGINT, signal.SIGTERM):
         loop.add_signal_handler(signum, stop.set)
-    async with Nanny(address, nthreads=nthreads, name=name, local_directory=local_directory) as nanny:
+    async with Nanny(address, nthreads=nthreads, name=name, local_directory=local_directory,
+                     security=security) as nanny:
         log.info("worker %s connected to %s", nanny.worker_address, address)
         finished = asyncio.ensure_future(nanny.finished())
         stopped = asyncio.ensure_future(stop.wait())

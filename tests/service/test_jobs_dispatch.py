@@ -125,24 +125,44 @@ def test_cancelling_a_running_job_stops_it_at_its_next_check(
     assert stored_indexes(factory, queued.trial_id) == []
 
 
+def _tls_files(directory: Path) -> dict[str, str]:
+    """One self-signed certificate and its key as files: the CA, and every party's own pair."""
+    from distributed.security import Security
+
+    temporary = Security.temporary()
+    cert, key = directory / "cluster.pem", directory / "cluster.key"
+    cert.write_text(str(temporary.tls_ca_file))
+    key.write_text(str(temporary.tls_client_key))
+    return {"REGENLAB_DASK_TLS_CA_FILE": str(cert), "REGENLAB_DASK_TLS_CERT_FILE": str(cert),
+            "REGENLAB_DASK_TLS_KEY_FILE": str(key)}
+
+
+@pytest.mark.parametrize("transport", ["tcp", "tls"])
 def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
-    settings: Settings, tmp_path: Path
+    settings: Settings, tmp_path: Path, transport: str
 ) -> None:
     from distributed import LocalCluster
 
     from regenlab_api.db import make_engine, make_session_factory
+    from regenlab_api.jobs.cluster_security import external_cluster_security
     from regenlab_api.jobs.dispatcher import Dispatcher
     from regenlab_api.migrate import upgrade_to_head
     from regenlab_api.services import Services
 
-    with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1") as scheduler_only:
+    tls = _tls_files(tmp_path) if transport == "tls" else {}
+    tls_settings = {name.lower(): value for name, value in tls.items()}
+    security = external_cluster_security(Settings.model_validate(tls_settings)) if tls else None
+    with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1",
+                      security=security) as scheduler_only:
         address = scheduler_only.scheduler_address
-        env = {**os.environ, "REGENLAB_SCHEDULER_ADDRESS": address, "REGENLAB_DATA_DIR": str(tmp_path / "worker")}
+        assert address.startswith(f"{transport}://")
+        env = {**os.environ, "REGENLAB_SCHEDULER_ADDRESS": address, "REGENLAB_DATA_DIR": str(tmp_path / "worker"),
+               **tls}
         worker = subprocess.Popen([sys.executable, "-c", "from regenlab_api.serve import run_worker; run_worker()"],
                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         try:
             wait_for(lambda: len(scheduler_only.scheduler.workers) == 1, 60, "the worker to join")
-            own = dispatch_settings(settings, regenlab_scheduler_address=address)
+            own = dispatch_settings(settings, regenlab_scheduler_address=address, **tls_settings)
             engine = make_engine(own)
             upgrade_to_head(engine)
             services = Services(settings=own, engine=engine, session_factory=make_session_factory(engine))
@@ -162,6 +182,40 @@ def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
             if worker.poll() is None:
                 worker.kill()
                 worker.wait()
+
+
+def test_the_embedded_cluster_takes_work_only_from_its_own_dispatcher(settings: Settings) -> None:
+    from distributed import Client
+    from distributed.security import Security
+
+    from regenlab_api.jobs.dispatcher import Dispatcher
+
+    app = create_app(dispatch_settings(settings), run_jobs=False)
+    services = app.state.services
+    dispatcher = Dispatcher(services)
+    dispatcher.start()
+    try:
+        assert dispatcher.wait_ready(120)
+        address = dispatcher.scheduler_address
+        assert address is not None and address.startswith("tls://127.0.0.1:")
+        worker_addresses = list(dispatcher._client.scheduler_info()["workers"])  # type: ignore[union-attr]
+        assert worker_addresses and all(w.startswith("tls://127.0.0.1:") for w in worker_addresses)
+        for target in (address, *worker_addresses):
+            for security in (None, Security.temporary()):  # no credentials; credentials of another cluster
+                with pytest.raises(Exception) as refused:
+                    with Client(target, timeout=5, security=security, set_as_default=False) as intruder:
+                        intruder.submit(os.getpid).result(timeout=5)
+                assert "TLS" in str(refused.value) or "closed" in str(refused.value).lower(), refused.value
+            with pytest.raises(Exception):
+                with Client(target.replace("tls://", "tcp://"), timeout=5, set_as_default=False) as intruder:
+                    intruder.submit(os.getpid).result(timeout=5)
+        queued = queue_trial(services.settings, services.session_factory)
+        dispatcher.notify()
+        wait_for(lambda: job_in(services.session_factory, queued.job_id, JobState.succeeded), JOB_TIMEOUT_S,
+                 "the job to succeed on the TLS cluster")
+    finally:
+        dispatcher.stop()
+    assert_completed_once(services.session_factory, queued)
 
 
 def test_the_event_stream_ends_when_the_client_disconnects(settings: Settings) -> None:

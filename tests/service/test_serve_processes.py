@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -21,15 +20,10 @@ from regenlab_api.jobs.wake import RemoteWake, WakeListener
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import JobState
 from regenlab_api.serve import default_workers
+from serve_support import free_port, listeners
 
 JOB_TIMEOUT_S = 120.0
 WORKERS = 2
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def test_a_wake_datagram_reaches_the_listener() -> None:
@@ -49,18 +43,12 @@ def test_the_default_is_at_least_two_workers_and_at_most_four() -> None:
     assert 2 <= default_workers() <= 4
 
 
-def _listeners(supervisor: psutil.Process, port: int) -> list[psutil.Process]:
-    """The supervisor's children that serve the port."""
-    return [child for child in supervisor.children()
-            if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp"))]
-
-
 def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Settings, tmp_path: Path) -> None:
     engine = make_engine(settings)
     upgrade_to_head(engine)
     factory = make_session_factory(engine)
     headers = bearer_for(factory, "North", "n@north.example")
-    port = _free_port()
+    port = free_port()
     # The dispatcher's own tick is far off: only the workers' wake datagrams get the jobs claimed in time.
     env = {**os.environ, "DATABASE_URL": settings.sqlalchemy_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
            "REGENLAB_DISPATCH_INTERVAL_S": "300", TEST_DELAY_ENV: "0.5"}
@@ -71,8 +59,8 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
                                    start_new_session=True)
     try:
         supervisor = psutil.Process(process.pid)
-        wait_for(lambda: len(_listeners(supervisor, port)) == WORKERS, 90, "the HTTP workers to listen")
-        workers = _listeners(supervisor, port)
+        wait_for(lambda: len(listeners(supervisor, port)) == WORKERS, 90, "the HTTP workers to listen")
+        workers = listeners(supervisor, port)
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=60) as http:
             wait_for(lambda: http.get("/api/health").status_code == 200, 60, "the API to serve")
             job_ids = [http.post("/api/trials", files={"file": (f"walk{i}.mcap", generated_log(seed=20 + i))})

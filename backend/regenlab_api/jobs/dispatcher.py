@@ -25,6 +25,7 @@ from distributed.scheduler import KilledWorker
 
 from ..services import Services
 from . import store
+from .cluster_security import embedded_cluster_security, external_cluster_security
 from .tasks import TASKS
 
 log = logging.getLogger("regenlab.jobs")
@@ -119,15 +120,17 @@ class Dispatcher:
     def _make_client(self) -> Client:
         address = self.settings.regenlab_scheduler_address
         if address:
-            return Client(address, timeout=_CONNECT_TIMEOUT_S, set_as_default=False)
+            return Client(address, timeout=_CONNECT_TIMEOUT_S, set_as_default=False,
+                          security=external_cluster_security(self.settings))
         local_dir = self.settings.regenlab_data_dir.resolve() / "dask"
         local_dir.mkdir(parents=True, exist_ok=True)
+        security = embedded_cluster_security()  # see cluster_security: no one else may submit work
         self._cluster = LocalCluster(
             n_workers=self.settings.regenlab_local_workers, processes=True, threads_per_worker=1,
             dashboard_address=None, host="127.0.0.1", local_directory=str(local_dir),
-            scheduler_kwargs={"allowed_failures": 0}, silence_logs=logging.ERROR,
+            scheduler_kwargs={"allowed_failures": 0}, silence_logs=logging.ERROR, security=security,
         )
-        return Client(self._cluster, set_as_default=False)
+        return Client(self._cluster, set_as_default=False, security=security)
 
     def _tick(self) -> None:
         self._collect()
