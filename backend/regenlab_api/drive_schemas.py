@@ -1,7 +1,8 @@
 """Request and response models of the drive designer routes (`/api/drive/...`).
 
-The bounds on grid sizes, durations and gains keep one request within a couple of seconds of
-CPU; the core checks the physics itself.  Response models document the core's `to_dict()`
+Physical quantities carry the bounds of `regenlab_schema.quantities`; the bounds on grid
+sizes, durations and gains keep one request within a couple of seconds of CPU; the core
+checks the physics itself.  Response models document the core's `to_dict()`
 shapes (every array is a plain list, units in the names); the routes send the core's own
 dictionaries, so the numbers are exactly the core's.
 """
@@ -14,13 +15,27 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from regenlab_core.pwm.surfaces import DEFAULT_DUTY_LEVELS
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
+from regenlab_schema.quantities import (
+    Bounds,
+    CurrentA,
+    DampingNmsPerRad,
+    DutyCycle,
+    FilterTimeConstantS,
+    FrictionTorqueNm,
+    InertiaKgM2,
+    IntegralGainPerAS,
+    LoopDelayS,
+    MotorSpeedRadS,
+    ProportionalGainPerA,
+    TorqueAmplitudeNm,
+    ViscousFrictionNmsPerRad,
+)
 
 # --- limits -----------------------------------------------------------------------------
 
 MAX_GRID_POINTS = 201  #: per axis of the z(u, ω) grid (201 × 201 cells at most)
 MAX_LINE_POINTS = 401  #: boundary line and torque–velocity speed samples
 MAX_DUTY_LEVELS = 19
-MAX_SPEED_RAD_S = 1.0e5
 MAX_EMULATION_S = 3.0  #: simulated time of each emulation run [s]
 MAX_FORCING_HZ = 20.0
 MAX_TRACE_POINTS = 5000
@@ -28,6 +43,9 @@ MAX_LOCUS_POINTS = 1000
 MAX_TABLE_CURRENTS = 1024
 MAX_TABLE_VELOCITIES = 512
 MAX_TABLE_CELLS = 131_072  #: 256 kB of int16, about a second to build and check
+
+ForcingFrequencyHz = Bounds(0.1, MAX_FORCING_HZ, "Hz").annotated()  #: f of the external torque
+EmulationTimeS = Bounds(0.0, MAX_EMULATION_S, "s", low_open=True).annotated()  #: a time within one run
 
 
 class _In(BaseModel):
@@ -48,31 +66,31 @@ def _table_3_2() -> PwmDriveParams:
 class RigIn(_In):
     """The damping-emulation rig at the gearhead output (Table 4.1)."""
 
-    inertia_kg_m2: float = Field(0.002, ge=1e-4, le=1.0, description="I_0, moment of inertia [kg·m²]")
-    damping_nms_per_rad: float = Field(0.013, ge=0.0, le=10.0, description="B_0, intrinsic viscous damping [N·m·s/rad]")
-    coulomb_friction_nm: float = Field(0.0173, ge=0.0, le=10.0, description="τ_0, Coulomb friction [N·m]")
+    inertia_kg_m2: InertiaKgM2 = Field(0.002, description="I_0, moment of inertia [kg·m²]")
+    damping_nms_per_rad: ViscousFrictionNmsPerRad = Field(
+        0.013, description="B_0, intrinsic viscous damping [N·m·s/rad]")
+    coulomb_friction_nm: FrictionTorqueNm = Field(0.0173, description="τ_0, Coulomb friction [N·m]")
 
 
 class ControllerIn(_In):
     """PI current controller, velocity filter and digital-loop delays (sections 4.2–4.4)."""
 
-    proportional_gain_per_a: float = Field(0.02, ge=0.0, le=0.1, description="k_P, duty per ampere [1/A]")
-    integral_gain_per_a_s: float = Field(200.0, ge=0.0, le=5000.0, description="k_I [1/(A·s)]")
-    velocity_filter_time_constant_s: float = Field(5e-3, ge=1e-4, le=0.1, description="T_F, velocity filter [s]")
-    reference_delay_s: float = Field(2e-3, ge=0.0, le=0.01, description="Delay from q̂ to i_REF [s]")
-    duty_delay_s: float = Field(1.5 / 5.8e3, ge=0.0, le=0.01, description="Delay from the PI output to the bridge [s]")
+    proportional_gain_per_a: ProportionalGainPerA = Field(0.02, description="k_P, duty per ampere [1/A]")
+    integral_gain_per_a_s: IntegralGainPerAS = Field(200.0, description="k_I [1/(A·s)]")
+    velocity_filter_time_constant_s: FilterTimeConstantS = Field(5e-3, description="T_F, velocity filter [s]")
+    reference_delay_s: LoopDelayS = Field(2e-3, description="Delay from q̂ to i_REF [s]")
+    duty_delay_s: LoopDelayS = Field(1.5 / 5.8e3, description="Delay from the PI output to the bridge [s]")
 
 
 class ScenarioIn(_In):
     """External torque a·sin(2πft) and the damping command B, stepping once (section 4.3.3)."""
 
-    torque_amplitude_nm: float = Field(0.5, ge=0.0, le=100.0, description="a, external torque amplitude [N·m]")
-    frequency_hz: float = Field(5.0, ge=0.1, le=MAX_FORCING_HZ, description="f, forcing frequency [Hz]")
-    damping_nms_per_rad: float = Field(0.1, ge=0.0, le=100.0, description="B before the step [N·m·s/rad]")
-    damping_after_nms_per_rad: float = Field(1.5, ge=0.0, le=100.0, description="B after the step [N·m·s/rad]")
-    step_time_s: float | None = Field(1.0, gt=0.0, le=MAX_EMULATION_S,
-                                      description="Time of the B step [s]; null: no step")
-    duration_s: float = Field(2.0, gt=0.0, le=MAX_EMULATION_S, description="Simulated time [s]")
+    torque_amplitude_nm: TorqueAmplitudeNm = Field(0.5, description="a, external torque amplitude [N·m]")
+    frequency_hz: ForcingFrequencyHz = Field(5.0, description="f, forcing frequency [Hz]")
+    damping_nms_per_rad: DampingNmsPerRad = Field(0.1, description="B before the step [N·m·s/rad]")
+    damping_after_nms_per_rad: DampingNmsPerRad = Field(1.5, description="B after the step [N·m·s/rad]")
+    step_time_s: EmulationTimeS | None = Field(1.0, description="Time of the B step [s]; null: no step")
+    duration_s: EmulationTimeS = Field(2.0, description="Simulated time [s]")
     include_coulomb_friction: bool = Field(False, description="Add the rig's τ_0 to (4.7)")
 
 
@@ -103,16 +121,16 @@ class DrivePresetsOut(BaseModel):
 
 class SurfaceIn(_In):
     drive: PwmDriveParams = Field(default_factory=_table_3_2)
-    omega_max_rad_s: float | None = Field(None, gt=0.0, le=MAX_SPEED_RAD_S,
-                                          description="Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX")
+    omega_max_rad_s: MotorSpeedRadS | None = Field(
+        None, description="Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX")
     omega_points: int = Field(121, ge=2, le=MAX_GRID_POINTS, description="Speed samples of the z grid")
     duty_points: int = Field(101, ge=2, le=MAX_GRID_POINTS, description="Duty samples of the z grid")
     boundary_points: int = Field(121, ge=2, le=MAX_LINE_POINTS, description="Samples of the regime boundary")
-    output_speed_max_rad_s: float | None = Field(
-        None, gt=0.0, le=MAX_SPEED_RAD_S,
+    output_speed_max_rad_s: MotorSpeedRadS | None = Field(
+        None,
         description="Output speed range ±q̇_max of Fig 4.12 [rad/s]; null: 1.25·ω_MAX/n")
     speed_points: int = Field(201, ge=2, le=MAX_LINE_POINTS, description="Output speed samples of Fig 4.12")
-    duty_levels: list[float] = Field(list(DEFAULT_DUTY_LEVELS), min_length=0, max_length=MAX_DUTY_LEVELS,
+    duty_levels: list[DutyCycle] = Field(list(DEFAULT_DUTY_LEVELS), min_length=0, max_length=MAX_DUTY_LEVELS,
                                      description="Duty contours of Fig 4.12 [1]")
 
 
@@ -159,7 +177,7 @@ class SurfaceOut(BaseModel):
 
 class MetricsIn(_In):
     drive: PwmDriveParams = Field(default_factory=_table_3_2)
-    omega_design_rad_s: float = Field(700.0, gt=0.0, le=MAX_SPEED_RAD_S, description="ω_D, design speed [rad/s]")
+    omega_design_rad_s: MotorSpeedRadS = Field(700.0, description="ω_D, design speed [rad/s]")
 
 
 class ControllabilityOut(BaseModel):
@@ -290,9 +308,9 @@ class EmulationOut(BaseModel):
 class TableResolutionIn(_In):
     """Table axes: current rows 0–current_max_a, motor speed columns 0–velocity_max_rad_s."""
 
-    current_max_a: float = Field(2.0, gt=0.0, le=1000.0, description="Top current row [A]")
+    current_max_a: CurrentA = Field(2.0, description="Top current row [A]")
     n_current: int = Field(400, ge=2, le=MAX_TABLE_CURRENTS, description="Current rows")
-    velocity_max_rad_s: float = Field(1200.0, gt=0.0, le=MAX_SPEED_RAD_S, description="Top speed column [rad/s]")
+    velocity_max_rad_s: MotorSpeedRadS = Field(1200.0, description="Top speed column [rad/s]")
     n_velocity: int = Field(130, ge=2, le=MAX_TABLE_VELOCITIES, validate_default=True, description="Speed columns")
 
     @field_validator("n_velocity")

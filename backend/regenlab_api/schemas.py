@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from regenlab_schema import DeviceProfile
+from regenlab_schema.quantities import BodyMassKg
 from regenlab_schema.records import StrideRecord
 
 
@@ -59,19 +60,18 @@ PatientCode = Annotated[
     str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
                description="Pseudonymous code, unique within the clinic (letters, digits, . _ -)")
 ]
-BodyMassKg = Annotated[float, Field(gt=0, le=400, description="Body mass [kg]")]
 Side = Literal["left", "right"]
 
 
 class PatientIn(_In):
     code: PatientCode
-    body_mass_kg: BodyMassKg
+    body_mass_kg: BodyMassKg = Field(description="Body mass [kg]")
     side: Side
 
 
 class PatientPatch(_In):
     code: PatientCode | None = None
-    body_mass_kg: BodyMassKg | None = None
+    body_mass_kg: BodyMassKg | None = Field(None, description="Body mass [kg]")
     side: Side | None = None
 
 

@@ -8,41 +8,59 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .quantities import (
+    AnglePerSpeedRadPerMS,
+    AngleOffsetRad,
+    AxialForceN,
+    DampingNmsPerRad,
+    DampingOffsetNmsPerRad,
+    DampingPerSpeed,
+    KneeFlexionRad,
+    MptFractionOffset,
+    MptFractionPerSpeedSPerM,
+    TerminalDampingPerSpeed,
+    TimeConstantS,
+)
+
 
 class ControllerParams(BaseModel):
     """Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    axial_force_f0_n: float = Field(20.0, ge=0, description="F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)")
-    axial_force_f1_n: float = Field(400.0, gt=0, description="F1: full stance-flexion load, (5.6) [N] (Table 5.3)")
-    stance_beta0: float = Field(0.0, description="β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)")
-    stance_beta1_s_per_m: float = Field(1.0, description="β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]")
-    flexion_gamma0_nms_per_rad: float = Field(-0.6, description="γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]")
-    flexion_gamma1_nms_per_rad_per_m_s: float = Field(
+    axial_force_f0_n: AxialForceN = Field(20.0, description="F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)")
+    axial_force_f1_n: AxialForceN = Field(400.0, description="F1: full stance-flexion load, (5.6) [N] (Table 5.3)")
+    stance_beta0: MptFractionOffset = Field(
+        0.0, description="β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)"
+    )
+    stance_beta1_s_per_m: MptFractionPerSpeedSPerM = Field(
+        1.0, description="β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]"
+    )
+    flexion_gamma0_nms_per_rad: DampingOffsetNmsPerRad = Field(
+        -0.6, description="γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]"
+    )
+    flexion_gamma1_nms_per_rad_per_m_s: DampingPerSpeed = Field(
         0.9, description="γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]"
     )
-    extension_delta_m_nms_per_rad_per_m_s: float = Field(
-        1.0, ge=0, description="δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]"
+    extension_delta_m_nms_per_rad_per_m_s: TerminalDampingPerSpeed = Field(
+        1.0, description="δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]"
     )
-    extension_delta0_rad: float = Field(
+    extension_delta0_rad: AngleOffsetRad = Field(
         math.radians(30.0), description="δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)"
     )
-    extension_delta1_rad_per_m_s: float = Field(
+    extension_delta1_rad_per_m_s: AnglePerSpeedRadPerMS = Field(
         math.radians(-20.0), description="δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))"
     )
-    baseline_extension_onset_knee_angle_rad: float = Field(
+    baseline_extension_onset_knee_angle_rad: KneeFlexionRad = Field(
         math.radians(35.0),
-        gt=0,
         description="Baseline swing extension: knee angle below which the motor is switched on [rad] "
         "(later in extension than the (5.9) onset)",
     )
-    baseline_extension_time_constant_s: float = Field(
-        0.04, gt=0, description="Baseline swing extension: time constant of the first-order rise of damping [s]"
+    baseline_extension_time_constant_s: TimeConstantS = Field(
+        0.04, description="Baseline swing extension: time constant of the first-order rise of damping [s]"
     )
-    baseline_extension_terminal_damping_nms_per_rad: float = Field(
+    baseline_extension_terminal_damping_nms_per_rad: DampingNmsPerRad = Field(
         1.6,
-        ge=0,
         description="Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); "
         "the drive's short-circuit limit (k·n)²/R caps it)",
     )

@@ -6,9 +6,31 @@ Defaults are the dissertation's Table 5.2 (ECT drive in low gear) and its partic
 
 from __future__ import annotations
 
+import math
+
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .quantities import (
+    BodyMassKg,
+    ComDistanceM,
+    EmbeddedPowerW,
+    FrictionCurrentSensitivityNmPerA,
+    FrictionTorqueNm,
+    GearRatio,
+    InertiaKgM2,
+    LegLengthM,
+    SegmentMassKg,
+    TorqueConstantNmPerA,
+    TransmissionAlpha0,
+    TransmissionAlpha1PerRad,
+    TransmissionAlpha2PerRad2,
+    ViscousFrictionNmsPerRad,
+    WindingResistanceOhm,
+    bounds_of,
+)
+
 DEVICE_SCHEMA_VERSION = 1
+SWING_RANGE_RAD = math.pi / 2  #: the low-gear knee range over which (5.2) must stay a gear ratio [rad]
 
 
 class _Frozen(BaseModel):
@@ -18,43 +40,66 @@ class _Frozen(BaseModel):
 class DriveParams(_Frozen):
     """ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1)."""
 
-    torque_constant_nm_per_a: float = Field(0.0105, gt=0, description="Motor torque constant k [N·m/A] (Table 5.2)")
-    winding_resistance_ohm: float = Field(0.323, gt=0, description="Motor winding resistance R [Ω] (Table 5.2)")
-    transmission_alpha0: float = Field(61.39, description="Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)")
-    transmission_alpha1_per_rad: float = Field(25.96, description="Transmission parabola α1 [1/rad] (5.2)")
-    transmission_alpha2_per_rad2: float = Field(-31.91, description="Transmission parabola α2 [1/rad²] (5.2)")
-    coulomb_friction_nm: float = Field(0.033, ge=0, description="Coulomb friction torque τ_C [N·m] (Table 5.2)")
-    viscous_friction_nms_per_rad: float = Field(0.0022, ge=0, description="Viscous friction b [N·m·s/rad] (Table 5.2)")
-    friction_current_sensitivity_nm_per_a: float = Field(
-        0.055, ge=0, description="Friction sensitivity to motor current β [N·m/A] (Table 5.2)"
+    torque_constant_nm_per_a: TorqueConstantNmPerA = Field(
+        0.0105, description="Motor torque constant k [N·m/A] (Table 5.2)"
     )
-    embedded_power_w: float = Field(1.2, ge=0, description="Embedded system and sensors, continuous [W] (section 5.4.4)")
+    winding_resistance_ohm: WindingResistanceOhm = Field(
+        0.323, description="Motor winding resistance R [Ω] (Table 5.2)"
+    )
+    transmission_alpha0: TransmissionAlpha0 = Field(
+        61.39, description="Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)"
+    )
+    transmission_alpha1_per_rad: TransmissionAlpha1PerRad = Field(
+        25.96, description="Transmission parabola α1 [1/rad] (5.2)"
+    )
+    transmission_alpha2_per_rad2: TransmissionAlpha2PerRad2 = Field(
+        -31.91, description="Transmission parabola α2 [1/rad²] (5.2)"
+    )
+    coulomb_friction_nm: FrictionTorqueNm = Field(0.033, description="Coulomb friction torque τ_C [N·m] (Table 5.2)")
+    viscous_friction_nms_per_rad: ViscousFrictionNmsPerRad = Field(
+        0.0022, description="Viscous friction b [N·m·s/rad] (Table 5.2)"
+    )
+    friction_current_sensitivity_nm_per_a: FrictionCurrentSensitivityNmPerA = Field(
+        0.055, description="Friction sensitivity to motor current β [N·m/A] (Table 5.2)"
+    )
+    embedded_power_w: EmbeddedPowerW = Field(
+        1.2, description="Embedded system and sensors, continuous [W] (section 5.4.4)"
+    )
 
     @model_validator(mode="after")
-    def _transmission_positive_over_knee_range(self) -> "DriveParams":
-        # n(θ) must stay positive over the swing range used in low gear (0..90°) or torque would flip sign.
-        import math
-
-        for theta in (0.0, math.radians(45), math.radians(90)):
-            n = self.transmission_alpha2_per_rad2 * theta**2 + self.transmission_alpha1_per_rad * theta
-            if n + self.transmission_alpha0 <= 0:
-                raise ValueError(
-                    f"transmission ratio n(θ) must be positive over 0–90°; it is {n + self.transmission_alpha0:.3g} "
-                    f"at θ = {math.degrees(theta):.0f}°"
-                )
+    def _transmission_within_gear_bounds_over_knee_range(self) -> "DriveParams":
+        # n(θ) must stay a plausible gear ratio over the low-gear swing range (0..90°): at zero or
+        # below torque would flip sign, and n² divides the commanded knee damping (control.py).
+        theta_rad, n = self.transmission_extreme()
+        if n not in bounds_of(GearRatio):
+            raise ValueError(
+                f"transmission ratio n(θ) = α2θ² + α1θ + α0 must stay within {bounds_of(GearRatio)} over "
+                f"0–90°; it is {n:.3g} at θ = {math.degrees(theta_rad):.0f}°"
+            )
         return self
+
+    def transmission_extreme(self) -> tuple[float, float]:
+        """(θ [rad], n(θ)) of the smallest transmission ratio (5.2) over the 0–90° swing range:
+        at an end of the range or at the parabola's vertex −α1/(2α2) when it lies inside."""
+        a2, a1, a0 = self.transmission_alpha2_per_rad2, self.transmission_alpha1_per_rad, self.transmission_alpha0
+        angles = [0.0, SWING_RANGE_RAD]
+        if a2 != 0.0 and 0.0 < -a1 / (2.0 * a2) < SWING_RANGE_RAD:
+            angles.append(-a1 / (2.0 * a2))
+        return min(((theta, (a2 * theta + a1) * theta + a0) for theta in angles), key=lambda pair: pair[1])
 
 
 class LegParams(_Frozen):
     """Prosthetic shank + foot as a pendulum about the knee (5.4)."""
 
-    shank_foot_mass_kg: float = Field(3.0, gt=0, description="Mass m of shank, prosthesis below the knee and foot [kg]")
-    inertia_about_knee_kg_m2: float = Field(0.25, gt=0, description="Inertia I about the knee axis [kg·m²]")
-    com_distance_m: float = Field(0.25, gt=0, description="Distance l from knee axis to the shank+foot CoM [m]")
+    shank_foot_mass_kg: SegmentMassKg = Field(
+        3.0, description="Mass m of shank, prosthesis below the knee and foot [kg]"
+    )
+    inertia_about_knee_kg_m2: InertiaKgM2 = Field(0.25, description="Inertia I about the knee axis [kg·m²]")
+    com_distance_m: ComDistanceM = Field(0.25, description="Distance l from knee axis to the shank+foot CoM [m]")
 
     @model_validator(mode="after")
     def _inertia_at_least_point_mass(self) -> "LegParams":
-        point_mass = self.shank_foot_mass_kg * self.com_distance_m**2
+        point_mass = self.shank_foot_mass_kg * self.com_distance_m * self.com_distance_m
         if self.inertia_about_knee_kg_m2 < point_mass:
             raise ValueError(
                 f"inertia_about_knee_kg_m2 = {self.inertia_about_knee_kg_m2:g} is below m·l² = {point_mass:.4g}, "
@@ -69,10 +114,9 @@ class DeviceProfile(_Frozen):
     schema_version: int = Field(DEVICE_SCHEMA_VERSION, description="Version of this profile's layout")
     drive: DriveParams = Field(default_factory=DriveParams)
     leg: LegParams = Field(default_factory=LegParams)
-    patient_body_mass_kg: float = Field(85.0, gt=0, le=400, description="Patient body mass [kg]")
-    walking_speed_scale_m_per_rad: float = Field(
+    patient_body_mass_kg: BodyMassKg = Field(85.0, description="Patient body mass [kg]")
+    walking_speed_scale_m_per_rad: LegLengthM = Field(
         1.0,
-        gt=0,
         description="User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] "
         "(section 5.5), i.e. an effective leg length [m]",
     )

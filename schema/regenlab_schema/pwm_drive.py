@@ -14,6 +14,18 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .quantities import (
+    DiodeVoltageV,
+    GearRatio,
+    InductanceH,
+    PwmFrequencyHz,
+    SeriesResistanceOhm,
+    SupplyVoltageV,
+    SwitchResistanceOhm,
+    TorqueConstantNmPerA,
+    WindingResistanceOhm,
+)
+
 PWM_DRIVE_SCHEMA_VERSION = 1
 
 
@@ -24,16 +36,16 @@ class PwmDriveParams(BaseModel):
 
     schema_version: int = Field(PWM_DRIVE_SCHEMA_VERSION, description="Version of this parameter set's layout")
     name: str = Field("custom", max_length=80, description="Label shown with results")
-    winding_resistance_ohm: float = Field(0.323, gt=0, le=100, description="Motor winding resistance R_W [Ω]")
-    torque_constant_nm_per_a: float = Field(0.0105, gt=0, le=10, description="Motor torque constant k [N·m/A]")
-    inductance_h: float = Field(28.3e-6, gt=0, le=1, description="Motor winding inductance L [H]")
-    supply_voltage_v: float = Field(24.0, gt=0, le=1000, description="Supply (EPS) voltage v_E [V]")
-    supply_resistance_ohm: float = Field(0.1, ge=0, le=100, description="Supply series resistance R_E [Ω]")
-    switch_on_resistance_ohm: float = Field(8.1e-3, ge=0, le=10, description="MOSFET on resistance R_ON [Ω]")
-    diode_forward_voltage_v: float = Field(0.65, ge=0, le=10, description="Diode forward voltage v_D [V]")
-    diode_resistance_ohm: float = Field(18.2e-3, ge=0, le=10, description="Diode series resistance R_D [Ω]")
-    pwm_frequency_hz: float = Field(45e3, ge=1, le=10e6, description="PWM frequency 1/T_PWM [Hz]")
-    gear_ratio: float = Field(1.0, gt=0, le=10000, description="Transmission ratio n, motor speed / output speed [1]")
+    winding_resistance_ohm: WindingResistanceOhm = Field(0.323, description="Motor winding resistance R_W [Ω]")
+    torque_constant_nm_per_a: TorqueConstantNmPerA = Field(0.0105, description="Motor torque constant k [N·m/A]")
+    inductance_h: InductanceH = Field(28.3e-6, description="Motor winding inductance L [H]")
+    supply_voltage_v: SupplyVoltageV = Field(24.0, description="Supply (EPS) voltage v_E [V]")
+    supply_resistance_ohm: SeriesResistanceOhm = Field(0.1, description="Supply series resistance R_E [Ω]")
+    switch_on_resistance_ohm: SwitchResistanceOhm = Field(8.1e-3, description="MOSFET on resistance R_ON [Ω]")
+    diode_forward_voltage_v: DiodeVoltageV = Field(0.65, description="Diode forward voltage v_D [V]")
+    diode_resistance_ohm: SwitchResistanceOhm = Field(18.2e-3, description="Diode series resistance R_D [Ω]")
+    pwm_frequency_hz: PwmFrequencyHz = Field(45e3, description="PWM frequency 1/T_PWM [Hz]")
+    gear_ratio: GearRatio = Field(1.0, description="Transmission ratio n, motor speed / output speed [1]")
 
     @property
     def pwm_period_s(self) -> float:

@@ -50,10 +50,19 @@ def ts_type(node: Schema, root_title: str) -> str:
     return "unknown"
 
 
+def _range(node: Schema) -> str:
+    """The allowed range of a bounded number, "[low, high]" or "(low, high]"; "" when unbounded."""
+    if "maximum" not in node:
+        return ""
+    low = "(" if "exclusiveMinimum" in node else "["
+    return f"{low}{node.get('exclusiveMinimum', node.get('minimum')):g}, {node['maximum']:g}]"
+
+
 def _doc(node: Schema) -> str:
     text = str(node.get("description", "")).replace("*/", "* /")
     unit = node.get("unit")
-    return f"{text} (unit: {unit})" if unit and f"[{unit}]" not in text else text
+    text = f"{text} (unit: {unit})" if unit and f"[{unit}]" not in text else text
+    return f"{text} (range: {_range(node)})" if _range(node) else text
 
 
 def ts_interface(name: str, node: Schema, root_title: str) -> str:

@@ -91,41 +91,41 @@ export interface DeviceProfile {
   drive?: DriveParams;
   /** Shank + foot pendulum about the knee (5.4) (units per field) */
   leg?: LegParams;
-  /** Patient body mass [kg] */
+  /** Patient body mass [kg] (range: [10, 400]) */
   patient_body_mass_kg?: number;
-  /** User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m] (unit: m/rad) */
+  /** User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m] (unit: m/rad) (range: [0.1, 5]) */
   walking_speed_scale_m_per_rad?: number;
 }
 
 /** ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1). */
 export interface DriveParams {
-  /** Motor torque constant k [N·m/A] (Table 5.2) */
+  /** Motor torque constant k [N·m/A] (Table 5.2) (range: [0.0001, 10]) */
   torque_constant_nm_per_a?: number;
-  /** Motor winding resistance R [Ω] (Table 5.2) */
+  /** Motor winding resistance R [Ω] (Table 5.2) (range: [0.001, 100]) */
   winding_resistance_ohm?: number;
-  /** Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2) (unit: 1) */
+  /** Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2) (unit: 1) (range: [-1000, 1000]) */
   transmission_alpha0?: number;
-  /** Transmission parabola α1 [1/rad] (5.2) */
+  /** Transmission parabola α1 [1/rad] (5.2) (range: [-1000, 1000]) */
   transmission_alpha1_per_rad?: number;
-  /** Transmission parabola α2 [1/rad²] (5.2) */
+  /** Transmission parabola α2 [1/rad²] (5.2) (range: [-1000, 1000]) */
   transmission_alpha2_per_rad2?: number;
-  /** Coulomb friction torque τ_C [N·m] (Table 5.2) */
+  /** Coulomb friction torque τ_C [N·m] (Table 5.2) (range: [0, 10]) */
   coulomb_friction_nm?: number;
-  /** Viscous friction b [N·m·s/rad] (Table 5.2) */
+  /** Viscous friction b [N·m·s/rad] (Table 5.2) (range: [0, 10]) */
   viscous_friction_nms_per_rad?: number;
-  /** Friction sensitivity to motor current β [N·m/A] (Table 5.2) */
+  /** Friction sensitivity to motor current β [N·m/A] (Table 5.2) (range: [0, 10]) */
   friction_current_sensitivity_nm_per_a?: number;
-  /** Embedded system and sensors, continuous [W] (section 5.4.4) */
+  /** Embedded system and sensors, continuous [W] (section 5.4.4) (range: [0, 100]) */
   embedded_power_w?: number;
 }
 
 /** Prosthetic shank + foot as a pendulum about the knee (5.4). */
 export interface LegParams {
-  /** Mass m of shank, prosthesis below the knee and foot [kg] */
+  /** Mass m of shank, prosthesis below the knee and foot [kg] (range: [0.1, 50]) */
   shank_foot_mass_kg?: number;
-  /** Inertia I about the knee axis [kg·m²] */
+  /** Inertia I about the knee axis [kg·m²] (range: [0.0001, 50]) */
   inertia_about_knee_kg_m2?: number;
-  /** Distance l from knee axis to the shank+foot CoM [m] */
+  /** Distance l from knee axis to the shank+foot CoM [m] (range: (0, 1]) */
   com_distance_m?: number;
 }
 
@@ -215,24 +215,24 @@ export interface PwmDriveParams {
   schema_version?: number;
   /** Label shown with results */
   name?: string;
-  /** Motor winding resistance R_W [Ω] */
+  /** Motor winding resistance R_W [Ω] (range: [0.001, 100]) */
   winding_resistance_ohm?: number;
-  /** Motor torque constant k [N·m/A] */
+  /** Motor torque constant k [N·m/A] (range: [0.0001, 10]) */
   torque_constant_nm_per_a?: number;
-  /** Motor winding inductance L [H] */
+  /** Motor winding inductance L [H] (range: [1e-07, 1]) */
   inductance_h?: number;
-  /** Supply (EPS) voltage v_E [V] */
+  /** Supply (EPS) voltage v_E [V] (range: [0.1, 1000]) */
   supply_voltage_v?: number;
-  /** Supply series resistance R_E [Ω] */
+  /** Supply series resistance R_E [Ω] (range: [0, 100]) */
   supply_resistance_ohm?: number;
-  /** MOSFET on resistance R_ON [Ω] */
+  /** MOSFET on resistance R_ON [Ω] (range: [0, 10]) */
   switch_on_resistance_ohm?: number;
-  /** Diode forward voltage v_D [V] */
+  /** Diode forward voltage v_D [V] (range: [0, 10]) */
   diode_forward_voltage_v?: number;
-  /** Diode series resistance R_D [Ω] */
+  /** Diode series resistance R_D [Ω] (range: [0, 10]) */
   diode_resistance_ohm?: number;
-  /** PWM frequency 1/T_PWM [Hz] */
+  /** PWM frequency 1/T_PWM [Hz] (range: [1, 1e+07]) */
   pwm_frequency_hz?: number;
-  /** Transmission ratio n, motor speed / output speed [1] */
+  /** Transmission ratio n, motor speed / output speed [1] (range: [0.01, 10000]) */
   gear_ratio?: number;
 }

@@ -17,6 +17,7 @@ from referencing import Registry, Resource
 from regenlab_core.logio import McapLayout, write_mcap
 from regenlab_core.samples import OPTIONAL_NUMERIC_FIELDS, OPTIONAL_TEXT_FIELDS, REQUIRED_FIELDS, TrialSamples
 from regenlab_schema import (
+    ControllerParams,
     DeviceProfile,
     DriveParams,
     LegParams,
@@ -89,6 +90,50 @@ def test_pydantic_models_match_json_schemas(model: type[pydantic.BaseModel], tit
     if model is TrialAnalysisRecord:  # the file's root is StrideRecord, referenced as "#"
         got = {k: (frozenset(t.replace("StrideRecord", root_title) for t in v), r) for k, (v, r) in got.items()}
     assert got == expected
+
+
+_BOUND_KEYS = ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum")
+
+
+def _bounds(node: Schema) -> dict[str, dict[str, float]]:
+    """Each property's numeric bounds, by property name."""
+    return {name: {key: float(prop[key]) for key in _BOUND_KEYS if key in prop}
+            for name, prop in node["properties"].items()}
+
+
+@pytest.mark.parametrize(("model", "title", "path"), PAIRS, ids=[m.__name__ for m, _, _ in PAIRS])
+def test_json_schema_bounds_are_the_models(model: type[pydantic.BaseModel], title: str, path: tuple[str, ...]) -> None:
+    assert _bounds(_object_schema(title, path)) == _bounds(model.model_json_schema())
+
+
+@pytest.mark.parametrize("model", [DriveParams, LegParams, DeviceProfile, PwmDriveParams, ControllerParams])
+def test_every_number_of_a_parameter_set_is_bounded(model: type[pydantic.BaseModel]) -> None:
+    for name, prop in model.model_json_schema()["properties"].items():
+        if prop.get("type") == "number":
+            assert {"minimum", "exclusiveMinimum"} & set(prop) and "maximum" in prop, name
+
+
+@pytest.mark.parametrize(("model", "changes", "field"), [
+    (LegParams, {"com_distance_m": 1e200}, "com_distance_m"),
+    (DriveParams, {"torque_constant_nm_per_a": 5e-324}, "torque_constant_nm_per_a"),
+    (DriveParams, {"winding_resistance_ohm": float("nan")}, "winding_resistance_ohm"),
+    (PwmDriveParams, {"inductance_h": float("inf")}, "inductance_h"),
+    (ControllerParams, {"baseline_extension_time_constant_s": 1e-300}, "baseline_extension_time_constant_s"),
+])
+def test_a_value_outside_its_bounds_is_a_validation_error_naming_value_and_range(
+        model: type[pydantic.BaseModel], changes: dict[str, float], field: str) -> None:
+    with pytest.raises(pydantic.ValidationError) as raised:
+        model.model_validate(changes)
+    (error,) = raised.value.errors()
+    assert error["loc"] == (field,)
+    assert error["msg"].startswith(f"{changes[field]!r} is outside the allowed range ")
+
+
+def test_a_transmission_parabola_dipping_below_a_gear_ratio_is_refused() -> None:
+    # at least 0.01 at 0°, 45° and 90° (the points once checked), 0.0065 at its vertex θ = 0.75 rad
+    dipping = {"transmission_alpha0": 5.0, "transmission_alpha1_per_rad": -13.315, "transmission_alpha2_per_rad2": 8.876}
+    with pytest.raises(pydantic.ValidationError, match=r"must stay within \[0.01, 10000\] over 0–90°"):
+        DriveParams(**dipping)
 
 
 def test_state_schema_fields_are_the_sample_field_lists() -> None:

@@ -219,7 +219,8 @@ def test_errors_found_by_the_core_name_the_field(client: TestClient, alice: Acco
     assert problem["field"] == "scenario.step_time_s" and problem["errors"][0]["field"] == "scenario.step_time_s"
     assert problem["detail"].startswith("scenario.step_time_s: 2.0 is outside the allowed range")
     problem = _problem(client, alice, "surface", {"duty_levels": [0.5, 1.5]})
-    assert problem["field"] == "duty_levels"
+    assert [error["field"] for error in problem["errors"]] == ["duty_levels.1"]
+    assert problem["detail"] == "duty_levels.1: 1.5 is outside the allowed range [0, 1]"
 
 
 @pytest.mark.parametrize(("path", "body", "field"), [

@@ -1021,7 +1021,10 @@ export interface components {
         };
         /** PatientPatch */
         PatientPatch: {
-            /** Body Mass Kg */
+            /**
+             * Body Mass Kg
+             * @description Body mass [kg]
+             */
             body_mass_kg?: number | null;
             /** Code */
             code?: string | null;
