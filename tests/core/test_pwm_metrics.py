@@ -170,6 +170,8 @@ def test_sweeps_are_deterministic(voltage_sweep) -> None:
     (lambda: range_score(TABLE_3_2, 0.0), "omega_design_rad_s"),
     (lambda: linearity_score(TABLE_3_2, float("nan")), "omega_design_rad_s"),
     (lambda: linearity_score(TABLE_3_2, nodes=1), "nodes"),
+    (lambda: controllability_metrics(TABLE_3_2, 5e-324), "omega_design_rad_s"),
+    (lambda: generation_score(TABLE_3_2, 1e-200), "omega_design_rad_s"),
     (lambda: supply_voltage_sweep(voltages_v=[0.0, 12.0]), "voltages_v"),
     (lambda: supply_voltage_sweep(voltages_v=[]), "voltages_v"),
     (lambda: pwm_frequency_sweep(frequencies_hz=[0.5]), "frequencies_hz"),

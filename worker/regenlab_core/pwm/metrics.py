@@ -24,7 +24,6 @@ estimate is the difference to the rule with twice the nodes.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,6 +32,7 @@ import numpy.typing as npt
 from scipy.optimize import minimize_scalar
 
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
+from regenlab_schema.quantities import Bounds, MotorSpeedRadS, PwmFrequencyHz, SupplyVoltageV, bounds_of
 
 from ..errors import ParameterError
 from .averaged import damping, max_speed_rad_s, operating_points, regime_boundary_duty
@@ -44,6 +44,7 @@ SWEEP_VOLTAGES_V = np.linspace(1.0, 48.0, 48)  #: Fig 3.5 (top), 1 V steps
 SWEEP_FREQUENCIES_HZ = np.geomspace(50.0, 200e3, 49)  #: Fig 3.5 (bottom), log-spaced
 _DEFAULT_NODES = 32
 _POWER_GRID = 201
+_SPEED = bounds_of(MotorSpeedRadS)
 
 
 @dataclass(frozen=True)
@@ -91,8 +92,10 @@ class MetricSweep:
 
 
 def _checked_design_speed(omega_design_rad_s: float) -> float:
-    if not (math.isfinite(omega_design_rad_s) and omega_design_rad_s > 0.0):
-        raise ParameterError("omega_design_rad_s", "design speed must be finite and > 0 rad/s")
+    """ω_D within the bounds of a motor speed: a denormal or tiny ω_D makes P_E(IDEAL) of (3.25)
+    underflow to zero."""
+    if omega_design_rad_s not in _SPEED:
+        raise ParameterError("omega_design_rad_s", _SPEED.message(omega_design_rad_s))
     return float(omega_design_rad_s)
 
 
@@ -186,12 +189,10 @@ def controllability_metrics(params: PwmDriveParams, omega_design_rad_s: float = 
     )
 
 
-def _checked_axis(values: npt.ArrayLike, name: str, low: float, high: float, low_open: bool) -> FloatArray:
+def _checked_axis(values: npt.ArrayLike, name: str, bounds: Bounds) -> FloatArray:
     axis = np.asarray(values, dtype=np.float64).ravel()
-    above_low = axis > low if low_open else axis >= low
-    if axis.size == 0 or not np.all(np.isfinite(axis) & above_low & (axis <= high)):
-        bracket = "(" if low_open else "["
-        raise ParameterError(name, f"values must be non-empty, finite and within {bracket}{low:g}, {high:g}]")
+    if axis.size == 0 or not all(float(value) in bounds for value in axis):
+        raise ParameterError(name, f"values must be non-empty, finite and within {bounds}")
     return axis
 
 
@@ -219,8 +220,8 @@ def supply_voltage_sweep(params: PwmDriveParams | None = None, voltages_v: npt.A
     """Fig 3.5 (top), section 3.4.2: S_R, S_L, S_P (3.22)–(3.25) against supply voltage v_E
     (default 1–48 V) at a fixed PWM frequency (default 45 kHz); base set Table 3.2."""
     base = PWM_DRIVE_PRESETS["table3.2"] if params is None else params
-    values = _checked_axis(voltages_v, "voltages_v", 0.0, 1000.0, low_open=True)
-    frequency = float(_checked_axis(pwm_frequency_hz, "pwm_frequency_hz", 1.0, 10e6, low_open=False)[0])
+    values = _checked_axis(voltages_v, "voltages_v", bounds_of(SupplyVoltageV))
+    frequency = float(_checked_axis(pwm_frequency_hz, "pwm_frequency_hz", bounds_of(PwmFrequencyHz))[0])
     base = PwmDriveParams(**{**base.model_dump(), "pwm_frequency_hz": frequency})
     return _sweep(base, "supply_voltage_v", values, _checked_design_speed(omega_design_rad_s))
 
@@ -232,7 +233,7 @@ def pwm_frequency_sweep(params: PwmDriveParams | None = None, frequencies_hz: np
     (default 50 Hz–200 kHz, log-spaced) at a fixed supply voltage (default 24 V); base set
     Table 3.2."""
     base = PWM_DRIVE_PRESETS["table3.2"] if params is None else params
-    values = _checked_axis(frequencies_hz, "frequencies_hz", 1.0, 10e6, low_open=False)
-    voltage = float(_checked_axis(supply_voltage_v, "supply_voltage_v", 0.0, 1000.0, low_open=True)[0])
+    values = _checked_axis(frequencies_hz, "frequencies_hz", bounds_of(PwmFrequencyHz))
+    voltage = float(_checked_axis(supply_voltage_v, "supply_voltage_v", bounds_of(SupplyVoltageV))[0])
     base = PwmDriveParams(**{**base.model_dump(), "supply_voltage_v": voltage})
     return _sweep(base, "pwm_frequency_hz", values, _checked_design_speed(omega_design_rad_s))
