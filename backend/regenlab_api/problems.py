@@ -1,4 +1,10 @@
-"""Errors as `application/problem+json` (RFC 9457): one shape for every 4xx/5xx the API returns."""
+"""Errors as `application/problem+json` (RFC 9457): one shape for every 4xx/5xx the API returns.
+
+Every error the core raises on purpose (`RegenLabError`) is the client's input the core cannot
+compute with, so each maps to a 422 here, once: a trial log it cannot read, a parameter out of
+range (shaped like a request validation error, naming the field), or a computation the input
+makes fail (a solver budget, say).
+"""
 
 from __future__ import annotations
 
@@ -9,7 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from regenlab_core import LogFormatError, ParameterError
+from regenlab_core import LogFormatError, ParameterError, RegenLabError
 
 PROBLEM_JSON = "application/problem+json"
 
@@ -31,6 +37,12 @@ def problem_response(status: int, title: str, detail: str, *, headers: dict[str,
     return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON, headers=headers)
 
 
+def invalid_field(field: str, message: str) -> JSONResponse:
+    """The 422 of one request field, in the shape of a request validation error."""
+    return problem_response(422, "Invalid request", f"{field}: {message}", code="invalid_request", field=field,
+                            errors=[{"field": field, "message": message}])
+
+
 def not_found(kind: str, object_id: str) -> Problem:
     return Problem(404, "Not found", f"no {kind} with id {object_id!r}", code="not_found")
 
@@ -48,7 +60,11 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ParameterError)
     async def _parameter(_request: Request, exc: ParameterError) -> JSONResponse:
-        return problem_response(422, "Invalid parameter", str(exc), code="invalid_parameter", parameter=exc.parameter)
+        return invalid_field(exc.parameter, exc.message)
+
+    @app.exception_handler(RegenLabError)
+    async def _core(_request: Request, exc: RegenLabError) -> JSONResponse:
+        return problem_response(422, "Computation failed", str(exc), code="computation_failed")
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -10,11 +10,16 @@ class RegenLabError(Exception):
 
 
 class ParameterError(RegenLabError, ValueError):
-    """A parameter is out of its valid range; `parameter` names it."""
+    """A parameter is out of its valid range; `parameter` names it, `message` says what is wrong."""
 
     def __init__(self, parameter: str, message: str) -> None:
         self.parameter = parameter
+        self.message = message
         super().__init__(f"{parameter}: {message}")
+
+    def within(self, section: str) -> "ParameterError":
+        """The same error with `parameter` prefixed by the enclosing `section` (`section.parameter`)."""
+        return ParameterError(f"{section}.{self.parameter}", self.message)
 
 
 class LogFormatError(RegenLabError, ValueError):

@@ -22,7 +22,7 @@ import orjson
 from fastapi import APIRouter, Query, Request, Response
 from pydantic import BaseModel
 
-from regenlab_core import ParameterError, RegenLabError
+from regenlab_core import ParameterError
 from regenlab_core.pwm import lookup, surfaces
 from regenlab_core.pwm import metrics as pwm_metrics
 from regenlab_core.pwm.damping_emulation import (
@@ -86,23 +86,14 @@ EMULATION_CASES = (
 # --- shared plumbing --------------------------------------------------------------------
 
 
-def _invalid(field: str, message: str) -> Problem:
-    """The problem+json shape of a request validation error, for errors the core finds."""
-    return Problem(422, "Invalid request", f"{field}: {message}", code="invalid_request", field=field,
-                   errors=[{"field": field, "message": message}])
-
-
 @contextmanager
-def _core_errors(section: str = "") -> Iterator[None]:
-    """Core ParameterErrors as 422 naming the request field (`section.parameter`)."""
+def _section(section: str) -> Iterator[None]:
+    """Core ParameterErrors about one part of the request name its field (`section.parameter`);
+    `problems` turns every core error into its 422."""
     try:
         yield
     except ParameterError as error:
-        field = f"{section}.{error.parameter}" if section else error.parameter
-        message = str(error).removeprefix(f"{error.parameter}: ")
-        raise _invalid(field, message) from None
-    except RegenLabError as error:
-        raise Problem(422, "Computation failed", str(error), code="computation_failed") from None
+        raise error.within(section) from None
 
 
 @contextmanager
@@ -173,13 +164,12 @@ def presets(_user: CurrentUser) -> DrivePresetsOut:
 
 def surface_data(body: SurfaceIn) -> dict[str, Any]:
     """Fig 3.4 (`damping_surface`) and Fig 4.12 (`torque_velocity_region`) for one request."""
-    with _core_errors():
-        surface = surfaces.damping_surface(
-            body.drive, omega_max_rad_s=body.omega_max_rad_s, omega_points=body.omega_points,
-            duty_points=body.duty_points, boundary_points=body.boundary_points)
-        region = surfaces.torque_velocity_region(
-            body.drive, output_speed_max_rad_s=body.output_speed_max_rad_s, speed_points=body.speed_points,
-            duty_levels=body.duty_levels)
+    surface = surfaces.damping_surface(
+        body.drive, omega_max_rad_s=body.omega_max_rad_s, omega_points=body.omega_points,
+        duty_points=body.duty_points, boundary_points=body.boundary_points)
+    region = surfaces.torque_velocity_region(
+        body.drive, output_speed_max_rad_s=body.output_speed_max_rad_s, speed_points=body.speed_points,
+        duty_levels=body.duty_levels)
     return {"surface": surface.to_dict(), "torque_velocity": region.to_dict()}
 
 
@@ -196,12 +186,11 @@ def surface(body: SurfaceIn, request: Request, _user: CurrentUser, services: Ser
 def metrics_data(body: MetricsIn) -> dict[str, Any]:
     """S_R, S_L, S_P at ω_D and the Fig 3.5 sweeps around the requested drive."""
     drive, speed = body.drive, body.omega_design_rad_s
-    with _core_errors():
-        design = pwm_metrics.controllability_metrics(drive, speed)
-        voltage = pwm_metrics.supply_voltage_sweep(drive, pwm_frequency_hz=drive.pwm_frequency_hz,
-                                                   omega_design_rad_s=speed)
-        frequency = pwm_metrics.pwm_frequency_sweep(drive, supply_voltage_v=drive.supply_voltage_v,
-                                                    omega_design_rad_s=speed)
+    design = pwm_metrics.controllability_metrics(drive, speed)
+    voltage = pwm_metrics.supply_voltage_sweep(drive, pwm_frequency_hz=drive.pwm_frequency_hz,
+                                               omega_design_rad_s=speed)
+    frequency = pwm_metrics.pwm_frequency_sweep(drive, supply_voltage_v=drive.supply_voltage_v,
+                                                omega_design_rad_s=speed)
     return {"design": design.to_dict(), "supply_voltage": voltage.to_dict(), "pwm_frequency": frequency.to_dict()}
 
 
@@ -217,14 +206,14 @@ def metrics(body: MetricsIn, request: Request, _user: CurrentUser, services: Ser
 
 def emulation_inputs(body: EmulationIn) -> tuple[DampingRig, EmulationController, EmulationScenario]:
     """The core's rig, controller and scenario for a request (the preset `high` by default)."""
-    with _core_errors("rig"):
+    with _section("rig"):
         rig = DampingRig(**body.rig.model_dump())
-    with _core_errors("controller"):
+    with _section("controller"):
         if body.controller is not None:
             controller = EmulationController(**body.controller.model_dump())
         else:
             controller = EMULATION_CONTROLLER_PRESETS[body.controller_preset or "high"]
-    with _core_errors("scenario"):
+    with _section("scenario"):
         scenario = EmulationScenario(**body.scenario.model_dump())
     return rig, controller, scenario
 
@@ -247,12 +236,11 @@ def emulation_data(body: EmulationIn) -> dict[str, Any]:
     rig, controller, scenario = emulation_inputs(body)
     drive = body.drive
     every = decimation(scenario.duration_s, scenario.output_step_s, body.max_points)
-    with _core_errors():
-        conventional = simulate_conventional(drive, rig, controller, scenario)
-        passive = simulate_passive(drive, rig, controller, scenario)
-        locus = root_locus(default_damping_grid(drive, body.locus_points), drive, rig, controller)
-        b_crit = stability_limit(drive, rig, controller)
-        passive_poles = passive_linear_eigenvalues(drive, rig, controller)
+    conventional = simulate_conventional(drive, rig, controller, scenario)
+    passive = simulate_passive(drive, rig, controller, scenario)
+    locus = root_locus(default_damping_grid(drive, body.locus_points), drive, rig, controller)
+    b_crit = stability_limit(drive, rig, controller)
+    passive_poles = passive_linear_eigenvalues(drive, rig, controller)
     return {
         "controller": asdict(controller),
         "b_max_nms_per_rad": short_circuit_damping_limit(drive),
@@ -278,7 +266,7 @@ def emulation(body: EmulationIn, request: Request, _user: CurrentUser, services:
 
 def build_table(body: LookupTableIn) -> lookup.FeedforwardTable:
     """The section 4.4.2 feedforward (plane + table) at the requested resolution."""
-    with _core_errors("resolution"):
+    with _section("resolution"):
         axes = lookup.TableAxes(**body.resolution.model_dump())
         return lookup.build_table(body.drive, axes)
 
