@@ -15,6 +15,7 @@ from fastapi.testclient import TestClient
 
 from regenlab_api.api.routes import drive as drive_routes
 from regenlab_api.services import Services
+from regenlab_core import ParameterError, RegenLabError
 from regenlab_core.pwm import lookup, metrics, surfaces
 from regenlab_core.pwm.damping_emulation import (
     EMULATION_CONTROLLER_PRESETS,
@@ -212,6 +213,29 @@ def test_bad_inputs_name_the_field(client: TestClient, alice: Account, path: str
     assert problem["code"] == "invalid_request"
     assert [error["field"] for error in problem["errors"]] == [field]
     assert problem["detail"].startswith(f"{field}: ")
+
+
+@pytest.mark.parametrize("speed", [5e-324, 1e-200, 0.0])
+def test_metrics_with_a_denormal_or_tiny_design_speed_is_a_422(client: TestClient, alice: Account,
+                                                               speed: float) -> None:
+    # 5e-324 squared is 0: P_E(IDEAL) of (3.25) was zero and S_P a ZeroDivisionError, a 500
+    problem = _problem(client, alice, "metrics", {"omega_design_rad_s": speed})
+    assert problem["errors"] == [{"field": "omega_design_rad_s",
+                                  "message": f"{speed!r} is outside the allowed range [0.01, 100000] rad/s"}]
+
+
+@pytest.mark.parametrize(("error", "expected"), [
+    (RegenLabError("the solver gave up"), {"code": "computation_failed", "detail": "the solver gave up"}),
+    (ParameterError("nodes", "too few"), {"code": "invalid_request", "detail": "nodes: too few", "field": "nodes"}),
+])
+def test_every_core_error_is_a_422_problem(client: TestClient, alice: Account, monkeypatch: pytest.MonkeyPatch,
+                                           error: RegenLabError, expected: dict[str, str]) -> None:
+    def fail(*_args: object, **_kwargs: object) -> None:
+        raise error
+
+    monkeypatch.setattr(drive_routes.pwm_metrics, "controllability_metrics", fail)
+    problem = _problem(client, alice, "metrics", {"omega_design_rad_s": 701.0})
+    assert {key: problem[key] for key in expected} == expected
 
 
 def test_errors_found_by_the_core_name_the_field(client: TestClient, alice: Account) -> None:

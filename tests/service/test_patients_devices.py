@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 from fastapi.testclient import TestClient
 
 from regenlab_schema import DeviceProfile
@@ -91,3 +92,17 @@ def test_device_profile_validation_names_the_nested_field(client: TestClient, al
         "profile.drive.gear"
     empty_name = client.post("/api/devices", json={"name": ""}, headers=alice.headers).json()
     assert empty_name["errors"][0]["field"] == "name"
+
+
+@pytest.mark.parametrize("method", ["POST", "PATCH"])
+def test_device_with_a_com_distance_of_1e200_is_a_422_naming_value_and_range(
+        client: TestClient, alice: Account, method: str) -> None:
+    # m·l² of it overflowed in the LegParams validator: an OverflowError pydantic let through, a 500
+    body = {"name": "k", "profile": {"leg": {"com_distance_m": 1e200}}}
+    url = "/api/devices"
+    if method == "PATCH":
+        url += "/" + client.post(url, json={"name": "k"}, headers=alice.headers).json()["id"]
+    response = client.request(method, url, json=body, headers=alice.headers)
+    assert response.status_code == 422
+    assert response.json()["errors"] == [{"field": "profile.leg.com_distance_m",
+                                          "message": "1e+200 is outside the allowed range (0, 1] m"}]
