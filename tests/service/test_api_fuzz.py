@@ -8,6 +8,10 @@ and the clinic already holds a patient, a device and an analysed real trial (wit
 finished job), so path ids hit real objects half of the time.  The run is derandomized and
 bounded (`CONFIG`): about 3,300 requests, 2.5 minutes of one core in all.
 
+Checked: no 5xx, and every response body of a documented status and media type matches its
+schema (the successful ones; error responses are problem+json, which the OpenAPI document
+does not describe, so status-code and content-type conformance are not checked).
+
 It runs on SQLite only: the database layer is tested on both elsewhere, and what the fuzz
 looks for (unhandled inputs) does not depend on it.
 """
@@ -26,6 +30,7 @@ from fastapi import FastAPI
 from fastapi.testclient import TestClient
 from schemathesis import Case
 from schemathesis.checks import not_a_server_error
+from schemathesis.specs.openapi.checks import response_schema_conformance
 from schemathesis.config import SchemathesisConfig
 from service_support import Account, TrialLog, analyze_into_db, make_account, upload
 
@@ -128,4 +133,5 @@ schema = schemathesis.openapi.from_dict(_openapi_document(), config=Schemathesis
 @schema.parametrize()
 def test_no_request_gives_a_server_error(case: Case, app: FastAPI, fuzz_target: FuzzTarget) -> None:
     fuzz_target.aim(case)
-    case.call_and_validate(app=app, headers=fuzz_target.headers_for(case), checks=[not_a_server_error])
+    case.call_and_validate(app=app, headers=fuzz_target.headers_for(case),
+                           checks=[not_a_server_error, response_schema_conformance])
