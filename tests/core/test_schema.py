@@ -131,7 +131,8 @@ def test_a_value_outside_its_bounds_is_a_validation_error_naming_value_and_range
 
 def test_a_transmission_parabola_dipping_below_a_gear_ratio_is_refused() -> None:
     # at least 0.01 at 0°, 45° and 90° (the points once checked), 0.0065 at its vertex θ = 0.75 rad
-    dipping = {"transmission_alpha0": 5.0, "transmission_alpha1_per_rad": -13.315, "transmission_alpha2_per_rad2": 8.876}
+    dipping = {"transmission_alpha0": 5.0, "transmission_alpha1_per_rad": -13.315,
+               "transmission_alpha2_per_rad2": 8.876}
     with pytest.raises(pydantic.ValidationError, match=r"must stay within \[0.01, 10000\] over 0–90°"):
         DriveParams(**dipping)
 
