@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import tempfile
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -127,7 +128,33 @@ def _openapi_document() -> dict[str, Any]:
             app.state.services.engine.dispose()
 
 
-schema = schemathesis.openapi.from_dict(_openapi_document(), config=SchemathesisConfig.from_str(CONFIG))
+DOCUMENT = _openapi_document()
+schema = schemathesis.openapi.from_dict(DOCUMENT, config=SchemathesisConfig.from_str(CONFIG))
+
+
+def _numbers(node: Any, where: str, seen: set[str]) -> Iterator[tuple[str, dict[str, Any]]]:
+    """Every `number` schema reachable from `node`, with its place."""
+    if isinstance(node, dict):
+        ref = node.get("$ref")
+        if ref is not None and ref not in seen:
+            seen.add(ref)
+            yield from _numbers(DOCUMENT["components"]["schemas"][ref.rsplit("/", 1)[-1]], ref, seen)
+        if node.get("type") == "number":
+            yield where, node
+        for key, value in node.items():
+            yield from _numbers(value, f"{where}.{key}", seen)
+    elif isinstance(node, list):
+        for value in node:
+            yield from _numbers(value, where, seen)
+
+
+def test_every_number_a_request_body_carries_is_bounded() -> None:
+    bodies = [operation["requestBody"] for path in DOCUMENT["paths"].values() for operation in path.values()
+              if "requestBody" in operation]
+    numbers = list(_numbers(bodies, "requestBody", set()))
+    assert len(numbers) >= 40  # the walk reaches the nested models
+    for where, number in numbers:
+        assert {"minimum", "exclusiveMinimum"} & set(number) and "maximum" in number, where
 
 
 @schema.parametrize()
