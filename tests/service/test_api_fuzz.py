@@ -6,7 +6,8 @@ value, missing and extra fields, wrong types, unexpected methods; then Hypothesi
 ones), in-process over ASGI.  Every request is authenticated as an admin, the broadest role,
 and the clinic already holds a patient, a device and an analysed real trial (with its
 finished job), so path ids hit real objects half of the time.  The run is derandomized and
-bounded (`CONFIG`): about 3,300 requests, 2.5 minutes of one core in all.
+bounded (`CONFIG`): about 3,300 requests, under two minutes of CPU in all (one item per
+operation, so `pytest -n 2` spreads them over both cores).
 
 Checked: no 5xx, and every response body of a documented status and media type matches its
 schema (the successful ones; error responses are problem+json, which the OpenAPI document
@@ -60,7 +61,7 @@ generation.max-examples = 20
 
 [[operations]]
 include-path-regex = "^/api/drive/emulation$"
-generation.max-examples = 20
+generation.max-examples = 30
 phases.coverage.enabled = false
 """
 
