@@ -1069,7 +1069,10 @@ export interface components {
         };
         /** PatientPatch */
         PatientPatch: {
-            /** Body Mass Kg */
+            /**
+             * Body Mass Kg
+             * @description Body mass [kg]
+             */
             body_mass_kg?: number | null;
             /** Code */
             code?: string | null;
