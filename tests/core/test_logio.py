@@ -15,7 +15,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from regenlab_core.errors import LogFormatError
-from regenlab_core.logio import McapLayout, read_trial, write_csv, write_mcap
+from regenlab_core.logio import McapLayout, ReadLimits, read_trial, write_csv, write_mcap
 from regenlab_core.samples import REQUIRED_FIELDS, TrialSamples
 from regenlab_schema import DeviceProfile, DriveParams
 
@@ -223,7 +223,7 @@ def test_max_samples_guard() -> None:
     write_mcap(buffer, make_trial(300))
     buffer.seek(0)
     with pytest.raises(LogFormatError, match="more than 200 samples") as info:
-        read_trial(buffer, max_samples=200)
+        read_trial(buffer, limits=ReadLimits(max_samples=200))
     assert info.value.code == "too_many_samples"
 
 

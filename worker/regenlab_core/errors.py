@@ -31,3 +31,12 @@ class LogFormatError(RegenLabError, ValueError):
         self.where = {key: value for key, value in where.items() if value is not None}
         place = ", ".join(f"{key} {value}" for key, value in self.where.items())
         super().__init__(f"{message} ({place})" if place else message)
+
+
+class LogTooLargeError(LogFormatError):
+    """Reading a log would take more than one of the reader's limits allows (`ReadLimits`).
+
+    The log may be valid; it is refused before the memory is taken.  `where` holds the
+    place as for any `LogFormatError` plus the limit: ``limit_bytes`` (with ``declared_bytes``
+    or ``length_bytes``, what exceeded it) or ``limit_samples``.
+    """

@@ -15,7 +15,7 @@ import numpy.typing as npt
 
 from regenlab_schema import DeviceProfile
 
-from ..errors import LogFormatError
+from ..errors import LogFormatError, LogTooLargeError
 from ..samples import OPTIONAL_NUMERIC_FIELDS, OPTIONAL_TEXT_FIELDS, REQUIRED_FIELDS, TrialSamples
 
 FloatArray = npt.NDArray[np.float64]
@@ -24,7 +24,6 @@ NUMERIC_FIELDS: tuple[str, ...] = REQUIRED_FIELDS + OPTIONAL_NUMERIC_FIELDS
 TEXT_FIELDS: tuple[str, ...] = OPTIONAL_TEXT_FIELDS
 KNOWN_FIELDS: frozenset[str] = frozenset(NUMERIC_FIELDS + TEXT_FIELDS)
 MIN_SAMPLE_RATE_HZ = 100.0
-DEFAULT_MAX_SAMPLES = 20_000_000
 
 
 def fmt_t(t_s: float) -> str:
@@ -68,10 +67,10 @@ class _Pieces:
 
 @dataclass
 class ColumnStore:
-    """All samples read so far, column by column."""
+    """All samples read so far, column by column; more than `max_samples` are refused."""
 
     file: str
-    max_samples: int = DEFAULT_MAX_SAMPLES
+    max_samples: int
     fields: frozenset[str] | None = None
     first_channel: str = ""
     _t: _Pieces = field(default_factory=_Pieces)
@@ -87,11 +86,12 @@ class ColumnStore:
             return
         self._check_fields(batch)
         if self._t.size + batch.t_s.shape[0] > self.max_samples:
-            raise LogFormatError(
+            raise LogTooLargeError(
                 "too_many_samples",
                 f"more than {self.max_samples} samples; raise max_samples to read this log",
                 file=self.file,
                 channel=batch.channel,
+                limit_samples=self.max_samples,
             )
         self._t.extend(batch.t_s)
         for name, values in batch.numeric.items():

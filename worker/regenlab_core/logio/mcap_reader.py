@@ -1,10 +1,13 @@
 """Streaming MCAP reader for the RegenLab log contract.
 
-Records are read one at a time from the stream (a chunk at most is held in memory), CRCs of
-chunks, the data section and the summary are validated, and state messages are decoded a
-chunk at a time into column buffers.  Structure follows the MCAP specification
-(https://mcap.dev/spec); parsing is done here rather than through `mcap.reader` because the
-per-record overhead of the library's readers dominates at 500-1000 samples per second of log.
+Records are read one at a time from the stream (a chunk at most is held in memory; records
+the contract does not use are streamed past), CRCs of chunks, the data section and the summary
+are validated, and state messages are decoded a chunk at a time into column buffers.  Nothing
+is held beyond the `ReadLimits`: a chunk is decompressed, as a stream, only when its declared
+size is within them, into a buffer of that size, and decompression stops one byte past it.
+Structure follows the MCAP specification (https://mcap.dev/spec); parsing is done here rather
+than through `mcap.reader` because the per-record overhead of the library's readers dominates
+at 500-1000 samples per second of log.
 """
 
 from __future__ import annotations
@@ -22,9 +25,10 @@ import zstandard
 from regenlab_schema import DeviceProfile
 from regenlab_schema.log_models import DEVICE_METADATA_NAME, LOG_SCHEMA_VERSION, STATE_BLOCK_TOPIC, STATE_TOPIC
 
-from ..errors import LogFormatError
+from ..errors import LogFormatError, LogTooLargeError
 from .columns import ColumnStore
 from .decode import Place, decode_block, decode_samples
+from .limits import ReadLimits
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
@@ -33,9 +37,10 @@ _RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, length, channel id, sequence, log time, publish time
 _CHUNK_HEAD = struct.Struct("<QQQI")
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
-_MAX_RECORD_BYTES = 1 << 31
+_HELD_OPCODES = frozenset((_OP_CHUNK, _OP_MESSAGE, _OP_CHANNEL, _OP_METADATA, _OP_DATA_END))
+_CHUNK_OPCODES = frozenset((_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE))  # all a chunk may hold (MCAP spec)
+_SKIP_PIECE_BYTES = 1 << 20
 _BATCH_MESSAGES = 8192
-_MAX_ZSTD_RATIO = 64
 
 
 class _Body:
@@ -103,6 +108,8 @@ class _McapState:
 
     file: str
     store: ColumnStore
+    limits: ReadLimits
+    decompressed_bytes: int = 0  # declared uncompressed sizes of the chunks so far
     channels: dict[int, _Channel] = field(default_factory=dict)
     state_ids: dict[int, str] = field(default_factory=dict)
     device_json: str | None = None
@@ -117,28 +124,47 @@ class _McapState:
 
 
 class _Stream:
-    """Sequential reads with a running offset, CRC and truncation checks."""
+    """Sequential reads with a running offset, CRC, truncation and record length checks."""
 
-    def __init__(self, raw: BinaryIO, file: str, consumed: bytes) -> None:
-        self.raw, self.file = raw, file
+    def __init__(self, raw: BinaryIO, file: str, consumed: bytes, max_record_bytes: int) -> None:
+        self.raw, self.file, self.max_record_bytes = raw, file, max_record_bytes
         self.offset = len(consumed)
         self.crc = zlib.crc32(consumed)
         self.remaining = _remaining(raw)
 
     def read(self, n: int, what: str) -> bytes:
+        """The next `n` bytes, held whole: at most `max_record_bytes`."""
         if n == 0:
             return b""
-        if n > _MAX_RECORD_BYTES or (self.remaining is not None and n > self.remaining - self.offset):
-            end = self.offset if self.remaining is None else self.remaining
-            raise LogFormatError(
-                "truncated", f"truncated at byte {end}: {what} at byte {self.offset} needs {n} bytes",
-                file=self.file, byte=end,
+        self._check_available(n, what)
+        if n > self.max_record_bytes:
+            raise LogTooLargeError(
+                "record_too_large",
+                f"{what} at byte {self.offset} is {n} bytes long; at most {self.max_record_bytes} are read whole",
+                file=self.file, byte=self.offset, length_bytes=n, limit_bytes=self.max_record_bytes,
             )
+        return self._take(n, what, self.offset)
+
+    def skip(self, n: int, what: str) -> None:
+        """Read past `n` bytes (into the CRC) without holding more than a piece of them."""
+        self._check_available(n, what)
+        start = self.offset
+        while n > 0:
+            n -= len(self._take(min(n, _SKIP_PIECE_BYTES), what, start))
+
+    def _check_available(self, n: int, what: str) -> None:
+        if self.remaining is not None and n > self.remaining - self.offset:
+            raise LogFormatError(
+                "truncated", f"truncated at byte {self.remaining}: {what} at byte {self.offset} needs {n} bytes",
+                file=self.file, byte=self.remaining,
+            )
+
+    def _take(self, n: int, what: str, start: int) -> bytes:
         data = self.raw.read(n)
         if len(data) < n:
             end = self.offset + len(data)
             raise LogFormatError(
-                "truncated", f"truncated at byte {end} while reading {what} at byte {self.offset}",
+                "truncated", f"truncated at byte {end} while reading {what} at byte {start}",
                 file=self.file, byte=end,
             )
         self.offset += n
@@ -159,10 +185,11 @@ def _remaining(raw: BinaryIO) -> int | None:
         return None
 
 
-def read_mcap(raw: BinaryIO, magic: bytes, file: str, device: DeviceProfile | None, max_samples: int) -> "TrialParts":
+def read_mcap(raw: BinaryIO, magic: bytes, file: str, device: DeviceProfile | None,
+              limits: ReadLimits) -> "TrialParts":
     """Walk an MCAP stream whose 8 magic bytes are already consumed."""
-    stream = _Stream(raw, file, magic)
-    state = _McapState(file=file, store=ColumnStore(file=file, max_samples=max_samples))
+    stream = _Stream(raw, file, magic, limits.max_record_bytes)
+    state = _McapState(file=file, store=ColumnStore(file=file, max_samples=limits.max_samples), limits=limits)
     _read_data_section(stream, state)
     _read_summary_and_footer(stream, state)
     return _finish_parts(state, device)
@@ -185,14 +212,17 @@ def _read_data_section(stream: _Stream, state: _McapState) -> None:
             raise LogFormatError("bad_record", f"first record at byte {start} is not an MCAP header", file=state.file,
                                  byte=start)
         first = False
+        if opcode == _OP_FOOTER:
+            raise LogFormatError("bad_record", f"footer at byte {start} before the data end record", file=state.file,
+                                 byte=start)
+        if opcode not in _HELD_OPCODES:
+            stream.skip(length, f"record (opcode 0x{opcode:02x})")
+            continue
         body = stream.read(length, f"record (opcode 0x{opcode:02x})")
         if opcode == _OP_DATA_END:
             _flush_samples(state)
             _check_data_crc(_Body(body, "data end", start).u32(), crc_before, state.file, start)
             return
-        if opcode == _OP_FOOTER:
-            raise LogFormatError("bad_record", f"footer at byte {start} before the data end record", file=state.file,
-                                 byte=start)
         _top_level_record(opcode, body, start, state)
 
 
@@ -221,59 +251,98 @@ def _read_chunk(body: bytes, start: int, state: _McapState) -> None:
     state.chunk_count += 1
     _flush_samples(state)
     reader = _Body(body, "chunk", start)
-    _, _, uncompressed_size, uncompressed_crc = _CHUNK_HEAD.unpack(reader.take(_CHUNK_HEAD.size))
+    _, _, size, crc = _CHUNK_HEAD.unpack(reader.take(_CHUNK_HEAD.size))
     compression = reader.text()
-    compressed = reader.view(reader.u64())
-    if compression == "zstd" and state.zstd is None:
-        state.zstd = zstandard.ZstdDecompressor()
-    data = _decompress(compressed, compression, uncompressed_size, index, start, state.file, state.zstd)
-    if len(data) != uncompressed_size:
-        raise LogFormatError(
-            "corrupt_chunk",
-            f"chunk {index} at byte {start} holds {len(data)} bytes, its header says {uncompressed_size}",
-            file=state.file, chunk=index, byte=start,
-        )
-    if uncompressed_crc != 0 and zlib.crc32(data) != uncompressed_crc:
+    _count_decompressed(state, index, start, size)
+    records, first = _chunk_records(reader, compression, size, state, index, start)
+    if crc != 0 and zlib.crc32(memoryview(records)[first : first + size]) != crc:
         raise LogFormatError("crc_mismatch", f"CRC mismatch in chunk {index} (at byte {start})", file=state.file,
                              chunk=index, byte=start)
-    _inner_records(data, state, index, start)
+    _inner_records(records, state, index, start, first, first + size)
     _flush_samples(state)
 
 
-def _decompress(data: memoryview, compression: str, expected_size: int, index: int, start: int, file: str,
-                zstd: zstandard.ZstdDecompressor | None = None) -> bytes:
+def _chunk_records(reader: _Body, compression: str, size: int, state: _McapState, index: int,
+                   start: int) -> tuple[bytes | bytearray, int]:
+    """The chunk's `size` bytes of records and where they begin: read in place from the chunk
+    record when uncompressed, else decompressed."""
+    stored = reader.u64()
+    if compression == "":
+        records, first, produced = reader.data, reader.skip(stored), stored
+    else:
+        (records, produced), first = _decompress(reader.view(stored), compression, size, state, index, start), 0
+    if produced > size:
+        raise LogFormatError("corrupt_chunk", f"chunk {index} at byte {start} decompresses to more than the {size} "
+                             "bytes its header declares", file=state.file, chunk=index, byte=start, declared_bytes=size)
+    if produced != size:
+        raise LogFormatError("corrupt_chunk", f"chunk {index} at byte {start} holds {produced} bytes, its header "
+                             f"says {size}", file=state.file, chunk=index, byte=start)
+    return records, first
+
+
+def _count_decompressed(state: _McapState, index: int, start: int, size: int) -> None:
+    """Refuse a chunk whose declared size is over the chunk limit or brings the file over its own."""
+    limits = state.limits
+    where = {"file": state.file, "chunk": index, "byte": start, "declared_bytes": size}
+    if size > limits.max_chunk_bytes:
+        raise LogTooLargeError(
+            "chunk_too_large", f"chunk {index} at byte {start} declares {size} bytes uncompressed; at most "
+            f"{limits.max_chunk_bytes} are allowed per chunk", **where, limit_bytes=limits.max_chunk_bytes)
+    total = state.decompressed_bytes + size
+    if total > limits.max_decompressed_bytes:
+        raise LogTooLargeError(
+            "decompressed_too_large", f"chunk {index} at byte {start} declares {size} bytes uncompressed, which "
+            f"brings the file to {total}; at most {limits.max_decompressed_bytes} are allowed per file",
+            **where, total_bytes=total, limit_bytes=limits.max_decompressed_bytes)
+    state.decompressed_bytes = total
+
+
+def _decompress(data: memoryview, compression: str, size: int, state: _McapState, index: int,
+                start: int) -> tuple[bytes | bytearray, int]:
+    """A compressed chunk's records and how many bytes it produced: at most `size` + 1, as one
+    more than its header declares is enough to know that the header lied."""
     try:
-        if compression == "":
-            return bytes(data)
         if compression == "zstd":
-            return _zstd_decompress(data, expected_size, zstd or zstandard.ZstdDecompressor())
-        if compression == "lz4":
-            return bytes(lz4.frame.decompress(data))
+            if state.zstd is None:
+                state.zstd = zstandard.ZstdDecompressor()
+            return _zstd_decompress(data, size, state.zstd)
+        if compression == "lz4":  # the low-level call: LZ4FrameDecompressor copies its input
+            context = lz4.frame.create_decompression_context()
+            records = lz4.frame.decompress_chunk(context, data, max_length=size + 1)[0]
+            return records, len(records)
     except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError, OverflowError) as error:
         raise LogFormatError(
             "corrupt_chunk", f"chunk {index} at byte {start} does not decompress ({compression}: {error})",
-            file=file, chunk=index, byte=start,
+            file=state.file, chunk=index, byte=start,
         ) from None
     raise LogFormatError(
         "corrupt_chunk", f"chunk {index} at byte {start} uses unknown compression {compression!r}",
-        file=file, chunk=index, byte=start,
+        file=state.file, chunk=index, byte=start,
     )
 
 
-def _zstd_decompress(data: memoryview, expected_size: int, zstd: zstandard.ZstdDecompressor) -> bytes:
-    # A one-shot decompression preallocates its output; only trust the stated size when it is
-    # plausible for the compressed size, otherwise let the output grow as it is produced.
-    if expected_size <= _MAX_ZSTD_RATIO * len(data) + (1 << 20):
-        return bytes(zstd.decompress(data, max_output_size=expected_size))
-    return bytes(zstd.decompressobj().decompress(data))
+def _zstd_decompress(data: memoryview, size: int, zstd: zstandard.ZstdDecompressor) -> tuple[bytearray, int]:
+    """Every frame of `data` into one buffer of `size` bytes; the count is `size` + 1 if there is more."""
+    records = bytearray(size)
+    filled = 0
+    with zstd.stream_reader(data, read_across_frames=True) as reader, memoryview(records) as view:
+        while filled < size:
+            n = reader.readinto(view[filled:])
+            if n == 0:
+                break
+            filled += n
+        if filled == size and reader.read(1):
+            filled += 1
+    return records, filled
 
 
-def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte: int) -> None:
-    """Records inside a chunk (or one top-level message); `chunk` is None outside chunks.
+def _inner_records(data: bytes | bytearray, state: _McapState, chunk: int | None, chunk_byte: int,
+                   first: int = 0, end: int | None = None) -> None:
+    """Records in `data[first:end]`: inside a chunk, or one top-level message (`chunk` None).
 
     The loop is the hot path of per-sample logs, so sample messages are queued inline.
     """
-    pos, end = 0, len(data)
+    pos, end = first, len(data) if end is None else end
     head_size = _MESSAGE_HEAD.size
     unpack_message, unpack_u64 = _MESSAGE_HEAD.unpack_from, _U64.unpack_from
     state_ids = state.state_ids
@@ -294,12 +363,15 @@ def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte
             elif topic == STATE_BLOCK_TOPIC:
                 _read_block(state, view[pos + head_size : record_end], log_time, chunk, chunk_byte)
         else:
+            opcode = data[pos]
+            if opcode not in _CHUNK_OPCODES:  # a chunk of zeros would otherwise be millions of empty records
+                _bad_opcode(state, chunk, chunk_byte, pos - first, opcode)
             if pos + 9 > end:
-                _bad_inner(state, chunk, chunk_byte, pos)
+                _bad_inner(state, chunk, chunk_byte, pos - first)
             record_end = pos + 9 + unpack_u64(data, pos + 1)[0]
-            if record_end > end or data[pos] == _OP_MESSAGE:
-                _bad_inner(state, chunk, chunk_byte, pos)
-            if data[pos] == _OP_CHANNEL:
+            if record_end > end or opcode == _OP_MESSAGE:
+                _bad_inner(state, chunk, chunk_byte, pos - first)
+            if opcode == _OP_CHANNEL:
                 _add_channel(_Body(data[pos + 9 : record_end], "channel", chunk_byte), state)
         pos = record_end
     state.sample_messages = state.pending_place.first_message + len(datas) if state.pending_place else 0
@@ -308,9 +380,18 @@ def _inner_records(data: bytes, state: _McapState, chunk: int | None, chunk_byte
 
 
 def _bad_inner(state: _McapState, chunk: int | None, chunk_byte: int, pos: int) -> None:
-    where = f"chunk {chunk} (at byte {chunk_byte}), offset {pos}" if chunk is not None else f"byte {chunk_byte}"
-    raise LogFormatError("bad_record", f"record overruns its container in {where}", file=state.file, chunk=chunk,
-                         byte=chunk_byte)
+    raise LogFormatError("bad_record", f"record overruns its container in {_inner_place(chunk, chunk_byte, pos)}",
+                         file=state.file, chunk=chunk, byte=chunk_byte)
+
+
+def _bad_opcode(state: _McapState, chunk: int | None, chunk_byte: int, pos: int, opcode: int) -> None:
+    raise LogFormatError(
+        "bad_record", f"record with opcode 0x{opcode:02x} in {_inner_place(chunk, chunk_byte, pos)}: a chunk holds "
+        "schema, channel and message records only", file=state.file, chunk=chunk, byte=chunk_byte)
+
+
+def _inner_place(chunk: int | None, chunk_byte: int, pos: int) -> str:
+    return f"chunk {chunk} (at byte {chunk_byte}), offset {pos}" if chunk is not None else f"byte {chunk_byte}"
 
 
 def _flush_samples(state: _McapState) -> None:
@@ -374,10 +455,11 @@ def _read_summary_and_footer(stream: _Stream, state: _McapState) -> None:
     while True:
         start = stream.offset
         opcode, length = _RECORD_HEAD.unpack(stream.read(9, "record header"))
+        if opcode == _OP_CHANNEL:
+            _summary_channel(_Body(stream.read(length, "summary channel record"), "channel", start), state)
+            continue
         if opcode != _OP_FOOTER:
-            body = stream.read(length, f"summary record (opcode 0x{opcode:02x})")
-            if opcode == _OP_CHANNEL:
-                _summary_channel(_Body(body, "channel", start), state)
+            stream.skip(length, f"summary record (opcode 0x{opcode:02x})")
             continue
         if length < 20:
             raise LogFormatError("bad_record", f"footer at byte {start} is too short", file=file, byte=start)
