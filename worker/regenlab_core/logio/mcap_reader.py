@@ -40,6 +40,7 @@ _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _HELD_OPCODES = frozenset((_OP_CHUNK, _OP_MESSAGE, _OP_CHANNEL, _OP_METADATA, _OP_DATA_END))
 _CHUNK_OPCODES = frozenset((_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE))  # all a chunk may hold (MCAP spec)
 _SKIP_PIECE_BYTES = 1 << 20
+_LZ4_PIECE_BYTES = 1 << 18
 _BATCH_MESSAGES = 8192
 
 
@@ -306,10 +307,8 @@ def _decompress(data: memoryview, compression: str, size: int, state: _McapState
             if state.zstd is None:
                 state.zstd = zstandard.ZstdDecompressor()
             return _zstd_decompress(data, size, state.zstd)
-        if compression == "lz4":  # the low-level call: LZ4FrameDecompressor copies its input
-            context = lz4.frame.create_decompression_context()
-            records = lz4.frame.decompress_chunk(context, data, max_length=size + 1)[0]
-            return records, len(records)
+        if compression == "lz4":
+            return _lz4_decompress(data, size)
     except (zstandard.ZstdError, RuntimeError, ValueError, MemoryError, OverflowError) as error:
         raise LogFormatError(
             "corrupt_chunk", f"chunk {index} at byte {start} does not decompress ({compression}: {error})",
@@ -334,6 +333,27 @@ def _zstd_decompress(data: memoryview, size: int, zstd: zstandard.ZstdDecompress
         if filled == size and reader.read(1):
             filled += 1
     return records, filled
+
+
+def _lz4_decompress(data: memoryview, size: int) -> tuple[bytearray, int]:
+    """An lz4 frame into one buffer of `size` bytes; the count is `size` + 1 if there is more.
+
+    The frame is decoded a piece at a time: python-lz4 copies all it returns (and
+    `LZ4FrameDecompressor` its input too), so one call would hold the chunk twice.
+    """
+    records = bytearray(size)
+    context = lz4.frame.create_decompression_context()
+    filled = consumed = 0
+    with memoryview(records) as view:
+        while True:
+            want = min(_LZ4_PIECE_BYTES, size + 1 - filled)
+            piece, read, ended = lz4.frame.decompress_chunk(context, data[consumed:], max_length=want)
+            if filled + len(piece) > size:
+                return records, size + 1
+            view[filled : filled + len(piece)] = piece
+            filled, consumed = filled + len(piece), consumed + read
+            if ended or not (piece or read):
+                return records, filled
 
 
 def _inner_records(data: bytes | bytearray, state: _McapState, chunk: int | None, chunk_byte: int,
