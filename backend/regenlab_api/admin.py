@@ -130,6 +130,7 @@ def _seed_trial(settings: Settings, factory: sessionmaker[Session], clinic_id: s
         staged = store.stage_file(path, max_bytes=settings.regenlab_max_upload_bytes)
         result = crud.ingest_trial(session, store=store, staged=staged, clinic_id=clinic_id,
                                    user_id=user.id if user else None, filename=path.name,
+                                   limits=settings.read_limits,
                                    max_attempts=settings.regenlab_job_max_attempts,
                                    columns=ColumnCache.in_data_dir(settings.regenlab_data_dir))
         return result.trial.id, result.job.id

@@ -7,6 +7,13 @@ from pathlib import Path
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from regenlab_core.logio.limits import (
+    DEFAULT_MAX_CHUNK_BYTES,
+    DEFAULT_MAX_DECOMPRESSED_BYTES,
+    DEFAULT_MAX_SAMPLES,
+    ReadLimits,
+)
+
 DEFAULT_MAX_UPLOAD_BYTES = 1 << 30
 
 
@@ -21,6 +28,13 @@ class Settings(BaseSettings):
     regenlab_scheduler_address: str = Field("", description="Dask scheduler (tcp://host:port); empty = embedded cluster")
     regenlab_local_workers: int = Field(1, ge=1, le=64, description="processes of the embedded cluster")
     regenlab_max_upload_bytes: int = Field(DEFAULT_MAX_UPLOAD_BYTES, gt=0, description="upload size limit [bytes]")
+    regenlab_max_chunk_bytes: int = Field(
+        DEFAULT_MAX_CHUNK_BYTES, gt=0,
+        description="uncompressed size one MCAP chunk may declare, and longest record read whole [bytes]; 413 beyond")
+    regenlab_max_decompressed_bytes: int = Field(
+        DEFAULT_MAX_DECOMPRESSED_BYTES, gt=0,
+        description="uncompressed sizes of all chunks of one log, summed [bytes]; 413 beyond")
+    regenlab_max_samples: int = Field(DEFAULT_MAX_SAMPLES, gt=0, description="samples of one log; 413 beyond")
     regenlab_secret_key: str = Field("changethis", description="secret for session cookies")
     regenlab_token_ttl_s: int = Field(12 * 3600, gt=0, description="lifetime of an access token [s]")
     regenlab_auth_cache_ttl_s: float = Field(
@@ -52,6 +66,13 @@ class Settings(BaseSettings):
         if url.startswith("postgresql://") or url.startswith("postgres://"):
             url = "postgresql+psycopg://" + url.split("://", 1)[1]
         return url
+
+    @property
+    def read_limits(self) -> ReadLimits:
+        """What reading one log may take, for every `read_trial` of the service."""
+        return ReadLimits(max_chunk_bytes=self.regenlab_max_chunk_bytes,
+                          max_decompressed_bytes=self.regenlab_max_decompressed_bytes,
+                          max_samples=self.regenlab_max_samples)
 
     @property
     def blob_dir(self) -> Path:

@@ -6,14 +6,16 @@ Routes and admin commands call these; none of them commits, the caller owns the 
 from __future__ import annotations
 
 import datetime as dt
+import threading
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from sqlalchemy import Connection, Text, cast, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from regenlab_core.logio import read_trial
+from regenlab_core.logio import ReadLimits, read_trial
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
 
@@ -24,6 +26,7 @@ from .column_cache import ColumnCache
 from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
 
 ANALYZE_TRIAL = "analyze_trial"
+_PARSING = threading.BoundedSemaphore(1)
 
 
 def normalize_email(email: str) -> str:
@@ -158,10 +161,19 @@ class IngestResult:
     duplicate: bool
 
 
-def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None) -> TrialSamples:
-    """The staged log's samples; LogFormatError (naming `filename`, never the server path) unless it reads."""
+def read_log(path: Path, *, filename: str, device: DeviceProfile | None, limits: ReadLimits) -> TrialSamples:
+    """`read_trial` for the API: one log at a time in a process, since each may take up to
+    `limits.peak_bytes` (and, the parse holding the GIL, several at once finish no sooner)."""
+    with _PARSING:
+        return read_trial(path, device=device, name=filename, limits=limits)
+
+
+def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None,
+                 limits: ReadLimits) -> TrialSamples:
+    """The staged log's samples; LogFormatError (naming `filename`, never the server path) unless
+    it reads within `limits` (LogTooLargeError beyond them)."""
     staged.close()
-    return read_trial(staged.path, device=device, name=filename)
+    return read_log(staged.path, filename=filename, device=device, limits=limits)
 
 
 def ingest_trial(
@@ -172,6 +184,7 @@ def ingest_trial(
     clinic_id: str,
     user_id: str | None,
     filename: str,
+    limits: ReadLimits,
     patient_id: str | None = None,
     device: Device | None = None,
     max_attempts: int = 3,
@@ -185,7 +198,7 @@ def ingest_trial(
     """
     profile = DeviceProfile.model_validate(device.profile) if device is not None else None
     try:
-        samples = validate_log(staged, filename=filename, device=profile)
+        samples = validate_log(staged, filename=filename, device=profile, limits=limits)
     except BaseException:
         staged.discard()
         raise

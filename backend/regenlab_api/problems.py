@@ -9,7 +9,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from regenlab_core import LogFormatError, ParameterError
+from regenlab_core import LogFormatError, LogTooLargeError, ParameterError
 
 PROBLEM_JSON = "application/problem+json"
 
@@ -44,6 +44,8 @@ def install_problem_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(LogFormatError)
     async def _log_format(_request: Request, exc: LogFormatError) -> JSONResponse:
+        if isinstance(exc, LogTooLargeError):
+            return problem_response(413, "Trial log too large", str(exc), code=exc.code, where=exc.where)
         return problem_response(422, "Unreadable trial log", str(exc), code=exc.code, where=exc.where or None)
 
     @app.exception_handler(ParameterError)

@@ -53,7 +53,8 @@ def _run_job(services: Services, job_id: str) -> str:
     [claimed] = store.claim_next(services.session_factory, "test-dispatcher", 30.0, limit=1)
     assert claimed.id == job_id
     data_dir = str(services.settings.regenlab_data_dir.resolve())
-    return tasks.run_analysis_job(job_id, services.settings.sqlalchemy_url, data_dir, claimed.lease_owner)
+    return tasks.run_analysis_job(job_id, services.settings.sqlalchemy_url, data_dir, claimed.lease_owner,
+                                  limits=services.settings.read_limits)
 
 
 def _stored(services: Services, trial_id: str) -> dict[str, Any]:

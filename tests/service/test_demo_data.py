@@ -22,7 +22,8 @@ def test_demo_trials_equal_the_cli_analysis_of_their_files(settings: Settings, c
     for job_id in seed.job_ids:  # run each queued job through the worker's own code path
         claimed = store.claim(services.session_factory, job_id, "demo-test", lease_s=60.0)
         assert claimed is not None
-        outcome = run_analysis_job(job_id, settings.sqlalchemy_url, str(settings.regenlab_data_dir), claimed.lease_owner)
+        outcome = run_analysis_job(job_id, settings.sqlalchemy_url, str(settings.regenlab_data_dir), claimed.lease_owner,
+                                   limits=settings.read_limits)
         assert outcome == "succeeded"
     token = client.post("/api/auth/token", data={"username": DEMO_EMAIL, "password": DEMO_PASSWORD}).json()
     headers = {"Authorization": f"Bearer {token['access_token']}"}

@@ -38,7 +38,7 @@ def _expire_lease(factory: sessionmaker[Session], job_id: str) -> None:
 
 def _run(settings: Settings, job: store.ClaimedJob) -> str:
     return run_analysis_job(job.id, settings.sqlalchemy_url, str(settings.regenlab_data_dir.resolve()),
-                            job.lease_owner, lease_s=LEASE_S)
+                            job.lease_owner, limits=settings.read_limits, lease_s=LEASE_S)
 
 
 def test_claim_takes_a_queued_job_once_and_marks_the_trial(settings: Settings, factory: sessionmaker[Session]) -> None:

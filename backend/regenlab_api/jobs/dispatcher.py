@@ -154,7 +154,8 @@ class Dispatcher:
             return
         future = self._client.submit(
             task, job.id, self.settings.sqlalchemy_url, str(self.settings.regenlab_data_dir.resolve()),
-            job.lease_owner, lease_s=self.settings.regenlab_job_lease_s, test_delay_s=self.test_delay_s,
+            job.lease_owner, limits=self.settings.read_limits, lease_s=self.settings.regenlab_job_lease_s,
+            test_delay_s=self.test_delay_s,
             key=f"{job.kind}-{job.id}-{job.lease_owner.rsplit('/', 1)[1]}", pure=False, retries=0,
         )
         self._in_flight[job.id] = _InFlight(future, job.lease_owner)

@@ -19,7 +19,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from regenlab_core import LogFormatError, ParameterError, TrialSamples
 from regenlab_core.analysis import TrialAnalysis, analyze
-from regenlab_core.logio import read_trial
+from regenlab_core.logio import ReadLimits, read_trial
 from regenlab_schema import DeviceProfile
 
 from ..blobs import BlobStore
@@ -75,16 +75,17 @@ class _Attempt:
 
 
 def run_analysis_job(job_id: str, database_url: str, data_dir: str, lease_owner: str,
-                     *, lease_s: float = 30.0, test_delay_s: float = 0.0) -> str:
+                     *, limits: ReadLimits, lease_s: float = 30.0, test_delay_s: float = 0.0) -> str:
     """Analyse the job's trial and store strides, summary and warnings; returns an outcome.
 
+    `limits` are the deployment's (`Settings.read_limits`), for a log the column cache lacks.
     `test_delay_s` stretches the analysing step (with heartbeats and cancel checks every
     0.1 s) so that fault tests can interrupt a job; it is 0 in normal operation."""
     attempt = _Attempt(session_factory_for(database_url, data_dir), job_id, lease_owner, lease_s)
     try:
         attempt.step(5, "reading the log")
         trial_id, sha256, device, filename = _load_trial(attempt)
-        samples = trial_samples(data_dir, sha256, device=device, filename=filename)
+        samples = trial_samples(data_dir, sha256, device=device, filename=filename, limits=limits)
         attempt.step(60, "analysing strides")
         _test_delay(attempt, test_delay_s)
         analysis = analyze(samples)
@@ -107,14 +108,15 @@ def _permanent_failure(attempt: _Attempt, problem: dict[str, Any]) -> str:
     return "discarded" if state is None else state.value
 
 
-def trial_samples(data_dir: str | Path, sha256: str, *, device: DeviceProfile | None, filename: str) -> TrialSamples:
+def trial_samples(data_dir: str | Path, sha256: str, *, device: DeviceProfile | None, filename: str,
+                  limits: ReadLimits) -> TrialSamples:
     """The samples of a trial's blob: the columns its upload decoded and validated when the
     column cache holds them, else a parse of the blob (whose columns are then cached)."""
     columns = ColumnCache.in_data_dir(data_dir)
     cached = columns.samples(sha256, device=device, source=filename)
     if cached is not None:
         return cached
-    samples = read_trial(blob_path(data_dir, sha256), device=device, name=filename)
+    samples = read_trial(blob_path(data_dir, sha256), device=device, name=filename, limits=limits)
     columns.store(sha256, samples, device_is_the_logs=device is None)
     return samples
 

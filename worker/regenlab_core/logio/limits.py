@@ -21,6 +21,8 @@ DEFAULT_MAX_CHUNK_BYTES = 32 * MIB  # 8x the largest default chunk of common MCA
 DEFAULT_MAX_DECOMPRESSED_BYTES = 4 << 30  # a 1 h, 1 kHz per-sample log with every field is ~2.5 GB
 DEFAULT_MAX_SAMPLES = 3_600_000  # 1 h at 1 kHz, 2 h at 500 Hz: ~1 GiB of columns at their peak
 _RECORD_SLACK_BYTES = 64 * 1024
+_HELD_CHUNK_LIMITS = 6  # a chunk record, its records and their decoding: measured under 4
+_PEAK_BYTES_PER_SAMPLE = 320  # the columns of every field while they are joined: measured ~295
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,12 @@ class ReadLimits:
         """The longest record read whole: a chunk of `max_chunk_bytes` stored without gain
         (zstd and lz4 add at most 1/255 to incompressible data), with its header fields."""
         return self.max_chunk_bytes + self.max_chunk_bytes // 128 + _RECORD_SLACK_BYTES
+
+    def peak_bytes(self, samples: int) -> int:
+        """How much reading a log of `samples` samples may grow a process by, at most (the
+        README's bound, measured in the service tests and benchmarks): what is held at once,
+        within six chunk limits, plus the columns at their peak."""
+        return _HELD_CHUNK_LIMITS * self.max_chunk_bytes + _PEAK_BYTES_PER_SAMPLE * samples
 
 
 DEFAULT_LIMITS = ReadLimits()

@@ -20,7 +20,6 @@ from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from regenlab_core.energy import power_signals
-from regenlab_core.logio import read_trial
 from regenlab_schema import DeviceProfile
 
 from ... import crud
@@ -177,7 +176,7 @@ def _finish_upload(services: Services, store: BlobStore, upload: _Upload, user: 
             device = get_owned(session, Device, device_id, user) if device_id is not None else None
             result = crud.ingest_trial(
                 session, store=store, staged=upload.staged, clinic_id=user.clinic_id, user_id=user.id,
-                filename=upload.filename, patient_id=patient_id, device=device,
+                filename=upload.filename, limits=services.settings.read_limits, patient_id=patient_id, device=device,
                 max_attempts=services.settings.regenlab_job_max_attempts, columns=column_cache(services))
             out = UploadOut(trial_id=result.trial.id, job_id=result.job.id, blob_sha256=result.trial.blob_sha256,
                             duplicate=result.duplicate)
@@ -345,7 +344,9 @@ def load_columns(services: Services, store: BlobStore, sha256: str, filename: st
     columns = column_cache(services)
     found = columns.numeric(sha256)
     if found is None:
-        columns.store(sha256, read_trial(store.path(sha256), name=filename), device_is_the_logs=True)
+        samples = crud.read_log(store.path(sha256), filename=filename, device=None,
+                                limits=services.settings.read_limits)
+        columns.store(sha256, samples, device_is_the_logs=True)
         found = columns.numeric(sha256)
     if found is None:
         raise Problem(503, "Service unavailable", "the decoded columns of this log cannot be stored; try again",
@@ -402,7 +403,8 @@ def _log_device(services: Services, store: BlobStore, sha256: str, filename: str
     columns = column_cache(services)
     device = columns.log_device(sha256)
     if device is None:
-        samples = read_trial(store.path(sha256), name=filename)
+        samples = crud.read_log(store.path(sha256), filename=filename, device=None,
+                                limits=services.settings.read_limits)
         columns.store(sha256, samples, device_is_the_logs=True)
         device = samples.device
     return device
