@@ -9,6 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from mcap_bombs import FIRST_CHUNK_BYTE, declared_bomb
+from regenlab_core.logio.limits import DEFAULT_MAX_CHUNK_BYTES
+
 PHASES = {"stance_support", "stance_flexion", "swing_flexion", "swing_extension"}
 STRIDE_KEYS = {
     "index", "t_start_s", "t_end_s", "duration_s", "swing_duration_s", "walking_speed_m_s", "peak_flexion_rad",
@@ -69,6 +72,15 @@ def test_bad_log_is_an_error_on_stderr_with_nonzero_exit(tmp_path: Path) -> None
     assert done.returncode == 2
     assert done.stdout == ""
     assert "notes.mcap" in done.stderr
+
+
+def test_a_decompression_bomb_is_refused_at_the_core_limits(tmp_path: Path) -> None:
+    bomb = tmp_path / "bomb.mcap"
+    bomb.write_bytes(declared_bomb("zstd", 4 << 30))
+    done = regenlab("analyze", str(bomb), "--json")
+    assert done.returncode == 2 and done.stdout == ""
+    assert f"chunk 0 at byte {FIRST_CHUNK_BYTE} declares {4 << 30} bytes uncompressed; at most " \
+           f"{DEFAULT_MAX_CHUNK_BYTES} are allowed per chunk" in done.stderr
 
 
 def test_bad_device_profile_names_the_field(generated: Path, tmp_path: Path) -> None:
