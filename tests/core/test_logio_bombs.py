@@ -141,14 +141,18 @@ def test_records_the_contract_does_not_use_are_streamed_past_whatever_their_size
 
 @pytest.mark.parametrize("compression", ["none", *COMPRESSIONS])
 def test_a_log_exactly_at_the_limits_reads_and_one_byte_less_refuses_it(compression: str) -> None:
-    trial = TrialSamples(t_s=1.0 + 0.002 * np.arange(3000),
+    trial = TrialSamples(t_s=(1_000_000_000 + 2_000_000 * np.arange(3000)) / 1e9,  # whole ns, as logged
                          signals={name: np.sin(0.01 * k * np.arange(3000)) for k, name in enumerate(REQUIRED_FIELDS)})
     buffer = io.BytesIO()
     write_mcap(buffer, trial, McapLayout(compression=compression, chunk_size_bytes=64 * 1024))
     data = buffer.getvalue()
     sizes = [chunk.uncompressed_size for chunk in make_reader(io.BytesIO(data)).get_summary().chunk_indexes]
     exact = ReadLimits(max_chunk_bytes=max(sizes), max_decompressed_bytes=sum(sizes), max_samples=3000)
-    assert len(sizes) > 2 and len(read_trial(io.BytesIO(data), limits=exact)) == 3000
+    assert len(sizes) > 2 and len(set(sizes)) > 1
+    got = read_trial(io.BytesIO(data), limits=exact)  # chunks of every size through one reused buffer
+    np.testing.assert_array_equal(got.t_s, trial.t_s)
+    for name, values in trial.signals.items():
+        np.testing.assert_array_equal(got.signals[name], values)
     for smaller, code in ((replace(exact, max_chunk_bytes=max(sizes) - 1), "chunk_too_large"),
                           (replace(exact, max_decompressed_bytes=sum(sizes) - 1), "decompressed_too_large"),
                           (replace(exact, max_samples=2999), "too_many_samples")):
