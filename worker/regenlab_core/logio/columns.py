@@ -88,7 +88,7 @@ class ColumnStore:
         if self._t.size + batch.t_s.shape[0] > self.max_samples:
             raise LogTooLargeError(
                 "too_many_samples",
-                f"more than {self.max_samples} samples; raise max_samples to read this log",
+                f"more than {self.max_samples} samples, the most one log may hold (max_samples)",
                 file=self.file,
                 channel=batch.channel,
                 limit_samples=self.max_samples,

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from ..errors import ParameterError
 
 MIB = 1 << 20
-DEFAULT_MAX_CHUNK_BYTES = 32 * MIB  # 8x the largest default chunk of common MCAP writers (4 MiB)
+DEFAULT_MAX_CHUNK_BYTES = 32 * MIB  # 32x the 1 MiB chunks of the mcap library's writer (and ours)
 DEFAULT_MAX_DECOMPRESSED_BYTES = 4 << 30  # a 1 h, 1 kHz per-sample log with every field is ~2.5 GB
 DEFAULT_MAX_SAMPLES = 3_600_000  # 1 h at 1 kHz, 2 h at 500 Hz: ~1 GiB of columns at their peak
 _RECORD_SLACK_BYTES = 64 * 1024
