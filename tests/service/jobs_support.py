@@ -14,6 +14,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import TypeVar
 
+import psutil
 import pytest
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, sessionmaker
@@ -147,6 +148,18 @@ def data_dir_of(settings: Settings) -> Path:
 
 
 # --- the API over real HTTP -------------------------------------------------------------
+
+
+def listeners(supervisor: psutil.Process, port: int) -> list[psutil.Process]:
+    """The supervisor's children that serve the port (a child that ends meanwhile is none)."""
+    found = []
+    for child in supervisor.children():
+        try:
+            if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp")):
+                found.append(child)
+        except psutil.NoSuchProcess:
+            continue
+    return found
 
 
 def bearer_for(factory: sessionmaker[Session], clinic: str, email: str) -> dict[str, str]:

@@ -20,7 +20,7 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
 
-from jobs_support import bearer_for, generated_log, wait_for
+from jobs_support import bearer_for, generated_log, listeners, wait_for
 from regenlab_api.app import create_app
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory, session_scope
@@ -177,14 +177,7 @@ def served(tmp_path: Path) -> Iterator[tuple[str, psutil.Process, Path, Any, dic
                                     "--workers", "1"], env=env, stdout=log, stderr=log, start_new_session=True)
     try:
         supervisor = psutil.Process(process.pid)
-
-        def http_worker() -> psutil.Process | None:
-            for child in supervisor.children():
-                if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp")):
-                    return child
-            return None
-
-        worker = wait_for(http_worker, 90, "the HTTP worker to listen")
+        [worker] = wait_for(lambda: listeners(supervisor, port), 90, "the HTTP worker to listen")
         base_url = f"http://127.0.0.1:{port}"
         wait_for(lambda: httpx.get(f"{base_url}/api/health", timeout=5).status_code == 200, 60, "the API to serve")
         yield base_url, worker, data_dir, factory, headers

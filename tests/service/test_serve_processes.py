@@ -13,7 +13,7 @@ from pathlib import Path
 import httpx
 import psutil
 
-from jobs_support import bearer_for, generated_log, job_row, wait_for
+from jobs_support import bearer_for, generated_log, job_row, listeners, wait_for
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory
 from regenlab_api.jobs.dispatcher import TEST_DELAY_ENV
@@ -49,12 +49,6 @@ def test_the_default_is_at_least_two_workers_and_at_most_four() -> None:
     assert 2 <= default_workers() <= 4
 
 
-def _listeners(supervisor: psutil.Process, port: int) -> list[psutil.Process]:
-    """The supervisor's children that serve the port."""
-    return [child for child in supervisor.children()
-            if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp"))]
-
-
 def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Settings, tmp_path: Path) -> None:
     engine = make_engine(settings)
     upgrade_to_head(engine)
@@ -71,8 +65,8 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
                                    start_new_session=True)
     try:
         supervisor = psutil.Process(process.pid)
-        wait_for(lambda: len(_listeners(supervisor, port)) == WORKERS, 90, "the HTTP workers to listen")
-        workers = _listeners(supervisor, port)
+        wait_for(lambda: len(listeners(supervisor, port)) == WORKERS, 90, "the HTTP workers to listen")
+        workers = listeners(supervisor, port)
         with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=60) as http:
             wait_for(lambda: http.get("/api/health").status_code == 200, 60, "the API to serve")
             job_ids = [http.post("/api/trials", files={"file": (f"walk{i}.mcap", generated_log(seed=20 + i))})
