@@ -4,7 +4,10 @@ its default number of HTTP worker processes).
 - upload-to-results: POST a 10-minute 500 Hz per-sample log, follow its job to `succeeded`
   (target <= 6 s end to end); every upload does the work of a new log (see `_forget_columns`);
 - GET /api/trials/{id}/strides for 1,000 strides under 20 concurrent clients: p95 latency
-  (target <= 50 ms) and throughput (with 20 closed-loop clients p95 >= 20 / throughput).
+  (target <= 50 ms) and throughput (with 20 closed-loop clients p95 >= 20 / throughput);
+- peak memory of the HTTP worker that validates an upload (growth of its VmHWM above its
+  resident set before the upload): the largest log the default limits accept (3.6 million
+  samples, every field, one hour at 1 kHz) and three bombs (`BOMBS`).
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import time
 from pathlib import Path
 
 import httpx
+import numpy as np
+import psutil
 
 from regenlab_api import crud
 from regenlab_api.config import Settings
@@ -27,14 +32,23 @@ from regenlab_api.db import make_engine, make_session_factory, session_scope
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import Stride, Trial
 from regenlab_core.logio import McapLayout, write_mcap
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_analyze import _ten_minute_trial  # noqa: E402
+from regenlab_core.logio.limits import DEFAULT_LIMITS, DEFAULT_MAX_SAMPLES
+from regenlab_core.samples import OPTIONAL_NUMERIC_FIELDS, OPTIONAL_TEXT_FIELDS, REQUIRED_FIELDS, TrialSamples
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(ROOT / "tests" / "core"))
+from bench_analyze import _ten_minute_trial  # noqa: E402
+from mcap_bombs import declared_bomb, lying_bomb  # noqa: E402
+
 EMAIL, PASSWORD = "bench@regenlab.local", "benchmark password"
 UPLOADS = 3
 CLIENTS = 20
+BOMBS = {  # name: (make, expected status)
+    "zstd chunk declaring its 4 GiB of zeros": (lambda: declared_bomb("zstd", 4 << 30), 413),
+    "lz4 chunk of 1 GiB of zeros declaring 1 MiB": (lambda: lying_bomb("lz4", 1 << 30, 1 << 20), 422),
+    "zstd chunk of 32 MiB of zeros (decompressed, then refused)": (lambda: declared_bomb("zstd", 32 << 20), 422),
+}
 
 
 def _free_port() -> int:
@@ -124,6 +138,60 @@ def _concurrent_load(base_url: str, headers: dict[str, str], url: str, folder: P
     return int(report["p95_us"]) / 1000.0, int(report["requests"]) / (int(report["duration_us"]) / 1e6)
 
 
+def _largest_accepted_log(path: Path) -> None:
+    """`DEFAULT_MAX_SAMPLES` samples at 1 kHz with every field, block-encoded (zstd)."""
+    t_s = np.arange(DEFAULT_MAX_SAMPLES) / 1000.0
+    signals: dict[str, np.ndarray] = {name: np.sin(t_s + k) for k, name in
+                                      enumerate(REQUIRED_FIELDS + OPTIONAL_NUMERIC_FIELDS)}
+    signals.update({name: np.full(t_s.shape[0], "baseline", dtype=object) for name in OPTIONAL_TEXT_FIELDS})
+    write_mcap(path, TrialSamples(t_s=t_s, signals=signals), McapLayout(encoding="block", compression="zstd"))
+
+
+def _http_workers(server: subprocess.Popen[bytes], port: int) -> list[psutil.Process]:
+    return [child for child in psutil.Process(server.pid).children()
+            if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp"))]
+
+
+def _status_kib(pid: int, key: str) -> int:
+    line = next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines() if line.startswith(f"{key}:"))
+    return int(line.split()[1])
+
+
+def _validation_peak_mib(client: httpx.Client, workers: list[psutil.Process], name: str, content: bytes | Path,
+                         expected_status: int) -> float:
+    """The largest rise of any HTTP worker's peak resident set (VmHWM, reset by clear_refs)
+    above its resident set before the upload, while the upload is received and validated [MiB]."""
+    before = {}
+    for worker in workers:
+        Path(f"/proc/{worker.pid}/clear_refs").write_text("5")
+        before[worker.pid] = _status_kib(worker.pid, "VmRSS")
+    if isinstance(content, Path):
+        with content.open("rb") as stream:
+            response = client.post("/api/trials", files={"file": (name, stream, "application/octet-stream")})
+    else:
+        response = client.post("/api/trials", files={"file": (name, content, "application/octet-stream")})
+    if response.status_code != expected_status:
+        raise RuntimeError(f"{name}: {response.status_code} {response.text[:300]}")
+    return max(_status_kib(pid, "VmHWM") - kib for pid, kib in before.items()) / 1024
+
+
+def _memory_figures(client: httpx.Client, workers: list[psutil.Process], folder: Path) -> list[dict]:
+    figures = []
+    for name, (make, status) in BOMBS.items():
+        bomb = make()
+        figures.append({"name": f"HTTP worker peak memory growth, bomb: {name}, {len(bomb) / 1024:,.0f} KiB upload",
+                        "value": _validation_peak_mib(client, workers, "bomb.mcap", bomb, status), "unit": "MiB",
+                        "target": f"<= {DEFAULT_LIMITS.peak_bytes(0) / 2**20:.0f} MiB (README)"})
+    largest = folder / "largest_accepted.mcap"
+    _largest_accepted_log(largest)
+    figures.append(
+        {"name": f"HTTP worker peak memory growth, the largest accepted log ({DEFAULT_MAX_SAMPLES:,} samples, every "
+                 f"field, block, {largest.stat().st_size / 2**20:.0f} MiB upload)",
+         "value": _validation_peak_mib(client, workers, largest.name, largest, 202), "unit": "MiB",
+         "target": f"<= {DEFAULT_LIMITS.peak_bytes(DEFAULT_MAX_SAMPLES) / 2**20:.0f} MiB (README)"})
+    return figures
+
+
 def run() -> list[dict]:
     with tempfile.TemporaryDirectory(prefix="regenlab-bench-") as folder:
         data_dir = Path(folder) / "data"
@@ -145,6 +213,8 @@ def run() -> list[dict]:
             _fill_strides(data_dir, trial_id, 1000)
             p95, per_s = _concurrent_load(base_url, {**headers, "Accept-Encoding": "gzip"},
                                           f"/api/trials/{trial_id}/strides", Path(folder))
+            with httpx.Client(base_url=base_url, headers=headers, timeout=600) as client:
+                memory = _memory_figures(client, _http_workers(server, port), Path(folder))
         finally:
             server.terminate()
             server.wait(timeout=60)
@@ -155,6 +225,7 @@ def run() -> list[dict]:
          "target": "<= 50 ms"},
         {"name": f"GET strides (1,000) throughput, {CLIENTS} concurrent clients", "value": per_s, "unit": "req/s",
          "target": ">= ~450 req/s (p95 <= 50 ms)"},
+        *memory,
     ]
 
 
