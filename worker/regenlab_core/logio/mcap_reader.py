@@ -379,7 +379,7 @@ def _inner_records(data: bytes | bytearray, state: _McapState, chunk: int | None
             _, length, channel_id, _, log_time, _ = unpack_message(data, pos)
             record_end = pos + 9 + length
             if record_end > end or length < head_size - 9:
-                _bad_inner(state, chunk, chunk_byte, pos)
+                _bad_inner(state, chunk, chunk_byte, pos - first)
             topic = state_ids.get(channel_id)
             if topic == STATE_TOPIC:
                 datas.append(data[pos + head_size : record_end])
