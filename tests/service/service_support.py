@@ -66,7 +66,7 @@ from regenlab_api import crud, security  # noqa: E402
 from regenlab_api.app import create_app  # noqa: E402
 from regenlab_api.blobs import BlobStore  # noqa: E402
 from regenlab_api.db import session_scope  # noqa: E402
-from regenlab_api.models import Stride, Trial, TrialStatus  # noqa: E402
+from regenlab_api.models import Trial  # noqa: E402
 from regenlab_api.services import Services  # noqa: E402
 from regenlab_core.analysis import TrialAnalysis, analyze  # noqa: E402
 from regenlab_core.logio import read_trial, write_mcap  # noqa: E402

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import signal
-import socket
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -16,6 +15,7 @@ import httpx
 import pytest
 from distributed import Client
 
+from serve_support import free_port
 from jobs_support import (
     assert_completed_once,
     dispatch_settings,
@@ -89,16 +89,10 @@ def test_stopping_the_api_mid_job_hands_the_job_to_the_next_start(
     assert_completed_once(second.state.services.session_factory, queued)
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 @contextmanager
 def _api_process(settings: Settings, log_path: Path) -> Iterator[subprocess.Popen[bytes]]:
     """`serve()` in its own process group (the API, its dispatcher and its cluster's workers)."""
-    port = _free_port()
+    port = free_port()
     env = {**os.environ, "DATABASE_URL": settings.sqlalchemy_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
            "REGENLAB_JOB_LEASE_S": "2", "REGENLAB_DISPATCH_INTERVAL_S": "0.1", TEST_DELAY_ENV: "3"}
     code = f"from regenlab_api.serve import serve; serve('127.0.0.1', {port})"

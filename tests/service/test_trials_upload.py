@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import socket
 import stat
 import subprocess
 import sys
@@ -22,6 +21,7 @@ from regenlab_api.db import session_scope
 from regenlab_api.models import Blob, Job, Trial
 from regenlab_api.services import Services
 
+from serve_support import free_port
 from service_support import Account, TrialLog, files_under, make_account, upload
 
 
@@ -99,16 +99,10 @@ def test_upload_wakes_the_job_runner(client: TestClient, services: Services, ali
 # --- a real server, a real chunked upload -------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
 @pytest.fixture
 def server(settings: Settings) -> Iterator[tuple[str, Settings]]:
     """uvicorn in its own process, upload limit 2 MB."""
-    port = _free_port()
+    port = free_port()
     env = {**os.environ, "DATABASE_URL": settings.database_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
            "REGENLAB_MAX_UPLOAD_BYTES": str(2_000_000)}
     code = ("import uvicorn; from regenlab_api.app import create_app; "
