@@ -55,7 +55,7 @@ def test_a_sigkilled_worker_is_replaced_and_the_job_completes_once(
         assert dispatcher.wait_ready(60)
         dispatcher.notify()
         wait_for(lambda: _analysing(services.session_factory, queued.job_id), JOB_TIMEOUT_S, "the job to be analysing")
-        with Client(dispatcher.scheduler_address, set_as_default=False) as client:
+        with Client(dispatcher.scheduler_address, security=dispatcher.security, set_as_default=False) as client:
             pids = client.run(os.getpid)
             [busy] = [worker for worker, keys in client.processing().items() if any(queued.job_id in str(k) for k in keys)]
             os.kill(pids[busy], signal.SIGKILL)

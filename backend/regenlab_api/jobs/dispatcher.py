@@ -22,6 +22,7 @@ from typing import Any
 
 from distributed import Client, Future, LocalCluster
 from distributed.scheduler import KilledWorker
+from distributed.security import Security
 
 from ..services import Services
 from . import store
@@ -60,6 +61,7 @@ class Dispatcher:
         self._cluster: LocalCluster | None = None
         self._client: Client | None = None
         self._in_flight: dict[str, _InFlight] = {}
+        self._security: Security | None = None
 
     # -- the JobRunner protocol ------------------------------------------------------------
 
@@ -89,6 +91,11 @@ class Dispatcher:
     @property
     def scheduler_address(self) -> str | None:
         return self._client.scheduler.address if self._client is not None else None
+
+    @property
+    def security(self) -> Security | None:
+        """The credentials a client of this dispatcher's cluster needs (None: plain TCP)."""
+        return self._security
 
     # -- the thread ------------------------------------------------------------------------
 
@@ -120,11 +127,11 @@ class Dispatcher:
     def _make_client(self) -> Client:
         address = self.settings.regenlab_scheduler_address
         if address:
-            return Client(address, timeout=_CONNECT_TIMEOUT_S, set_as_default=False,
-                          security=external_cluster_security(self.settings))
+            self._security = external_cluster_security(self.settings)
+            return Client(address, timeout=_CONNECT_TIMEOUT_S, set_as_default=False, security=self._security)
         local_dir = self.settings.regenlab_data_dir.resolve() / "dask"
         local_dir.mkdir(parents=True, exist_ok=True)
-        security = embedded_cluster_security()  # see cluster_security: no one else may submit work
+        security = self._security = embedded_cluster_security()  # see cluster_security: no one else may submit work
         self._cluster = LocalCluster(
             n_workers=self.settings.regenlab_local_workers, processes=True, threads_per_worker=1,
             dashboard_address=None, host="127.0.0.1", local_directory=str(local_dir),
