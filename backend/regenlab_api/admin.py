@@ -20,10 +20,10 @@ from . import crud
 from .display_text import clean_display_text
 from .identity import normalize_email
 from .blobs import BlobStore
-from .column_cache import ColumnCache
 from .config import Settings
 from .db import make_engine, make_session_factory, session_scope
 from .migrate import upgrade_to_head
+from .trial_store import trial_store
 from .models import Role, Trial
 
 DEMO_CLINIC = "Demo Clinic"
@@ -135,5 +135,5 @@ def _seed_trial(settings: Settings, factory: sessionmaker[Session], clinic_id: s
                                    user_id=user.id if user else None, filename=path.name,
                                    limits=settings.read_limits,
                                    max_attempts=settings.regenlab_job_max_attempts,
-                                   columns=ColumnCache.in_data_dir(settings.regenlab_data_dir))
+                                   trial_files=trial_store(settings))
         return result.trial.id, result.job.id

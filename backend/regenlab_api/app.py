@@ -22,8 +22,9 @@ def _operation_id(route: APIRoute) -> str:
 
 def sweep_leftovers(settings: Settings) -> None:
     """What processes that died left half-written: staged uploads and column-cache builds."""
+    from regenlab_worker.column_cache import ColumnCache
+
     from .blobs import BlobStore
-    from .column_cache import ColumnCache
 
     BlobStore(settings.blob_dir).sweep_staging()
     ColumnCache.in_data_dir(settings.regenlab_data_dir).sweep_unfinished()

@@ -1,6 +1,7 @@
 """Content-addressed blob store: uploads land under their sha256 and are never modified.
 
-Layout: `<blob_dir>/ab/cdef…` (the sha256 in hex, split after two characters).  An upload is
+Layout: `<blob_dir>/ab/cdef…` (`regenlab_worker.storage.blob_path`: the sha256 in hex, split
+after two characters, the layout the workers read).  An upload is
 first written to `<blob_dir>/.staging/` while its hash and size are computed; only a
 validated upload is published, by `os.replace`, so a blob path either holds a complete
 file or does not exist.
@@ -19,14 +20,15 @@ import fcntl
 import hashlib
 import logging
 import os
-import re
 import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
 
-_SHA256_HEX = re.compile(r"^[0-9a-f]{64}$")
+from regenlab_worker.files import fsync_dir
+from regenlab_worker.storage import blob_path
+
 COPY_CHUNK_BYTES = 1 << 20
 STAGED_PREFIX = "upload-"
 CREATING_PREFIX = ".creating-"  # a staged file before it is locked and named; swept once old
@@ -96,9 +98,7 @@ class BlobStore:
         self.staging_dir = self.root / ".staging"
 
     def path(self, sha256: str) -> Path:
-        if not _SHA256_HEX.match(sha256):
-            raise ValueError(f"not a sha256 hex digest: {sha256!r}")
-        return self.root / sha256[:2] / sha256[2:]
+        return blob_path(self.root, sha256)
 
     def exists(self, sha256: str) -> bool:
         return self.path(sha256).is_file()
@@ -189,12 +189,3 @@ def _older_than(path: Path, age_s: float) -> bool:
         return time.time() - path.stat().st_mtime > age_s
     except FileNotFoundError:
         return False
-
-
-def fsync_dir(directory: Path) -> None:
-    """Make a rename or new file in `directory` durable (POSIX: fsync the directory itself)."""
-    fd = os.open(directory, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)

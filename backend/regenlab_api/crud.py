@@ -6,30 +6,26 @@ Routes and admin commands call these; none of them commits, the caller owns the 
 from __future__ import annotations
 
 import datetime as dt
-import threading
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from sqlalchemy import Connection, Text, cast, delete, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from regenlab_core.logio import ReadLimits, read_trial
+from regenlab_core.logio import ReadLimits
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
+from regenlab_schema.jobs import ANALYZE_TRIAL
+from regenlab_worker.storage import TrialStore
 
 from . import security
 from .auth_cache import AuthenticatedUser
 from .blobs import BlobStore, StagedBlob
-from .column_cache import ColumnCache
 from .display_text import clean_display_text
 from .identity import normalize_email
 from .models import AccessToken, Blob, Clinic, Device, Job, JobState, Patient, Role, Stride, Trial, TrialStatus, User
-
-ANALYZE_TRIAL = "analyze_trial"
-_PARSING = threading.BoundedSemaphore(1)
-
+from .trial_store import device_profile, read_log
 
 def utc(value: dt.datetime) -> dt.datetime:
     return value.replace(tzinfo=dt.UTC) if value.tzinfo is None else value
@@ -175,19 +171,12 @@ class IngestResult:
     duplicate: bool
 
 
-def read_log(path: Path, *, filename: str, device: DeviceProfile | None, limits: ReadLimits) -> TrialSamples:
-    """`read_trial` for the API: one log at a time in a process, since each may take up to
-    `limits.peak_bytes` (and, the parse holding the GIL, several at once finish no sooner)."""
-    with _PARSING:
-        return read_trial(path, device=device, name=filename, limits=limits)
-
-
 def validate_log(staged: StagedBlob, *, filename: str, device: DeviceProfile | None,
                  limits: ReadLimits) -> TrialSamples:
     """The staged log's samples; LogFormatError (naming `filename`, never the server path) unless
     it reads within `limits` (LogTooLargeError beyond them)."""
     staged.close()
-    return read_log(staged.path, filename=filename, device=device, limits=limits)
+    return read_log(staged.path, name=filename, device=device, limits=limits)
 
 
 def ingest_trial(
@@ -202,15 +191,15 @@ def ingest_trial(
     patient_id: str | None = None,
     device: Device | None = None,
     max_attempts: int = 3,
-    columns: ColumnCache | None = None,
+    trial_files: TrialStore | None = None,
 ) -> IngestResult:
     """Validate a staged upload, publish its blob and add Blob (if new), Trial and a queued Job.
 
     A log that does not read leaves nothing behind: the staged file is discarded and the
-    LogFormatError propagates.  The columns the validation decoded go to `columns`, where the
+    LogFormatError propagates.  The columns the validation decoded go to `trial_files`, where the
     analysis job finds them, before the job exists.  The caller commits.
     """
-    profile = DeviceProfile.model_validate(device.profile) if device is not None else None
+    profile = device_profile(device)
     try:
         samples = validate_log(staged, filename=filename, device=profile, limits=limits)
     except BaseException:
@@ -218,8 +207,8 @@ def ingest_trial(
         raise
     sha256, size_bytes = staged.sha256, staged.size_bytes
     store.publish(staged)
-    if columns is not None:
-        columns.store(sha256, samples, device_is_the_logs=profile is None)
+    if trial_files is not None:
+        trial_files.keep_columns(sha256, samples, device_is_the_logs=profile is None)
     del samples
     duplicate = session.scalar(
         select(Trial.id).where(Trial.clinic_id == clinic_id, Trial.blob_sha256 == sha256).limit(1)) is not None

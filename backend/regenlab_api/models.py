@@ -158,12 +158,16 @@ class ParameterSet(Base):
 
 
 class Job(Base):
-    """A unit of work on the worker pool.  The row is the truth: a job survives any process dying."""
+    """A unit of work on the worker pool: a kind (`regenlab_schema.jobs`), its parameters, progress
+    and result.  The row is the truth: a job survives any process dying.  `trial_id` is the
+    subject of the kinds that work on one trial (an analysis)."""
 
     __tablename__ = "jobs"
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
     clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), index=True)
     kind: Mapped[str] = mapped_column(String(64))
+    params: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     trial_id: Mapped[str | None] = mapped_column(ForeignKey("trials.id", ondelete="CASCADE"), index=True)
     state: Mapped[JobState] = mapped_column(Enum(JobState, name="job_state"), default=JobState.queued, index=True)
     attempts: Mapped[int] = mapped_column(Integer, default=0)

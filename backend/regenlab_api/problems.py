@@ -43,6 +43,11 @@ def invalid_field(field: str, message: str) -> JSONResponse:
                             errors=[{"field": field, "message": message}])
 
 
+def invalid_request(field: str, detail: str, code: str = "invalid_request") -> Problem:
+    """A 422 naming the request field a route found wrong."""
+    return Problem(422, "Invalid request", f"{field}: {detail}", code=code, field=field)
+
+
 def not_found(kind: str, object_id: str) -> Problem:
     return Problem(404, "Not found", f"no {kind} with id {object_id!r}", code="not_found")
 

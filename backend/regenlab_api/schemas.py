@@ -197,6 +197,8 @@ class TimeseriesOut(BaseModel):
 class JobOut(_Out):
     id: str
     kind: str
+    params: dict[str, Any] | None = Field(description="What the job was asked to do (the kind's own inputs)")
+    result: dict[str, Any] | None = Field(description="What a succeeded job produced, in brief")
     trial_id: str | None
     state: str
     attempts: int

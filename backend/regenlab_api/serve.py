@@ -8,7 +8,6 @@ serve HTTP, and wake the dispatcher with a loopback datagram when they queue or 
 
 from __future__ import annotations
 
-import asyncio
 import ctypes
 import functools
 import logging
@@ -17,16 +16,16 @@ import signal
 import sys
 
 import uvicorn
-from distributed import Nanny
-from distributed.security import Security
 from fastapi import FastAPI
 from uvicorn.supervisors import Multiprocess
+
+from regenlab_worker import pool as worker_pool
+from regenlab_worker.pool import tls_security
 
 from .app import create_app
 from .config import Settings
 from .db import make_engine, make_session_factory
 from .jobs import make_job_runner
-from .jobs.cluster_security import external_cluster_security
 from .jobs.wake import RemoteWake, WakeListener
 from .migrate import upgrade_to_head
 from .services import Services
@@ -90,29 +89,12 @@ def _end_with(supervisor_pid: int) -> None:
 
 
 def run_worker(settings: Settings | None = None, *, nthreads: int = 1, name: str | None = None) -> None:
-    """Run one Dask worker (under a nanny that restarts it if it dies) for the configured scheduler,
-    until SIGINT/SIGTERM or until the scheduler closes it."""
+    """`regenlab worker`: one worker for the configured external scheduler, reading the data
+    directory of these settings (what `python -m regenlab_worker` runs on a worker machine)."""
     settings = settings or Settings()
     address = settings.regenlab_scheduler_address
     if not address:
-        raise SystemExit("regenlab worker: set REGENLAB_SCHEDULER_ADDRESS (tcp://host:port) of the Dask scheduler")
-    local_dir = settings.regenlab_data_dir.resolve() / "dask"
-    local_dir.mkdir(parents=True, exist_ok=True)
-    asyncio.run(_run_worker(address, nthreads=nthreads, name=name, local_directory=str(local_dir),
-                            security=external_cluster_security(settings)))
-
-
-async def _run_worker(address: str, *, nthreads: int, name: str | None, local_directory: str,
-                      security: Security | None) -> None:
-    stop = asyncio.Event()
-    loop = asyncio.get_running_loop()
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        loop.add_signal_handler(signum, stop.set)
-    async with Nanny(address, nthreads=nthreads, name=name, local_directory=local_directory,
-                     security=security) as nanny:
-        log.info("worker %s connected to %s", nanny.worker_address, address)
-        finished = asyncio.ensure_future(nanny.finished())
-        stopped = asyncio.ensure_future(stop.wait())
-        await asyncio.wait({finished, stopped}, return_when=asyncio.FIRST_COMPLETED)
-        for pending in (finished, stopped):
-            pending.cancel()
+        raise SystemExit("regenlab worker: set REGENLAB_SCHEDULER_ADDRESS (tls://host:port) of the Dask scheduler")
+    security = tls_security(settings.regenlab_dask_tls_ca_file, settings.regenlab_dask_tls_cert_file,
+                            settings.regenlab_dask_tls_key_file)
+    worker_pool.run_worker(address, settings.regenlab_data_dir, security=security, nthreads=nthreads, name=name)

@@ -1,22 +1,31 @@
-"""The core stays pure: importing every core module pulls in no web, database or cluster package."""
+"""The layers stay apart: importing every module of the core pulls in no web, database or
+cluster package, and every module of the worker package none of the web or database ones."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-FORBIDDEN = ("fastapi", "starlette", "uvicorn", "sqlalchemy", "alembic", "httpx", "distributed", "regenlab_api")
+import pytest
 
-PROGRAM = f"""
+WEB_AND_DATABASE = ("fastapi", "starlette", "uvicorn", "sqlalchemy", "alembic", "psycopg", "httpx", "argon2",
+                    "regenlab_api")
+FORBIDDEN = {"regenlab_core": (*WEB_AND_DATABASE, "distributed", "regenlab_worker"),
+             "regenlab_worker": WEB_AND_DATABASE,
+             "regenlab_schema": (*WEB_AND_DATABASE, "distributed", "regenlab_worker", "regenlab_core")}
+
+PROGRAM = """
 import pkgutil, importlib, sys
-import regenlab_core
-for info in pkgutil.walk_packages(regenlab_core.__path__, "regenlab_core."):
+package = importlib.import_module({package!r})
+for info in pkgutil.walk_packages(package.__path__, {package!r} + "."):
     importlib.import_module(info.name)
-loaded = sorted(name for name in sys.modules if name.split(".")[0] in {FORBIDDEN!r})
+loaded = sorted(name for name in sys.modules if name.split(".")[0] in {forbidden!r})
 print(",".join(loaded))
 """
 
 
-def test_core_imports_no_web_packages() -> None:
-    done = subprocess.run([sys.executable, "-c", PROGRAM], capture_output=True, text=True, check=True, timeout=120)
-    assert done.stdout.strip() == ""
+@pytest.mark.parametrize("package", sorted(FORBIDDEN))
+def test_a_layer_imports_nothing_above_it(package: str) -> None:
+    program = PROGRAM.format(package=package, forbidden=FORBIDDEN[package])
+    done = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True, check=True, timeout=120)
+    assert done.stdout.strip() == "", f"{package} imports {done.stdout.strip()}"

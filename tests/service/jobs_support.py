@@ -20,11 +20,12 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from regenlab_api.config import Settings
 from regenlab_api.db import session_scope
-from regenlab_api.jobs.tasks import blob_path
+from regenlab_worker.storage import blob_path
 from regenlab_api.models import Blob, Clinic, Job, JobState, Stride, Trial
 from regenlab_core.analysis import analyze
 from regenlab_core.logio import read_trial, write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
+from regenlab_schema.jobs import ANALYZE_TRIAL, GATED_ANALYSIS
 
 T = TypeVar("T")
 STRIDES_PER_LOG = 6
@@ -47,7 +48,7 @@ def expected_strides(seed: int = 11, strides: int = STRIDES_PER_LOG) -> list[dic
 
 def store_blob(settings: Settings, session: Session, data: bytes) -> str:
     sha256 = hashlib.sha256(data).hexdigest()
-    path = blob_path(settings.regenlab_data_dir, sha256)
+    path = blob_path(settings.blob_dir, sha256)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_bytes(data)
     if session.get(Blob, sha256) is None:
@@ -72,8 +73,9 @@ def ensure_clinic(session: Session, name: str = "North") -> str:
 
 
 def queue_trial(settings: Settings, factory: sessionmaker[Session], data: bytes | None = None,
-                *, clinic: str = "North", max_attempts: int = 3) -> QueuedTrial:
-    """What an upload leaves behind: a blob, a queued trial and its queued analyze job."""
+                *, clinic: str = "North", max_attempts: int = 3, barrier: Path | None = None) -> QueuedTrial:
+    """What an upload leaves behind: a blob, a queued trial and its queued analyze job; with a
+    `barrier`, a `gated_analysis` job instead, whose attempts wait until that file exists."""
     data = generated_log() if data is None else data
     with session_scope(factory) as session:
         clinic_id = ensure_clinic(session, clinic)
@@ -81,10 +83,22 @@ def queue_trial(settings: Settings, factory: sessionmaker[Session], data: bytes 
         trial = Trial(clinic_id=clinic_id, blob_sha256=sha256, filename="walk.mcap")
         session.add(trial)
         session.flush()
-        job = Job(clinic_id=clinic_id, kind="analyze_trial", trial_id=trial.id, max_attempts=max_attempts)
+        kind, params = (ANALYZE_TRIAL, None) if barrier is None else (GATED_ANALYSIS, {"barrier_path": str(barrier)})
+        job = Job(clinic_id=clinic_id, kind=kind, params=params, trial_id=trial.id, max_attempts=max_attempts)
         session.add(job)
         session.flush()
         return QueuedTrial(clinic_id, trial.id, job.id)
+
+
+def release(barrier: Path) -> None:
+    """Let the attempts waiting at this barrier go on."""
+    barrier.write_bytes(b"")
+
+
+def at_barrier(factory: sessionmaker[Session], job_id: str) -> bool:
+    """The job's attempt is running and waits at its barrier (it said so)."""
+    job = job_row(factory, job_id)
+    return job.state is JobState.running and job.message == "waiting at the barrier"
 
 
 def wait_for(condition: Callable[[], T], timeout_s: float, what: str, interval_s: float = 0.05) -> T:
@@ -203,15 +217,18 @@ def sse_events(lines: Iterator[str], timeout_s: float = 120.0) -> Iterator[tuple
 # --- Dask --------------------------------------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def shared_scheduler(tmp_path_factory: pytest.TempPathFactory) -> Iterator[str]:
-    """One real cluster (a scheduler and one worker process with two threads) for a test module,
-    used by the dispatchers under test as their external scheduler."""
+@pytest.fixture
+def external_scheduler(settings: Settings, tmp_path: Path) -> Iterator[str]:
+    """A real cluster (a scheduler and one worker process with two threads) reading this test's
+    data directory, used by the dispatchers under test as their external scheduler."""
     from distributed import LocalCluster
 
-    local_dir = tmp_path_factory.mktemp("dask")
+    from regenlab_worker.pool import StoragePlugin
+
+    local_dir = tmp_path / "dask"
     with LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None, host="127.0.0.1",
-                      local_directory=str(local_dir), silence_logs=logging.ERROR) as cluster:
+                      local_directory=str(local_dir), silence_logs=logging.ERROR,
+                      plugins=(StoragePlugin(settings.regenlab_data_dir.resolve()),)) as cluster:
         yield cluster.scheduler_address
 
 

@@ -165,15 +165,13 @@ def upload(client: TestClient, account: Account | None, content: bytes, filename
 def analyze_into_db(services: Services, trial_id: str) -> TrialAnalysis:
     """Do what the analysis job does, in-process: analyse the blob and store the results with
     the job's own result writer."""
-    from regenlab_api.jobs.tasks import _write_results
+    from regenlab_api.jobs.kinds import write_analysis
 
     with session_scope(services.session_factory) as session:
         trial = session.get(Trial, trial_id)
         assert trial is not None
         analysis = analyze(read_trial(BlobStore(services.settings.blob_dir).path(trial.blob_sha256)))
-        result = analysis.to_dict()
-        rows = [{"trial_id": trial_id, "index": record["index"], "record": record} for record in result["strides"]]
-        _write_results(session, trial_id, rows, result)
+        write_analysis(session, trial_id, analysis.to_dict())
     return analysis
 
 

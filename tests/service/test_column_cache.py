@@ -15,10 +15,12 @@ import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import select
 
-from regenlab_api import column_cache
-from regenlab_api.column_cache import ColumnCache
+from regenlab_worker import column_cache
+from regenlab_worker.column_cache import ColumnCache
+from regenlab_worker.storage import TrialStore
 from regenlab_api.db import session_scope
-from regenlab_api.jobs import store, tasks
+from regenlab_api.jobs import store
+from regenlab_api.jobs.attempts import run_in_process
 from regenlab_api.models import Job, Stride, Trial
 from regenlab_api.services import Services
 from regenlab_core import TrialSamples
@@ -49,12 +51,10 @@ def assert_same_samples(got: TrialSamples, want: TrialSamples) -> None:
 
 
 def _run_job(services: Services, job_id: str) -> str:
-    """What a Dask worker does with the job, in this process."""
+    """What a worker does with the job, and the service with its outcome, in this process."""
     [claimed] = store.claim_next(services.session_factory, "test-dispatcher", 30.0, limit=1)
     assert claimed.id == job_id
-    data_dir = str(services.settings.regenlab_data_dir.resolve())
-    return tasks.run_analysis_job(job_id, services.settings.sqlalchemy_url, data_dir, claimed.lease_owner,
-                                  limits=services.settings.read_limits)
+    return run_in_process(services.session_factory, claimed, services.settings)
 
 
 def _stored(services: Services, trial_id: str) -> dict[str, Any]:
@@ -74,7 +74,7 @@ def no_parsing(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*_args: object, **_kwargs: object) -> None:
         raise AssertionError("the job parsed the log although its upload's columns were cached")
 
-    monkeypatch.setattr(tasks, "read_trial", refuse)
+    monkeypatch.setattr(TrialStore, "_read", refuse)  # the store's one way to read a blob
 
 
 def test_an_upload_stores_every_decoded_column_text_included(client: TestClient, services: Services, alice: Account,

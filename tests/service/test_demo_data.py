@@ -11,7 +11,7 @@ from fastapi.testclient import TestClient
 from regenlab_api.admin import DEMO_EMAIL, DEMO_PASSWORD, seed_demo
 from regenlab_api.config import Settings
 from regenlab_api.jobs import store
-from regenlab_api.jobs.tasks import run_analysis_job
+from regenlab_api.jobs.attempts import run_in_process
 from regenlab_api.services import Services
 
 
@@ -19,12 +19,10 @@ def test_demo_trials_equal_the_cli_analysis_of_their_files(settings: Settings, c
                                                            services: Services) -> None:
     seed = seed_demo(settings)
     assert seed_demo(settings).trial_ids == seed.trial_ids  # idempotent: a second start adds nothing
-    for job_id in seed.job_ids:  # run each queued job through the worker's own code path
+    for job_id in seed.job_ids:  # each queued job through the worker's code and the service's storing
         claimed = store.claim(services.session_factory, job_id, "demo-test", lease_s=60.0)
         assert claimed is not None
-        outcome = run_analysis_job(job_id, settings.sqlalchemy_url, str(settings.regenlab_data_dir), claimed.lease_owner,
-                                   limits=settings.read_limits)
-        assert outcome == "succeeded"
+        assert run_in_process(services.session_factory, claimed, settings) == "succeeded"
     token = client.post("/api/auth/token", data={"username": DEMO_EMAIL, "password": DEMO_PASSWORD}).json()
     headers = {"Authorization": f"Bearer {token['access_token']}"}
     listed = {trial["id"]: trial for trial in client.get("/api/trials", headers=headers).json()}

@@ -8,21 +8,23 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import httpx
 import pytest
 
 from jobs_support import (
+    STRIDES_PER_LOG,
     assert_completed_once,
+    at_barrier,
     bearer_for,
     dispatch_settings,
     job_in,
     job_row,
     live_server,
     queue_trial,
-    shared_scheduler,  # noqa: F401 - a fixture
+    release,
+    external_scheduler,  # noqa: F401 - a fixture
     sse_events,
     stored_indexes,
     trial_row,
@@ -30,21 +32,20 @@ from jobs_support import (
 )
 from regenlab_api.app import create_app
 from regenlab_api.config import Settings
-from regenlab_api.jobs.dispatcher import TEST_DELAY_ENV
 from regenlab_api.models import JobState, TrialStatus
 
 JOB_TIMEOUT_S = 90.0
 
 
 def test_progress_streams_live_until_the_job_succeeds(
-    settings: Settings, shared_scheduler: str, monkeypatch: pytest.MonkeyPatch  # noqa: F811
+    settings: Settings, external_scheduler: str, tmp_path: Path  # noqa: F811
 ) -> None:
-    monkeypatch.setenv(TEST_DELAY_ENV, "1.0")
-    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=shared_scheduler))
+    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=external_scheduler))
     factory = app.state.services.session_factory
     headers = bearer_for(factory, "North", "clinician@north.example")
-    queued = queue_trial(app.state.services.settings, factory)
-    received: list[tuple[float, dict[str, object]]] = []
+    barrier = tmp_path / "go"
+    queued = queue_trial(app.state.services.settings, factory, barrier=barrier)
+    received: list[dict[str, object]] = []
     with live_server(app) as url, httpx.Client(base_url=url, headers=headers, timeout=JOB_TIMEOUT_S) as http:
         app.state.services.job_runner.notify()
         with http.stream("GET", f"/api/jobs/{queued.job_id}/events") as response:
@@ -52,16 +53,17 @@ def test_progress_streams_live_until_the_job_succeeds(
             assert response.headers["content-type"].startswith("text/event-stream")
             for event, data in sse_events(response.iter_lines()):
                 assert event == "job"
-                received.append((time.monotonic(), json.loads(data)))
+                received.append(json.loads(data))
+                if received[-1]["message"] == "waiting at the barrier":
+                    assert not barrier.exists()  # this event arrived while the attempt was still running
+                    release(barrier)
         final = http.get(f"/api/jobs/{queued.job_id}").json()
-    jobs = [job for _, job in received]
-    assert jobs[-1] == final and final["state"] == "succeeded" and final["progress"] == 100.0
+    assert barrier.exists(), "the stream never reported the attempt waiting at its barrier"
+    assert received[-1] == final and final["state"] == "succeeded" and final["progress"] == 100.0
     assert final["attempts"] == 1 and final["error"] is None and final["finished_at"] is not None
-    progress = [float(job["progress"]) for job in jobs if job["state"] == "running"]
-    assert progress == sorted(progress)
-    assert len([p for p in progress if 60 <= p < 90]) >= 3, progress  # reported during the analysis itself
-    first_running_s = next(t for t, job in received if job["state"] == "running")
-    assert received[-1][0] - first_running_s >= 0.8  # events arrived as they happened, not at the end
+    assert final["kind"] == "gated_analysis" and final["result"] == {"n_strides": STRIDES_PER_LOG}
+    progress = [float(job["progress"]) for job in received if job["state"] == "running"]
+    assert progress == sorted(progress) and progress[0] < 5  # from the barrier (1 %) on, never backwards
     assert_completed_once(factory, queued)
 
 
@@ -101,25 +103,20 @@ def test_cancelling_a_queued_job_is_immediate_and_a_second_cancel_conflicts(sett
 
 
 def test_cancelling_a_running_job_stops_it_at_its_next_check(
-    settings: Settings, shared_scheduler: str, monkeypatch: pytest.MonkeyPatch  # noqa: F811
+    settings: Settings, external_scheduler: str, tmp_path: Path  # noqa: F811
 ) -> None:
-    monkeypatch.setenv(TEST_DELAY_ENV, "30")
-    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=shared_scheduler))
+    app = create_app(dispatch_settings(settings, regenlab_scheduler_address=external_scheduler))
     factory = app.state.services.session_factory
     headers = bearer_for(factory, "North", "n@north.example")
-    queued = queue_trial(app.state.services.settings, factory)
+    queued = queue_trial(app.state.services.settings, factory, barrier=tmp_path / "never")
     with live_server(app) as url, httpx.Client(base_url=url, headers=headers, timeout=30) as http:
         app.state.services.job_runner.notify()
-        wait_for(lambda: (job := job_row(factory, queued.job_id)).state is JobState.running and job.progress >= 60,
-                 JOB_TIMEOUT_S, "the job to be analysing")
-        asked_s = time.monotonic()
+        wait_for(lambda: at_barrier(factory, queued.job_id), JOB_TIMEOUT_S, "the job's attempt to wait at its barrier")
         response = http.delete(f"/api/jobs/{queued.job_id}")
         assert response.status_code == 202 and response.json()["state"] == "running"
         assert response.json()["message"] == "cancelling"
-        wait_for(lambda: job_in(factory, queued.job_id, JobState.cancelled), 10, "the job to stop")
-        stopped_after_s = time.monotonic() - asked_s
+        wait_for(lambda: job_in(factory, queued.job_id, JobState.cancelled), 30, "the attempt to stop at its check")
         assert http.delete(f"/api/jobs/{queued.job_id}").status_code == 409
-    assert stopped_after_s < 5  # long before the 30 s analysis would have ended
     trial = trial_row(factory, queued.trial_id)
     assert trial.status is TrialStatus.failed and trial.error == {"code": "cancelled", "detail": "the analysis was cancelled"}
     assert stored_indexes(factory, queued.trial_id) == []
@@ -144,19 +141,19 @@ def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
     from distributed import LocalCluster
 
     from regenlab_api.db import make_engine, make_session_factory
-    from regenlab_api.jobs.cluster_security import external_cluster_security
+    from regenlab_worker.pool import tls_security
     from regenlab_api.jobs.dispatcher import Dispatcher
     from regenlab_api.migrate import upgrade_to_head
     from regenlab_api.services import Services
 
     tls = _tls_files(tmp_path) if transport == "tls" else {}
     tls_settings = {name.lower(): value for name, value in tls.items()}
-    security = external_cluster_security(Settings.model_validate(tls_settings)) if tls else None
+    security = tls_security(*tls.values()) if tls else None
     with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1",
                       security=security) as scheduler_only:
         address = scheduler_only.scheduler_address
         assert address.startswith(f"{transport}://")
-        env = {**os.environ, "REGENLAB_SCHEDULER_ADDRESS": address, "REGENLAB_DATA_DIR": str(tmp_path / "worker"),
+        env = {**os.environ, "REGENLAB_SCHEDULER_ADDRESS": address, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
                **tls}
         worker = subprocess.Popen([sys.executable, "-c", "from regenlab_api.serve import run_worker; run_worker()"],
                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)

@@ -1,5 +1,8 @@
 """Faults with real processes: a worker SIGKILLed mid-job, the API stopped or killed mid-job,
-two dispatchers on one database.  Every job must end succeeded with each stride stored once."""
+two dispatchers on one database.  Every job must end succeeded with each stride stored once.
+
+The interrupted jobs are `gated_analysis` jobs: an analysis whose attempt waits at a barrier
+file, so the fault is injected while an attempt provably runs, and the test lets it go on."""
 
 from __future__ import annotations
 
@@ -12,25 +15,26 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
-import pytest
 from distributed import Client
 
 from serve_support import free_port
 from jobs_support import (
     assert_completed_once,
+    at_barrier,
     dispatch_settings,
     job_in,
     job_row,
     live_server,
     queue_trial,
-    shared_scheduler,  # noqa: F401 - a fixture
+    release,
+    external_scheduler,  # noqa: F401 - a fixture
     stored_indexes,
     wait_for,
 )
 from regenlab_api.app import create_app
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory
-from regenlab_api.jobs.dispatcher import TEST_DELAY_ENV, Dispatcher
+from regenlab_api.jobs.dispatcher import Dispatcher
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import JobState
 from regenlab_api.services import Services
@@ -38,27 +42,28 @@ from regenlab_api.services import Services
 JOB_TIMEOUT_S = 120.0
 
 
-def _analysing(factory, job_id: str) -> bool:  # type: ignore[no-untyped-def]
-    job = job_row(factory, job_id)
-    return job.state is JobState.running and job.progress >= 60
+def _at_barrier_in_attempt(factory, job_id: str, attempt: int) -> bool:  # type: ignore[no-untyped-def]
+    return at_barrier(factory, job_id) and job_row(factory, job_id).attempts == attempt
 
 
-def test_a_sigkilled_worker_is_replaced_and_the_job_completes_once(
-    settings: Settings, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setenv(TEST_DELAY_ENV, "2.0")
+def test_a_sigkilled_worker_is_replaced_and_the_job_completes_once(settings: Settings, tmp_path: Path) -> None:
     app = create_app(dispatch_settings(settings))  # embedded LocalCluster
     services = app.state.services
-    queued = queue_trial(services.settings, services.session_factory)
+    barrier = tmp_path / "go"
+    queued = queue_trial(services.settings, services.session_factory, barrier=barrier)
     with live_server(app):
         dispatcher = services.job_runner
         assert dispatcher.wait_ready(60)
         dispatcher.notify()
-        wait_for(lambda: _analysing(services.session_factory, queued.job_id), JOB_TIMEOUT_S, "the job to be analysing")
+        wait_for(lambda: at_barrier(services.session_factory, queued.job_id), JOB_TIMEOUT_S,
+                 "the job's attempt to wait at its barrier")
         with Client(dispatcher.scheduler_address, security=dispatcher.security, set_as_default=False) as client:
             pids = client.run(os.getpid)
             [busy] = [worker for worker, keys in client.processing().items() if any(queued.job_id in str(k) for k in keys)]
             os.kill(pids[busy], signal.SIGKILL)
+            wait_for(lambda: _at_barrier_in_attempt(services.session_factory, queued.job_id, 2), JOB_TIMEOUT_S,
+                     "a second attempt on a fresh worker")
+            release(barrier)
             job = wait_for(lambda: job_in(services.session_factory, queued.job_id, JobState.succeeded), JOB_TIMEOUT_S,
                            "the job to succeed after the worker was killed")
             new_pids = set(client.run(os.getpid).values())
@@ -67,22 +72,23 @@ def test_a_sigkilled_worker_is_replaced_and_the_job_completes_once(
     assert_completed_once(services.session_factory, queued)
 
 
-def test_stopping_the_api_mid_job_hands_the_job_to_the_next_start(
-    settings: Settings, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setenv(TEST_DELAY_ENV, "2.0")
+def test_stopping_the_api_mid_job_hands_the_job_to_the_next_start(settings: Settings, tmp_path: Path) -> None:
     first = create_app(dispatch_settings(settings))
     factory = first.state.services.session_factory
-    queued = queue_trial(first.state.services.settings, factory)
+    barrier = tmp_path / "go"
+    queued = queue_trial(first.state.services.settings, factory, barrier=barrier)
     with live_server(first):
         first.state.services.job_runner.notify()
-        wait_for(lambda: _analysing(factory, queued.job_id), JOB_TIMEOUT_S, "the job to be analysing")
+        wait_for(lambda: at_barrier(factory, queued.job_id), JOB_TIMEOUT_S, "the job's attempt to wait at its barrier")
     stopped = job_row(factory, queued.job_id)
     assert (stopped.state, stopped.lease_owner, stopped.attempts) == (JobState.queued, None, 0)
     assert stored_indexes(factory, queued.trial_id) == []
 
     second = create_app(dispatch_settings(settings))
     with live_server(second):
+        wait_for(lambda: _at_barrier_in_attempt(factory, queued.job_id, 1), JOB_TIMEOUT_S,
+                 "the restarted API to attempt the job again")
+        release(barrier)
         job = wait_for(lambda: job_in(second.state.services.session_factory, queued.job_id, JobState.succeeded),
                        JOB_TIMEOUT_S, "the restarted API to finish the job")
     assert job.attempts == 1  # the interrupted attempt was handed back, not used up
@@ -94,7 +100,7 @@ def _api_process(settings: Settings, log_path: Path) -> Iterator[subprocess.Pope
     """`serve()` in its own process group (the API, its dispatcher and its cluster's workers)."""
     port = free_port()
     env = {**os.environ, "DATABASE_URL": settings.sqlalchemy_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
-           "REGENLAB_JOB_LEASE_S": "2", "REGENLAB_DISPATCH_INTERVAL_S": "0.1", TEST_DELAY_ENV: "3"}
+           "REGENLAB_JOB_LEASE_S": "2", "REGENLAB_DISPATCH_INTERVAL_S": "0.1"}
     code = f"from regenlab_api.serve import serve; serve('127.0.0.1', {port})"
     with open(log_path, "ab") as log:
         process = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=log, stderr=log, start_new_session=True)
@@ -118,26 +124,29 @@ def test_killing_the_api_process_group_mid_job_still_completes_once(settings: Se
     engine = make_engine(settings)
     upgrade_to_head(engine)
     factory = make_session_factory(engine)
-    queued = queue_trial(settings, factory)
+    barrier = tmp_path / "go"
+    queued = queue_trial(settings, factory, barrier=barrier)
     with _api_process(settings, tmp_path / "api.log") as first:
-        wait_for(lambda: _analysing(factory, queued.job_id), JOB_TIMEOUT_S, "the job to be analysing")
+        wait_for(lambda: at_barrier(factory, queued.job_id), JOB_TIMEOUT_S, "the job's attempt to wait at its barrier")
         os.killpg(first.pid, signal.SIGKILL)  # the API, its dispatcher and its workers, with no clean-up
         first.wait(timeout=30)
     crashed = job_row(factory, queued.job_id)
     assert crashed.state is JobState.running and crashed.attempts == 1  # nobody released the lease
     with _api_process(settings, tmp_path / "api.log"):
+        wait_for(lambda: _at_barrier_in_attempt(factory, queued.job_id, 2), JOB_TIMEOUT_S,
+                 "the next API to take the job over once its lease expired")
+        release(barrier)
         job = wait_for(lambda: job_in(factory, queued.job_id, JobState.succeeded), JOB_TIMEOUT_S,
-                       "the next API to take the job over once its lease expired")
+                       "the next API to finish the job")
     assert job.attempts == 2
     assert_completed_once(factory, queued)
     engine.dispose()
 
 
 def test_two_dispatchers_on_one_database_never_run_a_job_twice(
-    settings: Settings, shared_scheduler: str, monkeypatch: pytest.MonkeyPatch  # noqa: F811
+    settings: Settings, external_scheduler: str  # noqa: F811
 ) -> None:
-    monkeypatch.setenv(TEST_DELAY_ENV, "0.3")
-    own = dispatch_settings(settings, regenlab_scheduler_address=shared_scheduler)
+    own = dispatch_settings(settings, regenlab_scheduler_address=external_scheduler)
     engines = [make_engine(own) for _ in range(2)]
     upgrade_to_head(engines[0])
     services = [Services(settings=own, engine=engine, session_factory=make_session_factory(engine)) for engine in engines]

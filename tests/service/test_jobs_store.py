@@ -1,6 +1,7 @@
 """Job rows: claims, leases, retries, cancellation and the idempotent result, on SQLite and PostgreSQL.
 
-The tasks run in this process here (no Dask): what is tested is the SQL and its guards.
+The attempts run in this process here (no Dask), through the worker's code and the service's
+storing of their outcomes: what is tested is the SQL and its guards.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from jobs_support import assert_completed_once, job_row, queue_trial, stored_ind
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory, session_scope
 from regenlab_api.jobs import store
-from regenlab_api.jobs.tasks import run_analysis_job
+from regenlab_api.jobs.attempts import run_in_process
+from regenlab_api.jobs.kinds import ANALYSIS_CANCELLED
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import Job, JobState, TrialStatus, utc_now
 
@@ -36,15 +38,15 @@ def _expire_lease(factory: sessionmaker[Session], job_id: str) -> None:
         session.execute(update(Job).where(Job.id == job_id).values(lease_expires_at=utc_now() - dt.timedelta(seconds=1)))
 
 
-def _run(settings: Settings, job: store.ClaimedJob) -> str:
-    return run_analysis_job(job.id, settings.sqlalchemy_url, str(settings.regenlab_data_dir.resolve()),
-                            job.lease_owner, limits=settings.read_limits, lease_s=LEASE_S)
+def _run(settings: Settings, factory: sessionmaker[Session], job: store.ClaimedJob) -> str:
+    """One attempt through the worker's code and the service's storing, in this process."""
+    return run_in_process(factory, job, settings)
 
 
 def test_claim_takes_a_queued_job_once_and_marks_the_trial(settings: Settings, factory: sessionmaker[Session]) -> None:
     queued = queue_trial(settings, factory)
     [job] = store.claim_next(factory, "d1", LEASE_S, limit=5)
-    assert (job.id, job.kind, job.trial_id, job.attempt) == (queued.job_id, "analyze_trial", queued.trial_id, 1)
+    assert (job.id, job.kind, job.attempt) == (queued.job_id, "analyze_trial", 1)
     assert store.claim_next(factory, "d2", LEASE_S, limit=5) == []
     row = job_row(factory, job.id)
     assert row.state is JobState.running and row.lease_owner == job.lease_owner and row.lease_owner.startswith("d1/")
@@ -60,11 +62,11 @@ def test_an_expired_lease_is_claimed_again_and_the_old_attempt_is_discarded(
     [second] = store.claim_next(factory, "d2", LEASE_S)
     assert second.attempt == 2 and second.lease_owner != first.lease_owner
     assert not store.heartbeat(factory, queued.job_id, first.lease_owner, LEASE_S, progress=50)
-    assert _run(settings, first) == "discarded"
+    assert _run(settings, factory, first) == "discarded"
     assert stored_indexes(factory, queued.trial_id) == []
-    assert _run(settings, second) == "succeeded"
+    assert _run(settings, factory, second) == "succeeded"
     assert_completed_once(factory, queued)
-    assert _run(settings, second) == "discarded"  # a duplicate delivery of the winning attempt changes nothing
+    assert _run(settings, factory, second) == "discarded"  # a duplicate delivery of the winning attempt changes nothing
     assert_completed_once(factory, queued)
 
 
@@ -76,7 +78,7 @@ def test_results_replace_earlier_partial_strides(settings: Settings, factory: se
     with session_scope(factory) as session:
         session.add_all([Stride(trial_id=queued.trial_id, index=i, record={"stale": True}) for i in (0, 1, 99)])
     [job] = store.claim_next(factory, "d1", LEASE_S)
-    assert _run(settings, job) == "succeeded"
+    assert _run(settings, factory, job) == "succeeded"
     assert_completed_once(factory, queued)
 
 
@@ -107,7 +109,7 @@ def test_a_lost_worker_requeues_until_attempts_run_out(settings: Settings, facto
 def test_an_unreadable_log_fails_the_job_and_trial_without_retry(settings: Settings, factory: sessionmaker[Session]) -> None:
     queued = queue_trial(settings, factory, data=b"\x89MCAP0\r\n" + b"\x00" * 40)
     [job] = store.claim_next(factory, "d1", LEASE_S)
-    assert _run(settings, job) == "failed"
+    assert _run(settings, factory, job) == "failed"
     row, trial = job_row(factory, job.id), trial_row(factory, queued.trial_id)
     assert row.state is JobState.failed and row.attempts == 1 and row.error["code"] == trial.error["code"]
     assert trial.status is TrialStatus.failed and trial.error["where"]["file"] == "walk.mcap"
@@ -122,7 +124,7 @@ def test_cancel_of_a_queued_job_is_immediate_and_of_a_finished_one_is_refused(
     assert store.request_cancel(factory, queued.job_id) == "finished"
     assert store.claim_next(factory, "d1", LEASE_S) == []
     trial = trial_row(factory, queued.trial_id)
-    assert trial.status is TrialStatus.failed and trial.error == store.CANCELLED_ERROR
+    assert trial.status is TrialStatus.failed and trial.error == ANALYSIS_CANCELLED
     assert store.request_cancel(factory, "no-such-job") == "missing"
 
 
@@ -131,7 +133,7 @@ def test_cancel_of_a_running_job_stops_it_at_its_next_check(settings: Settings, 
     [job] = store.claim_next(factory, "d1", LEASE_S)
     assert store.request_cancel(factory, job.id) == "requested"
     assert job_row(factory, job.id).cancel_requested
-    assert _run(settings, job) == "cancelled"
+    assert _run(settings, factory, job) == "cancelled"
     row = job_row(factory, job.id)
     assert row.state is JobState.cancelled and row.lease_owner is None and stored_indexes(factory, queued.trial_id) == []
     assert trial_row(factory, queued.trial_id).error == {"code": "cancelled", "detail": "the analysis was cancelled"}

@@ -12,10 +12,9 @@ from pathlib import Path
 import httpx
 import psutil
 
-from jobs_support import bearer_for, generated_log, job_row, wait_for
+from jobs_support import at_barrier, bearer_for, generated_log, job_row, queue_trial, release, wait_for
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory
-from regenlab_api.jobs.dispatcher import TEST_DELAY_ENV
 from regenlab_api.jobs.wake import RemoteWake, WakeListener
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import JobState
@@ -49,9 +48,13 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
     factory = make_session_factory(engine)
     headers = bearer_for(factory, "North", "n@north.example")
     port = free_port()
+    # A job that waits at a barrier shows which dispatcher claimed it (its lease owner) for as long as
+    # the test needs; it is queued before the service starts, so only an upload's wake gets it claimed.
+    barrier = tmp_path / "go"
+    gated = queue_trial(settings, factory, barrier=barrier)
     # The dispatcher's own tick is far off: only the workers' wake datagrams get the jobs claimed in time.
     env = {**os.environ, "DATABASE_URL": settings.sqlalchemy_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
-           "REGENLAB_DISPATCH_INTERVAL_S": "300", TEST_DELAY_ENV: "0.5"}
+           "REGENLAB_DISPATCH_INTERVAL_S": "300"}
     code = f"from regenlab_api.serve import serve; serve('127.0.0.1', {port}, workers={WORKERS})"
     log_path = tmp_path / "serve.log"
     with open(log_path, "ab") as log:
@@ -65,18 +68,18 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
             wait_for(lambda: http.get("/api/health").status_code == 200, 60, "the API to serve")
             job_ids = [http.post("/api/trials", files={"file": (f"walk{i}.mcap", generated_log(seed=20 + i))})
                        .json()["job_id"] for i in range(3)]
-            owners: set[str] = set()
+            waiting = wait_for(lambda: at_barrier(factory, gated.job_id) and job_row(factory, gated.job_id),
+                               JOB_TIMEOUT_S, "the queued job to be claimed after an upload's wake")
+            release(barrier)
 
             def all_succeeded() -> bool:
-                jobs = [job_row(factory, job_id) for job_id in job_ids]
-                owners.update(job.lease_owner for job in jobs if job.lease_owner)
+                jobs = [job_row(factory, job_id) for job_id in [*job_ids, gated.job_id]]
                 assert not any(job.state is JobState.failed for job in jobs), [job.error for job in jobs]
                 return all(job.state is JobState.succeeded for job in jobs)
 
-            wait_for(all_succeeded, JOB_TIMEOUT_S, "the uploaded jobs to succeed", interval_s=0.02)
-        assert owners, "no running job was observed"
-        claimed_by = {owner.split("/")[0].rsplit("-", 2)[1] for owner in owners}
-        assert claimed_by == {str(process.pid)}  # the supervisor's dispatcher, and only it
+            wait_for(all_succeeded, JOB_TIMEOUT_S, "the jobs to succeed")
+        claimed_by = waiting.lease_owner.split("/")[0].rsplit("-", 2)[1]
+        assert claimed_by == str(process.pid)  # the supervisor's dispatcher
         assert all(not worker.children() for worker in workers)  # no worker runs a cluster of its own
     finally:
         os.killpg(process.pid, signal.SIGTERM)

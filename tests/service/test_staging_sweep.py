@@ -17,7 +17,7 @@ import pytest
 
 from jobs_support import generated_log, wait_for
 from regenlab_api.blobs import CREATING_PREFIX, CREATING_STALE_S, BlobStore
-from regenlab_api.column_cache import BUILDING_STALE_S, ColumnCache
+from regenlab_worker.column_cache import BUILDING_STALE_S, ColumnCache
 from regenlab_api.config import Settings
 from serve_support import running_service
 from service_support import Account, make_account

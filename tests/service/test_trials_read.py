@@ -10,7 +10,7 @@ import numpy as np
 from fastapi.testclient import TestClient
 from sqlalchemy import event
 
-from regenlab_api.api.routes.trials import decimate_min_max
+from regenlab_api.api.routes.timeseries import decimate_min_max
 from regenlab_api.db import session_scope
 from regenlab_api.models import Stride
 from regenlab_api.services import Services

@@ -11,7 +11,7 @@ from fastapi.routing import APIRoute
 
 from ..permissions import OPENAPI_KEY
 from .deps import AccessRule
-from .routes import auth, devices, drive, health, jobs, patients, trials, users
+from .routes import auth, devices, drive, health, jobs, patients, strides, timeseries, trials, uploads, users
 
 
 def access_rules(dependant: Dependant) -> list[str]:
@@ -36,5 +36,5 @@ def publish_access_rules(router: APIRouter) -> APIRouter:
 
 
 api_router = APIRouter()
-for _module in (health, auth, users, patients, devices, trials, jobs, drive):
+for _module in (health, auth, users, patients, devices, uploads, trials, strides, timeseries, jobs, drive):
     api_router.include_router(publish_access_rules(_module.router))

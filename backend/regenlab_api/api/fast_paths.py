@@ -22,7 +22,7 @@ from .. import crud, security
 from ..auth_cache import AuthenticatedUser
 from ..services import Services
 from .deps import look_up_caller, request_token
-from .routes.trials import (
+from .routes.strides import (
     STRIDES_MEDIA_TYPES,
     etag_matches,
     not_modified_headers,

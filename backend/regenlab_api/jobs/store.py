@@ -17,10 +17,11 @@ from sqlalchemy import and_, or_, select, update
 from sqlalchemy.orm import Session, sessionmaker
 
 from ..db import session_scope
-from ..models import Job, JobState, Trial, TrialStatus, utc_now
+from ..models import Job, JobState, utc_now
+from .kinds import service_kind
 
 TERMINAL_STATES = frozenset({JobState.succeeded, JobState.failed, JobState.cancelled})
-CANCELLED_ERROR: dict[str, Any] = {"code": "cancelled", "detail": "the analysis was cancelled"}
+CANCELLED_ERROR: dict[str, Any] = {"code": "cancelled", "detail": "the job was cancelled"}
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,6 @@ class ClaimedJob:
 
     id: str
     kind: str
-    trial_id: str | None
     lease_owner: str
     attempt: int
 
@@ -53,9 +53,12 @@ def _owned(job_id: str, lease_owner: str) -> Any:
     return and_(Job.id == job_id, Job.lease_owner == lease_owner, Job.state == JobState.running)
 
 
-def _set_trial(session: Session, trial_id: str | None, status: TrialStatus, **values: Any) -> None:
-    if trial_id is not None:
-        session.execute(update(Trial).where(Trial.id == trial_id).values(status=status, **values))
+def _subject_changed(session: Session, job_id: str, state: JobState, error: dict[str, Any] | None = None) -> None:
+    """Let the job's kind show the new state on the job's subject (e.g. its trial), in this transaction."""
+    job = session.get(Job, job_id)
+    kind = service_kind(job.kind) if job is not None else None
+    if job is not None and kind is not None:
+        kind.subject_changed(session, job, state, error)
 
 
 def claim_next(factory: sessionmaker[Session], dispatcher_id: str, lease_s: float,
@@ -90,11 +93,9 @@ def claim(factory: sessionmaker[Session], job_id: str, dispatcher_id: str, lease
         )
         if result.rowcount != 1:
             return None
-        kind, trial_id, attempts = session.execute(
-            select(Job.kind, Job.trial_id, Job.attempts).where(Job.id == job_id)
-        ).one()
-        _set_trial(session, trial_id, TrialStatus.analyzing)
-    return ClaimedJob(id=job_id, kind=kind, trial_id=trial_id, lease_owner=owner, attempt=attempts)
+        kind, attempts = session.execute(select(Job.kind, Job.attempts).where(Job.id == job_id)).one()
+        _subject_changed(session, job_id, JobState.running)
+    return ClaimedJob(id=job_id, kind=kind, lease_owner=owner, attempt=attempts)
 
 
 def expire_exhausted(factory: sessionmaker[Session]) -> int:
@@ -143,10 +144,10 @@ def begin_finish(session: Session, job_id: str, lease_owner: str) -> bool:
     return result.rowcount == 1
 
 
-def mark_succeeded(session: Session, job_id: str) -> None:
+def mark_succeeded(session: Session, job_id: str, result: dict[str, Any] | None = None) -> None:
     session.execute(update(Job).where(Job.id == job_id).values(
         state=JobState.succeeded, progress=100.0, message="done", finished_at=utc_now(),
-        lease_owner=None, lease_expires_at=None, error=None,
+        lease_owner=None, lease_expires_at=None, error=None, result=result,
     ))
 
 
@@ -158,11 +159,11 @@ def fail(factory: sessionmaker[Session], job_id: str, lease_owner: str | None, e
     with session_scope(factory) as session:
         guard = _owned(job_id, lease_owner) if lease_owner is not None else and_(
             Job.id == job_id, Job.state == JobState.running)
-        row = session.execute(select(Job.attempts, Job.max_attempts, Job.cancel_requested, Job.trial_id)
+        row = session.execute(select(Job.attempts, Job.max_attempts, Job.cancel_requested)
                               .where(guard)).one_or_none()
         if row is None:
             return None
-        attempts, max_attempts, cancel, trial_id = row
+        attempts, max_attempts, cancel = row
         if cancel:
             state, trial_error = JobState.cancelled, CANCELLED_ERROR
         elif retry and attempts < max_attempts:
@@ -175,10 +176,7 @@ def fail(factory: sessionmaker[Session], job_id: str, lease_owner: str | None, e
             values.update(finished_at=utc_now(), error=trial_error)
         if session.execute(update(Job).where(guard).values(**values)).rowcount != 1:
             return None
-        if state is JobState.queued:
-            _set_trial(session, trial_id, TrialStatus.queued)
-        else:
-            _set_trial(session, trial_id, TrialStatus.failed, error=trial_error)
+        _subject_changed(session, job_id, state, None if state is JobState.queued else trial_error)
         return state
 
 
@@ -188,18 +186,17 @@ def requeue(factory: sessionmaker[Session], job_id: str, lease_owner: str, reaso
 
 
 def finish_cancelled(factory: sessionmaker[Session], job_id: str, lease_owner: str | None) -> bool:
-    """A running attempt noticed `cancel_requested`: job cancelled, trial failed with error 'cancelled'."""
+    """A running attempt stopped for its cancellation: the job ends cancelled (and its subject shows it)."""
     guard = _owned(job_id, lease_owner) if lease_owner is not None else and_(
         Job.id == job_id, Job.state == JobState.running)
     with session_scope(factory) as session:
-        trial_id = session.execute(select(Job.trial_id).where(guard)).scalar_one_or_none()
         result = session.execute(update(Job).where(guard).values(
             state=JobState.cancelled, finished_at=utc_now(), lease_owner=None, lease_expires_at=None,
             message="cancelled", error=CANCELLED_ERROR,
         ))
         if result.rowcount != 1:
             return False
-        _set_trial(session, trial_id, TrialStatus.failed, error=CANCELLED_ERROR)
+        _subject_changed(session, job_id, JobState.cancelled, CANCELLED_ERROR)
         return True
 
 
@@ -211,11 +208,10 @@ def request_cancel(factory: sessionmaker[Session], job_id: str) -> CancelOutcome
     check ("requested"); "finished" when it had already ended, "missing" when there is none."""
     now = utc_now()
     with session_scope(factory) as session:
-        trial_id = session.execute(select(Job.trial_id).where(Job.id == job_id)).scalar_one_or_none()
         queued = session.execute(update(Job).where(Job.id == job_id, Job.state == JobState.queued).values(
             state=JobState.cancelled, finished_at=now, message="cancelled", error=CANCELLED_ERROR))
         if queued.rowcount == 1:
-            _set_trial(session, trial_id, TrialStatus.failed, error=CANCELLED_ERROR)
+            _subject_changed(session, job_id, JobState.cancelled, CANCELLED_ERROR)
             return "cancelled"
         running = session.execute(update(Job).where(Job.id == job_id, Job.state == JobState.running).values(
             cancel_requested=True, message="cancelling"))
@@ -228,6 +224,15 @@ def request_cancel(factory: sessionmaker[Session], job_id: str) -> CancelOutcome
 def is_cancel_requested(factory: sessionmaker[Session], job_id: str) -> bool:
     with factory() as session:
         return bool(session.execute(select(Job.cancel_requested).where(Job.id == job_id)).scalar_one_or_none())
+
+
+def cancel_requested_among(factory: sessionmaker[Session], job_ids: list[str]) -> set[str]:
+    """Which of these jobs have a cancellation requested (one query)."""
+    if not job_ids:
+        return set()
+    with factory() as session:
+        return set(session.execute(select(Job.id).where(Job.id.in_(job_ids), Job.cancel_requested.is_(True)))
+                   .scalars())
 
 
 def release_owned(factory: sessionmaker[Session], dispatcher_id: str) -> int:
@@ -248,6 +253,5 @@ def release_owned(factory: sessionmaker[Session], dispatcher_id: str) -> int:
                 attempts=Job.attempts - 1, message="requeued: the server restarted"))
             if result.rowcount == 1:
                 released += 1
-                trial_id = session.execute(select(Job.trial_id).where(Job.id == job_id)).scalar_one()
-                _set_trial(session, trial_id, TrialStatus.queued)
+                _subject_changed(session, job_id, JobState.queued)
     return released

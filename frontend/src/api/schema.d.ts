@@ -902,10 +902,24 @@ export interface components {
             /** Message */
             message: string;
             /**
+             * Params
+             * @description What the job was asked to do (the kind's own inputs)
+             */
+            params: {
+                [key: string]: unknown;
+            } | null;
+            /**
              * Progress
              * @description 0-100 [%]
              */
             progress: number;
+            /**
+             * Result
+             * @description What a succeeded job produced, in brief
+             */
+            result: {
+                [key: string]: unknown;
+            } | null;
             /** Started At */
             started_at: string | null;
             /** State */
@@ -2576,6 +2590,13 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
                 };
+            };
+            /** @description the decoded columns of the log cannot be stored */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
         };
     };

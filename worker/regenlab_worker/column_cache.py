@@ -34,7 +34,7 @@ import numpy as np
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
 
-from .blobs import fsync_dir
+from .files import fsync_dir
 
 log = logging.getLogger("regenlab.columns")
 FORMAT = 1

@@ -1,0 +1,92 @@
+"""What the service and the worker pool say to each other about a job.
+
+A job is a kind plus typed parameters, progress and an outcome.  The service (which owns the
+database) resolves a job row into a `JobSpec` whose `params` are the kind's parameter model,
+hands it to a worker, follows the `JobProgress` the worker reports, and stores the
+`JobOutcome` it returns.  A worker needs none of the service's code: these models, the core
+and its storage of blobs and decoded columns.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from .device import DeviceProfile
+
+ANALYZE_TRIAL = "analyze_trial"
+GATED_ANALYSIS = "gated_analysis"  #: tests only: an analysis that first waits at a barrier
+
+JobOutcomeName = Literal["succeeded", "failed", "cancelled"]
+
+
+class _Contract(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+class TrialRef(_Contract):
+    """One trial's log as a worker reads it: the blob, the name errors give it, and the device
+    profile the analysis applies (None: the log's own `regenlab.device` record, else Table 5.2)."""
+
+    blob_sha256: str = Field(pattern=r"^[0-9a-f]{64}$", description="Content address of the uploaded log")
+    filename: str = Field(max_length=255, description="The name the log was uploaded under (named in errors)")
+    device: DeviceProfile | None = Field(None, description="Device profile to apply instead of the log's own")
+
+
+class ReadLimitsParams(_Contract):
+    """The deployment's limits on reading one log (see `regenlab_core.logio.limits`)."""
+
+    max_chunk_bytes: int = Field(ge=1, description="Uncompressed bytes one chunk may declare [bytes]")
+    max_decompressed_bytes: int = Field(ge=1, description="Uncompressed bytes of all chunks of a log [bytes]")
+    max_samples: int = Field(ge=1, description="Samples one log may hold")
+
+
+class AnalyzeTrialParams(_Contract):
+    """`analyze_trial`: per-stride energy accounting of one trial log."""
+
+    trial: TrialRef
+    limits: ReadLimitsParams
+
+
+class GatedAnalysisParams(_Contract):
+    """`gated_analysis` (tests only): waits until a file exists at `barrier_path`, then analyses,
+    so that a test can interrupt a job at a known point without timing it."""
+
+    analysis: AnalyzeTrialParams
+    barrier_path: str = Field(min_length=1, description="The attempt waits until this file exists")
+
+
+class JobSpec(_Contract):
+    """One attempt of one job, as handed to a worker."""
+
+    job_id: str
+    kind: str
+    lease_owner: str = Field(description="The attempt's token: progress and outcome carry it back")
+    params: dict[str, Any] = Field(description="The kind's parameter model, as JSON")
+
+
+class JobProgress(_Contract):
+    """What a running attempt reports (carried by the worker pool's event stream)."""
+
+    job_id: str
+    lease_owner: str
+    progress_percent: float = Field(ge=0, le=100)
+    message: str = Field(max_length=500)
+
+
+class JobError(_Contract):
+    """Why an attempt failed: a stable code, a message a user can act on, where it happened."""
+
+    code: str
+    detail: str
+    where: dict[str, Any] = Field(default_factory=dict)
+    retry: bool = Field(False, description="True when another attempt may succeed (the input is not at fault)")
+
+
+class JobOutcome(_Contract):
+    """How an attempt ended, and its result (the kind's result record, as JSON)."""
+
+    outcome: JobOutcomeName
+    result: dict[str, Any] | None = None
+    error: JobError | None = None

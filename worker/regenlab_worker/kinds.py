@@ -1,0 +1,129 @@
+"""The job kinds a worker can run: one compute function per kind, typed parameters in, a JSON
+result out, progress and cancellation through a `JobContext`.
+
+`run` turns any attempt into a `JobOutcome`: the kind's result, a failure that names what is
+wrong with the input (a log that does not read, a parameter out of range: another attempt
+would fail the same way), or a cancellation.  Anything else propagates, and the service
+counts it as a failed attempt that may be retried.  A new kind is a parameter model in
+`regenlab_schema.jobs` and one entry in `KINDS`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import pydantic
+
+from regenlab_core import LogFormatError, ParameterError
+from regenlab_core.analysis import analyze
+from regenlab_schema.jobs import (
+    ANALYZE_TRIAL,
+    GATED_ANALYSIS,
+    AnalyzeTrialParams,
+    GatedAnalysisParams,
+    JobError,
+    JobOutcome,
+    JobSpec,
+)
+
+from .storage import TrialStore, read_limits
+
+BARRIER_POLL_S = 0.02
+
+
+class JobCancelled(Exception):
+    """The job's cancellation was requested; the attempt stops at this check."""
+
+
+class JobContext(Protocol):
+    """What a running attempt may ask of whoever runs it."""
+
+    store: TrialStore
+
+    def progress(self, percent: float, message: str) -> None:
+        """Report how far the attempt is [%] and what it is doing."""
+
+    def check_cancelled(self) -> None:
+        """Raise JobCancelled when the job's cancellation was requested."""
+
+
+@dataclass
+class LocalContext:
+    """An attempt run in this process (tools, tests): progress is recorded in `reported`, and
+    `is_cancelled` says whether to stop."""
+
+    store: TrialStore
+    is_cancelled: Callable[[], bool] = lambda: False
+    reported: list[tuple[float, str]] = field(default_factory=list)
+
+    def progress(self, percent: float, message: str) -> None:
+        self.reported.append((percent, message))
+
+    def check_cancelled(self) -> None:
+        if self.is_cancelled():
+            raise JobCancelled()
+
+
+def analyze_trial(params: AnalyzeTrialParams, context: JobContext) -> dict[str, Any]:
+    """Per-stride energy accounting of one trial: `TrialAnalysisRecord` as JSON."""
+    context.progress(5, "reading the log")
+    context.check_cancelled()
+    samples = context.store.samples(params.trial, read_limits(params.limits))
+    context.progress(60, "analysing strides")
+    context.check_cancelled()
+    result = analyze(samples).to_dict()
+    context.progress(90, "handing back the results")
+    context.check_cancelled()
+    return result
+
+
+def gated_analysis(params: GatedAnalysisParams, context: JobContext) -> dict[str, Any]:
+    """`analyze_trial` once a file exists at the barrier path (tests only: a fault can be
+    injected while the attempt provably runs, and the test decides when it goes on)."""
+    context.progress(1, "waiting at the barrier")
+    barrier = Path(params.barrier_path)
+    while not barrier.exists():
+        context.check_cancelled()
+        time.sleep(BARRIER_POLL_S)
+    return analyze_trial(params.analysis, context)
+
+
+@dataclass(frozen=True)
+class Kind:
+    params: type[pydantic.BaseModel]
+    compute: Callable[[Any, JobContext], dict[str, Any]]
+
+
+KINDS: dict[str, Kind] = {
+    ANALYZE_TRIAL: Kind(AnalyzeTrialParams, analyze_trial),
+    GATED_ANALYSIS: Kind(GatedAnalysisParams, gated_analysis),
+}
+
+
+def _failed(code: str, detail: str, **where: Any) -> JobOutcome:
+    return JobOutcome(outcome="failed", error=JobError(code=code, detail=detail, where=where))
+
+
+def run(spec: JobSpec, context: JobContext) -> JobOutcome:
+    """One attempt of a job: its outcome (see the module docstring)."""
+    kind = KINDS.get(spec.kind)
+    if kind is None:
+        return _failed("unknown_job_kind", f"no job kind {spec.kind!r}; this worker runs {', '.join(sorted(KINDS))}")
+    try:
+        params = kind.params.model_validate(spec.params)
+    except pydantic.ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(part) for part in first["loc"])
+        return _failed("invalid_job_params", f"{spec.kind} parameter {where}: {first['msg']}", field=where)
+    try:
+        return JobOutcome(outcome="succeeded", result=kind.compute(params, context))
+    except JobCancelled:
+        return JobOutcome(outcome="cancelled")
+    except LogFormatError as error:
+        return _failed(error.code, str(error), **error.where)
+    except ParameterError as error:
+        return _failed("invalid_parameter", str(error), parameter=error.parameter)
