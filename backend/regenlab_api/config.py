@@ -13,6 +13,7 @@ from regenlab_core.logio.limits import (
     DEFAULT_MAX_SAMPLES,
     ReadLimits,
 )
+from regenlab_worker.tls import check_tls_files
 
 DEFAULT_MAX_UPLOAD_BYTES = 1 << 30
 
@@ -22,7 +23,7 @@ class Settings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="", extra="ignore", frozen=True)
 
-    regenlab_env: str = Field("development", description="development | production")
+    regenlab_env: str = Field("development", description="development | production (HSTS, secure cookies)")
     regenlab_data_dir: Path = Field(Path("var"), description="blobs, the default SQLite database, local state")
     database_url: str = Field("", description="SQLAlchemy URL; empty = SQLite in the data directory")
     regenlab_scheduler_address: str = Field("", description="Dask scheduler (tcp://host:port); empty = embedded cluster")
@@ -38,7 +39,6 @@ class Settings(BaseSettings):
         DEFAULT_MAX_DECOMPRESSED_BYTES, gt=0,
         description="uncompressed sizes of all chunks of one log, summed [bytes]; 413 beyond")
     regenlab_max_samples: int = Field(DEFAULT_MAX_SAMPLES, gt=0, description="samples of one log; 413 beyond")
-    regenlab_secret_key: str = Field("changethis", description="secret for session cookies")
     regenlab_token_ttl_s: int = Field(12 * 3600, gt=0, description="lifetime of an access token [s]")
     regenlab_auth_cache_ttl_s: float = Field(
         2.0, ge=0, description="how long one API process believes a token it found valid [s] (see auth_cache); 0 = off")
@@ -58,21 +58,9 @@ class Settings(BaseSettings):
 
     @model_validator(mode="after")
     def _dask_tls_files_all_or_none(self) -> "Settings":
-        files = {"REGENLAB_DASK_TLS_CA_FILE": self.regenlab_dask_tls_ca_file,
-                 "REGENLAB_DASK_TLS_CERT_FILE": self.regenlab_dask_tls_cert_file,
-                 "REGENLAB_DASK_TLS_KEY_FILE": self.regenlab_dask_tls_key_file}
-        if any(files.values()):
-            missing = [name for name, path in files.items() if not path]
-            unreadable = [f"{name}={path}" for name, path in files.items() if path and not Path(path).is_file()]
-            if missing or unreadable:
-                raise ValueError(f"Dask TLS needs all three files: missing {missing or 'none'}, "
-                                 f"not a file {unreadable or 'none'}")
-        return self
-
-    @model_validator(mode="after")
-    def _no_default_secret_in_production(self) -> "Settings":
-        if self.regenlab_env == "production" and self.regenlab_secret_key == "changethis":
-            raise ValueError("REGENLAB_SECRET_KEY must be set in production")
+        files = (self.regenlab_dask_tls_ca_file, self.regenlab_dask_tls_cert_file, self.regenlab_dask_tls_key_file)
+        if any(files):
+            check_tls_files(*files)
         return self
 
     @property

@@ -94,7 +94,7 @@ def test_the_strides_fast_path_answers_with_the_headers(client: TestClient, serv
 
 def test_hsts_is_sent_in_production_only(settings: Settings, client: TestClient) -> None:
     assert "strict-transport-security" not in client.get("/api/health").headers
-    production = settings.model_copy(update={"regenlab_env": "production", "regenlab_secret_key": "s3cret-for-test"})
+    production = settings.model_copy(update={"regenlab_env": "production"})
     with TestClient(create_app(production, run_jobs=False)) as secure:
         response = secure.get("/api/health")
     assert response.headers["strict-transport-security"].startswith("max-age=63072000")

@@ -33,6 +33,7 @@ from regenlab_schema.jobs import JobProgress, JobSpec
 
 from . import kinds
 from .storage import TrialStore
+from .tls import check_tls_files
 
 log = logging.getLogger("regenlab.worker")
 PROGRESS_TOPIC = "regenlab.job-progress"
@@ -96,10 +97,7 @@ def tls_security(ca_file: str, cert_file: str, key_file: str) -> Security | None
         log.warning("the Dask cluster is reached without TLS: anyone who can reach it can run code; "
                     "set REGENLAB_DASK_TLS_CA_FILE, _CERT_FILE and _KEY_FILE")
         return None
-    missing = [name for name, path in (("CA", ca_file), ("certificate", cert_file), ("key", key_file))
-               if not path or not Path(path).is_file()]
-    if missing:
-        raise ValueError(f"Dask TLS needs all three files; missing or not a file: {', '.join(missing)}")
+    check_tls_files(ca_file, cert_file, key_file)
     return Security(tls_ca_file=ca_file, tls_client_cert=cert_file, tls_client_key=key_file,
                     tls_scheduler_cert=cert_file, tls_scheduler_key=key_file, tls_worker_cert=cert_file,
                     tls_worker_key=key_file, require_encryption=True)
