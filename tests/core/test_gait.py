@@ -9,6 +9,7 @@ import pytest
 
 from regenlab_core.errors import ParameterError
 from regenlab_core.gait import GaitParams, detect_events, segment_strides
+from regenlab_schema import ControllerParams
 from regenlab_core.strides import controller_labels, walking_speeds
 from regenlab_schema import DeviceProfile
 from signals import (
@@ -214,8 +215,16 @@ def test_swing_lasts_from_toe_off_to_heel_strike() -> None:
     assert np.all(swing < (1 - TOE_OFF_FRACTION) * np.array(DURATIONS) + 2 * DT)
 
 
-@pytest.mark.parametrize("name", ["contact_threshold_n", "min_contact_s", "speed_bin_width_m_s"])
+@pytest.mark.parametrize("name", ["min_contact_s", "speed_bin_width_m_s"])
 def test_gait_params_reject_non_positive_values(name: str) -> None:
     with pytest.raises(ParameterError) as error:
         GaitParams(**{name: 0.0})
     assert error.value.parameter == name
+
+
+def test_the_contact_threshold_is_the_controllers_f0() -> None:
+    assert GaitParams().contact_threshold_n == ControllerParams().axial_force_f0_n == 20.0
+    assert GaitParams(controller=ControllerParams(axial_force_f0_n=35.0)).contact_threshold_n == 35.0
+    with pytest.raises(ParameterError) as error:
+        GaitParams(controller=ControllerParams(axial_force_f0_n=0.0))
+    assert error.value.parameter == "axial_force_f0_n"

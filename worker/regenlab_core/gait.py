@@ -14,11 +14,13 @@ stance-flexion onset, toe-off and peak flexion, into the phases of `PHASES`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import numpy.typing as npt
 from scipy.ndimage import median_filter
+
+from regenlab_schema import ControllerParams
 
 from .errors import ParameterError
 from .samples import TrialSamples
@@ -35,8 +37,9 @@ STRIDE_FLAGS: tuple[str, ...] = ("short", "long", "stumble", "no_peak")
 class GaitParams:
     """Thresholds of event detection, stride checks and the trial summary (all SI)."""
 
-    contact_threshold_n: float = 20.0
-    """F0: axial load threshold of heel strike and toe-off (Table 5.3)."""
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    """The controller's parameters: its F0 (`axial_force_f0_n`, Table 5.3), the load at which the
+    controller sees toe-off, is the threshold of heel strike and toe-off here too."""
     contact_hysteresis_n: float = 10.0
     """h: a contact counts only once the load reaches F0 + h."""
     median_window_s: float = 0.01
@@ -60,11 +63,18 @@ class GaitParams:
     speed_bin_width_m_s: float = 0.1
     """Walking-speed bins of the summary, centred on multiples of the width."""
 
+    @property
+    def contact_threshold_n(self) -> float:
+        """F0: the axial load threshold of heel strike and toe-off [N] (Table 5.3)."""
+        return self.controller.axial_force_f0_n
+
     def __post_init__(self) -> None:
         for item in fields(self):
             value = getattr(self, item.name)
-            if not (math.isfinite(value) and value > 0):
+            if item.name != "controller" and not (math.isfinite(value) and value > 0):
                 raise ParameterError(item.name, f"must be a positive finite number, got {value!r}")
+        if not self.contact_threshold_n > 0:
+            raise ParameterError("axial_force_f0_n", "F0 must be above 0 N to tell stance from swing")
         if self.min_stride_s >= self.max_stride_s:
             raise ParameterError("min_stride_s", "must be below max_stride_s")
 
