@@ -113,7 +113,9 @@ def test_phase_energies_sum_to_the_stride_energy(seed: int) -> None:
 def test_stride_energies_equal_power_integrals_over_the_stride() -> None:
     samples, _ = _noisy_trial(8)
     seg = segment_strides(samples)
-    for record, first, last in zip(stride_records(samples, seg), seg.start_idx, seg.end_idx):
+    records = stride_records(samples, seg)
+    assert len(records) == len(seg.start_idx) == 4
+    for record, first, last in zip(records, seg.start_idx, seg.end_idx, strict=True):
         cut = slice(first, last + 1)
         whole = power_integrals(
             samples.t_s[cut],
@@ -138,6 +140,7 @@ def test_battery_embedded_and_clutch_energies_match_their_closed_forms() -> None
     battery = BATTERY_V * (BATTERY_BASE_A * (b - a) + BATTERY_WAVE_A / w * (np.cos(w * a) - np.cos(w * b)))
     clutch = BATTERY_V * (CARRIER_A * (truth.heel_strike_s[1:] - truth.onset_s) + RING_A * (truth.peak_s - truth.onset_s))
     dt = t[1] - t[0]
+    assert len(records) == 3
     for j, record in enumerate(records):
         assert record.battery_j == pytest.approx(battery[j], rel=1e-5)
         assert record.embedded_j == pytest.approx(1.5 * (b[j] - a[j]), rel=1e-12)
@@ -147,12 +150,15 @@ def test_battery_embedded_and_clutch_energies_match_their_closed_forms() -> None
 
 def test_missing_clutch_columns_count_as_zero() -> None:
     samples, _ = gait_trial([1.1, 1.0])
-    assert all(record.clutch_j == 0.0 for record in stride_records(samples, segment_strides(samples)))
+    records = stride_records(samples, segment_strides(samples))
+    assert len(records) == 2 and all(record.clutch_j == 0.0 for record in records)
 
 
 def test_efficiencies_are_the_energy_ratios_of_the_stride() -> None:
     samples, _ = gait_trial([1.1, 1.0, 1.2])
-    for record in stride_records(samples, segment_strides(samples)):
+    records = stride_records(samples, segment_strides(samples))
+    assert len(records) == 3
+    for record in records:
         assert record.joint_mech_j < record.motor_mech_j < 0  # friction absorbs part of the joint energy
         assert record.regen_efficiency == pytest.approx(record.electrical_j / record.joint_mech_j, rel=1e-12)
         assert record.reverse_drive_efficiency == pytest.approx(record.motor_mech_j / record.joint_mech_j, rel=1e-12)
@@ -170,7 +176,9 @@ def test_terminal_swing_velocity_is_the_impact_velocity() -> None:
     samples, truth = gait_trial([1.1, 1.0, 1.2])
     seg = segment_strides(samples)
     t = samples.t_s
-    for record, peak, heel, period in zip(stride_records(samples, seg), truth.peak_s, truth.heel_strike_s[1:], [1.1, 1.0, 1.2]):
+    records = stride_records(samples, seg)
+    assert len(records) == len(truth.peak_s) == 3
+    for record, peak, heel, period in zip(records, truth.peak_s, truth.heel_strike_s[1:], [1.1, 1.0, 1.2], strict=True):
         # closed form of the quarter-cosine extension at its last sample before full extension
         w = fall_rate_rad_s(period)
         last = t[np.searchsorted(t, heel - 1e-9) - 1]
@@ -186,5 +194,7 @@ def test_terminal_swing_velocity_without_an_impact_is_the_last_swing_sample() ->
     for last in seg.end_idx:
         velocity[last - 100 : last] = -0.01  # the knee has crept to a stop 0.2 s before heel strike
     samples = replace_signal(samples, "knee_velocity_rad_s", velocity)
-    for record, last in zip(stride_records(samples, seg), seg.end_idx):
+    records = stride_records(samples, seg)
+    assert len(records) == len(seg.end_idx) == 3
+    for record, last in zip(records, seg.end_idx, strict=True):
         assert record.terminal_swing_velocity_rad_s == velocity[last - 1]

@@ -33,7 +33,7 @@ def trial() -> SyntheticTrial:
 
 def _assert_recovers_truth(trial: SyntheticTrial, path: Path) -> None:
     result = analyze(read_trial(path))
-    assert len(result.strides) == len(trial.truth)
+    assert len(result.strides) == len(trial.truth) == 12
     assert any("partial" in warning for warning in result.warnings)
     for measured, truth in zip(result.strides, trial.truth, strict=True):
         assert measured.t_start_s == pytest.approx(truth.t_start_s, abs=0.011)
@@ -59,6 +59,7 @@ def test_csv_recovers_ground_truth(trial: SyntheticTrial, tmp_path: Path) -> Non
 
 
 def test_truth_is_consistent_with_its_own_power_balance(trial: SyntheticTrial) -> None:
+    assert len(trial.truth) == 12
     for stride in trial.truth:
         # friction only dissipates, and the resistor only heats: E_K <= E_M <= E_E.
         assert stride.joint_mech_j <= stride.motor_mech_j <= stride.electrical_j

@@ -57,7 +57,8 @@ def test_strides_csv_flattens_phases(client: TestClient, services: Services, ali
     assert len(rows) == 6
     assert list(rows[0])[:3] == ["index", "t_start_s", "t_end_s"] and "phases" not in rows[0]
     assert len([name for name in rows[0] if "." in name]) == 4 * 5  # 4 phases x (duration + 4 energies)
-    for row, record in zip(rows, records):
+    assert len(records) == 6
+    for row, record in zip(rows, records, strict=True):
         assert int(row["index"]) == record["index"] and float(row["electrical_j"]) == record["electrical_j"]
         assert float(row["swing_extension.electrical_j"]) == record["phases"]["swing_extension"]["electrical_j"]
         assert row["flags"] == ";".join(record["flags"])
