@@ -232,6 +232,19 @@ def external_scheduler(settings: Settings, tmp_path: Path) -> Iterator[str]:
         yield cluster.scheduler_address
 
 
+def tls_files(directory: Path) -> dict[str, str]:
+    """One self-signed certificate and its key as files (the CA, and every party's own pair), as
+    the REGENLAB_DASK_TLS_* variables that name them."""
+    from distributed.security import Security
+
+    temporary = Security.temporary()
+    cert, key = directory / "cluster.pem", directory / "cluster.key"
+    cert.write_text(str(temporary.tls_ca_file))
+    key.write_text(str(temporary.tls_client_key))
+    return {"REGENLAB_DASK_TLS_CA_FILE": str(cert), "REGENLAB_DASK_TLS_CERT_FILE": str(cert),
+            "REGENLAB_DASK_TLS_KEY_FILE": str(key)}
+
+
 def dispatch_settings(settings: Settings, **values: object) -> Settings:
     """Test settings with a fast dispatcher tick; `values` override further settings."""
     return settings.model_copy(update={"regenlab_dispatch_interval_s": 0.1, **values})

@@ -26,6 +26,7 @@ from jobs_support import (
     release,
     external_scheduler,  # noqa: F401 - a fixture
     sse_events,
+    tls_files,
     stored_indexes,
     trial_row,
     wait_for,
@@ -122,18 +123,6 @@ def test_cancelling_a_running_job_stops_it_at_its_next_check(
     assert stored_indexes(factory, queued.trial_id) == []
 
 
-def _tls_files(directory: Path) -> dict[str, str]:
-    """One self-signed certificate and its key as files: the CA, and every party's own pair."""
-    from distributed.security import Security
-
-    temporary = Security.temporary()
-    cert, key = directory / "cluster.pem", directory / "cluster.key"
-    cert.write_text(str(temporary.tls_ca_file))
-    key.write_text(str(temporary.tls_client_key))
-    return {"REGENLAB_DASK_TLS_CA_FILE": str(cert), "REGENLAB_DASK_TLS_CERT_FILE": str(cert),
-            "REGENLAB_DASK_TLS_KEY_FILE": str(key)}
-
-
 @pytest.mark.parametrize("transport", ["tcp", "tls"])
 def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
     settings: Settings, tmp_path: Path, transport: str
@@ -146,7 +135,7 @@ def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
     from regenlab_api.migrate import upgrade_to_head
     from regenlab_api.services import Services
 
-    tls = _tls_files(tmp_path) if transport == "tls" else {}
+    tls = tls_files(tmp_path) if transport == "tls" else {}
     tls_settings = {name.lower(): value for name, value in tls.items()}
     security = tls_security(*tls.values()) if tls else None
     with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1",

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from distributed import LocalCluster
 
-from jobs_support import bearer_for, expected_strides, generated_log, job_row, wait_for
+from jobs_support import bearer_for, expected_strides, generated_log, job_row, tls_files, wait_for
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory
 from regenlab_api.migrate import upgrade_to_head
@@ -66,21 +66,10 @@ def test_the_worker_environment_lacks_the_web_and_database_packages(worker_pytho
     assert done.stdout.strip() == ""
 
 
-def _tls_files(directory: Path) -> dict[str, str]:
-    from distributed.security import Security
-
-    temporary = Security.temporary()
-    cert, key = directory / "cluster.pem", directory / "cluster.key"
-    cert.write_text(str(temporary.tls_ca_file))
-    key.write_text(str(temporary.tls_client_key))
-    return {"REGENLAB_DASK_TLS_CA_FILE": str(cert), "REGENLAB_DASK_TLS_CERT_FILE": str(cert),
-            "REGENLAB_DASK_TLS_KEY_FILE": str(key)}
-
-
 @pytest.fixture
 def scheduler(tmp_path: Path) -> Iterator[tuple[LocalCluster, dict[str, str]]]:
     """An external TLS scheduler with no workers of its own, and its credentials as settings."""
-    tls = _tls_files(tmp_path)
+    tls = tls_files(tmp_path)
     with LocalCluster(n_workers=0, processes=True, dashboard_address=None, host="127.0.0.1",
                       security=tls_security(*tls.values()), silence_logs=logging.ERROR) as cluster:
         yield cluster, tls

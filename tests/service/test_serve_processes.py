@@ -2,15 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
 import threading
 from pathlib import Path
 
-import httpx
-import psutil
 
 from jobs_support import at_barrier, bearer_for, generated_log, job_row, queue_trial, release, wait_for
 from regenlab_api.config import Settings
@@ -19,7 +13,7 @@ from regenlab_api.jobs.wake import RemoteWake, WakeListener
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.models import JobState
 from regenlab_api.serve import default_workers
-from serve_support import free_port, listeners
+from serve_support import running_service, service_env
 
 JOB_TIMEOUT_S = 120.0
 WORKERS = 2
@@ -47,25 +41,16 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
     upgrade_to_head(engine)
     factory = make_session_factory(engine)
     headers = bearer_for(factory, "North", "n@north.example")
-    port = free_port()
     # A job that waits at a barrier shows which dispatcher claimed it (its lease owner) for as long as
     # the test needs; it is queued before the service starts, so only an upload's wake gets it claimed.
     barrier = tmp_path / "go"
     gated = queue_trial(settings, factory, barrier=barrier)
     # The dispatcher's own tick is far off: only the workers' wake datagrams get the jobs claimed in time.
-    env = {**os.environ, "DATABASE_URL": settings.sqlalchemy_url, "REGENLAB_DATA_DIR": str(settings.regenlab_data_dir),
-           "REGENLAB_DISPATCH_INTERVAL_S": "300"}
-    code = f"from regenlab_api.serve import serve; serve('127.0.0.1', {port}, workers={WORKERS})"
-    log_path = tmp_path / "serve.log"
-    with open(log_path, "ab") as log:
-        process = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=log, stderr=log,
-                                   start_new_session=True)
+    env = service_env(settings, REGENLAB_DISPATCH_INTERVAL_S="300")
     try:
-        supervisor = psutil.Process(process.pid)
-        wait_for(lambda: len(listeners(supervisor, port)) == WORKERS, 90, "the HTTP workers to listen")
-        workers = listeners(supervisor, port)
-        with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=60) as http:
-            wait_for(lambda: http.get("/api/health").status_code == 200, 60, "the API to serve")
+        with running_service(settings, tmp_path, workers=WORKERS, env=env) as service, \
+                service.client(headers=headers) as http:
+            workers = service.workers()
             job_ids = [http.post("/api/trials", files={"file": (f"walk{i}.mcap", generated_log(seed=20 + i))})
                        .json()["job_id"] for i in range(3)]
             waiting = wait_for(lambda: at_barrier(factory, gated.job_id) and job_row(factory, gated.job_id),
@@ -78,15 +63,8 @@ def test_serve_runs_one_dispatcher_beside_http_workers_that_wake_it(settings: Se
                 return all(job.state is JobState.succeeded for job in jobs)
 
             wait_for(all_succeeded, JOB_TIMEOUT_S, "the jobs to succeed")
-        claimed_by = waiting.lease_owner.split("/")[0].rsplit("-", 2)[1]
-        assert claimed_by == str(process.pid)  # the supervisor's dispatcher
-        assert all(not worker.children() for worker in workers)  # no worker runs a cluster of its own
+            claimed_by = waiting.lease_owner.split("/")[0].rsplit("-", 2)[1]
+            assert claimed_by == str(service.process.pid)  # the supervisor's dispatcher
+            assert all(not worker.children() for worker in workers)  # no worker runs a cluster of its own
     finally:
-        os.killpg(process.pid, signal.SIGTERM)
-        try:
-            process.wait(timeout=60)
-        finally:
-            if process.poll() is None:
-                os.killpg(process.pid, signal.SIGKILL)
         engine.dispose()
-    assert process.returncode == 0, log_path.read_text()
