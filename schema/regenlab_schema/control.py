@@ -8,6 +8,7 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .metadata import labelled
 from .quantities import (
     AnglePerSpeedRadPerMS,
     AngleOffsetRad,
@@ -26,7 +27,18 @@ from .quantities import (
 class ControllerParams(BaseModel):
     """Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+        axial_force_f0_n=("toe-off load threshold", "F0"), axial_force_f1_n=("full stance-flexion load", "F1"),
+        stance_beta0=("stance MPT fraction offset", "β0"),
+        stance_beta1_s_per_m=("stance MPT fraction speed gain", "β1"),
+        flexion_gamma0_nms_per_rad=("flexion damping offset", "γ0"),
+        flexion_gamma1_nms_per_rad_per_m_s=("flexion damping speed gain", "γ1"),
+        extension_delta_m_nms_per_rad_per_m_s=("terminal extension damping per speed", "δ_M"),
+        extension_delta0_rad=("extension onset offset", "δ0"),
+        extension_delta1_rad_per_m_s=("extension onset speed gain", "δ1"),
+        baseline_extension_onset_knee_angle_rad=("baseline extension onset angle", "θ_on"),
+        baseline_extension_time_constant_s=("baseline extension time constant", "T_ext"),
+        baseline_extension_terminal_damping_nms_per_rad=("baseline extension terminal damping", "b_ext")))
 
     axial_force_f0_n: AxialForceN = Field(20.0, description="F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)")
     axial_force_f1_n: AxialForceN = Field(400.0, description="F1: full stance-flexion load, (5.6) [N] (Table 5.3)")

@@ -10,6 +10,7 @@ import math
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .metadata import labelled
 from .quantities import (
     BodyMassKg,
     ComDistanceM,
@@ -39,6 +40,15 @@ class _Frozen(BaseModel):
 
 class DriveParams(_Frozen):
     """ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1)."""
+
+    model_config = ConfigDict(json_schema_extra=labelled(
+        torque_constant_nm_per_a=("torque constant", "k"), winding_resistance_ohm=("winding resistance", "R"),
+        transmission_alpha0=("transmission ratio at extension", "α0"),
+        transmission_alpha1_per_rad=("transmission ratio slope", "α1"),
+        transmission_alpha2_per_rad2=("transmission ratio curvature", "α2"),
+        coulomb_friction_nm=("Coulomb friction", "τ_C"), viscous_friction_nms_per_rad=("viscous friction", "b"),
+        friction_current_sensitivity_nm_per_a=("friction per motor current", "β"),
+        embedded_power_w=("embedded-system power", "P_ES")))
 
     torque_constant_nm_per_a: TorqueConstantNmPerA = Field(
         0.0105, description="Motor torque constant k [N·m/A] (Table 5.2)"
@@ -91,6 +101,10 @@ class DriveParams(_Frozen):
 class LegParams(_Frozen):
     """Prosthetic shank + foot as a pendulum about the knee (5.4)."""
 
+    model_config = ConfigDict(json_schema_extra=labelled(
+        shank_foot_mass_kg=("shank and foot mass", "m"), inertia_about_knee_kg_m2=("inertia about the knee", "I"),
+        com_distance_m=("knee to centre of mass", "l")))
+
     shank_foot_mass_kg: SegmentMassKg = Field(
         3.0, description="Mass m of shank, prosthesis below the knee and foot [kg]"
     )
@@ -111,9 +125,15 @@ class LegParams(_Frozen):
 class DeviceProfile(_Frozen):
     """Everything RegenLab needs to know about one fitted prosthesis."""
 
+    model_config = ConfigDict(json_schema_extra=labelled(
+        schema_version=("schema version", ""), patient_body_mass_kg=("patient body mass", "m_B"),
+        walking_speed_scale_m_per_rad=("walking-speed scale", "L")))
+
     schema_version: int = Field(DEVICE_SCHEMA_VERSION, description="Version of this profile's layout")
-    drive: DriveParams = Field(default_factory=DriveParams)
-    leg: LegParams = Field(default_factory=LegParams)
+    drive: DriveParams = Field(default_factory=DriveParams, description="Drive parameters of the ECT low gear: motor, "
+                               "transmission (5.2), friction (5.1) (units per field)")
+    leg: LegParams = Field(default_factory=LegParams, description="Shank + foot pendulum about the knee (5.4) "
+                           "(units per field)")
     patient_body_mass_kg: BodyMassKg = Field(85.0, description="Patient body mass [kg]")
     walking_speed_scale_m_per_rad: LegLengthM = Field(
         1.0,

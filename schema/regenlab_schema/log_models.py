@@ -2,7 +2,7 @@
 
 The JSON Schemas (`prosthesis_state.schema.json`, `prosthesis_state_block.schema.json`) are
 the contract written into every log; these models mirror them field for field (a test
-keeps them in agreement).  Units are in the field names and in the schemas' `unit` keyword.
+keeps them in agreement).  Units are in the field names and in the schemas' `x-unit` keyword.
 Unknown extra fields are ignored, as the log contract says.
 """
 

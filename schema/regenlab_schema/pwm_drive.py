@@ -14,6 +14,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .metadata import labelled
 from .quantities import (
     DiodeVoltageV,
     GearRatio,
@@ -32,7 +33,13 @@ PWM_DRIVE_SCHEMA_VERSION = 1
 class PwmDriveParams(BaseModel):
     """Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+        schema_version=("schema version", ""), winding_resistance_ohm=("winding resistance", "R_W"),
+        torque_constant_nm_per_a=("torque constant", "k"), inductance_h=("winding inductance", "L"),
+        supply_voltage_v=("supply voltage", "v_E"), supply_resistance_ohm=("supply resistance", "R_E"),
+        switch_on_resistance_ohm=("MOSFET on resistance", "R_ON"),
+        diode_forward_voltage_v=("diode forward voltage", "v_D"), diode_resistance_ohm=("diode resistance", "R_D"),
+        pwm_frequency_hz=("PWM frequency", "f_PWM"), gear_ratio=("gear ratio (motor/output)", "n")))
 
     schema_version: int = Field(PWM_DRIVE_SCHEMA_VERSION, description="Version of this parameter set's layout")
     name: str = Field("custom", max_length=80, description="Label shown with results")

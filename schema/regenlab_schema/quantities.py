@@ -5,10 +5,10 @@ quantity: wide enough for every built-in set (the dissertation's Tables 3.2, 4.1
 and every realistic prosthesis or bench, narrow enough that the core never meets a
 denormal, an overflow or a division by zero on the way.  Models use them as field types
 (`torque_constant_nm_per_a: TorqueConstantNmPerA = Field(0.0105, description=...)`), so a
-range is written once, appears in the JSON Schema (`minimum`/`exclusiveMinimum`, `maximum`)
-and is enforced by pydantic with a message naming the value and the allowed range, e.g.
-``1e+200 is outside the allowed range (0, 1] m``.  `bounds_of(alias)` gives the range to
-code that checks a value outside a model.
+range is written once, appears in the JSON Schema (`minimum`/`exclusiveMinimum`, `maximum`,
+with the unit as `x-unit`) and is enforced by pydantic with a message naming the value and
+the allowed range, e.g. ``1e+200 is outside the allowed range (0, 1] m``.  `bounds_of(alias)`
+gives the range to code that checks a value outside a model.
 """
 
 from __future__ import annotations
@@ -19,6 +19,8 @@ from typing import Annotated, Any, get_args
 
 from pydantic import Field, ValidationError, ValidatorFunctionWrapHandler, WrapValidator
 from pydantic_core import PydanticCustomError
+
+from .metadata import UNIT
 
 _RANGE_ERRORS = frozenset({"greater_than", "greater_than_equal", "less_than", "less_than_equal", "finite_number"})
 
@@ -55,7 +57,7 @@ class Bounds:
     def annotated(self) -> Any:
         """`Annotated[float, ...]`: the JSON Schema bounds, and their check with this message."""
         limits = {"gt" if self.low_open else "ge": self.low, "le": self.high}
-        return Annotated[float, Field(allow_inf_nan=False, json_schema_extra={"unit": self.unit}, **limits),
+        return Annotated[float, Field(allow_inf_nan=False, json_schema_extra={UNIT: self.unit}, **limits),
                          WrapValidator(self._validate)]
 
 

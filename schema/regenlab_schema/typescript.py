@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from .log_models import SCHEMA_FILES, load_schema
+from .metadata import UNIT
 
 TS_PATH = Path(__file__).resolve().parents[1] / "ts" / "regenlab.ts"
 BANNER = (
@@ -59,8 +60,8 @@ def _range(node: Schema) -> str:
 
 
 def _doc(node: Schema) -> str:
-    text = str(node.get("description", "")).replace("*/", "* /")
-    unit = node.get("unit")
+    text = " ".join(str(node.get("description", "")).replace("*/", "* /").split())  # one line per comment
+    unit = node.get(UNIT)
     text = f"{text} (unit: {unit})" if unit and f"[{unit}]" not in text else text
     return f"{text} (range: {_range(node)})" if _range(node) else text
 

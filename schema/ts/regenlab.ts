@@ -85,7 +85,7 @@ export interface ProsthesisStateBlock {
 
 /** The regenlab.device metadata record's profile: drive, leg and patient parameters of one prosthesis fit (Table 5.2 defaults). */
 export interface DeviceProfile {
-  /** Version of this profile's layout (dimensionless integer) (unit: 1) */
+  /** Version of this profile's layout (unit: 1) */
   schema_version?: number;
   /** Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
   drive?: DriveParams;
@@ -129,7 +129,7 @@ export interface LegParams {
   com_distance_m?: number;
 }
 
-/** One element of `strides` in `regenlab analyze --json`: one stride of a measured or simulated trial. $defs holds its per-phase record and the whole-trial record TrialAnalysisRecord. */
+/** One element of `strides` in `regenlab analyze --json`: one stride of a measured or simulated trial. $defs holds its per-phase record, the whole-trial record TrialAnalysisRecord and the summary AnalysisSummary. */
 export interface StrideRecord {
   /** Stride number within the trial, from 0 [1] */
   index: number;
@@ -173,6 +173,30 @@ export interface StrideRecord {
   phases: StridePhases;
 }
 
+/** What `regenlab_core.summary.summarize` makes of a trial's strides: counts, and the unflagged strides grouped by controller and walking-speed bin. */
+export interface AnalysisSummary {
+  /** Width of the walking-speed bins [m/s] */
+  bin_width_m_s: number;
+  /** Complete strides, flagged or not [1] */
+  n_strides: number;
+  /** Unflagged strides, the ones summarised [1] */
+  n_included: number;
+  /** Flagged strides, left out of the groups [1] */
+  n_excluded: number;
+  /** Flagged strides per flag, in flag order; a stride with two flags counts under both [1] */
+  excluded_by_flag: Record<string, number>;
+  /** Per controller label, in label order (units per field) */
+  controllers: Record<string, ControllerSummary>;
+}
+
+/** The unflagged strides of one controller configuration: all of them, and by walking speed. */
+export interface ControllerSummary {
+  /** Every unflagged stride of the controller (units per field) */
+  overall: SummaryGroup;
+  /** By walking-speed bin, keyed by the bin centre in m/s ("1.0"), in speed order (units per field) */
+  speed_bins: Record<string, SummaryGroup>;
+}
+
 /** Duration and energies of one gait phase of one stride (Fig 5.2, Table 5.1). */
 export interface PhaseEnergyRecord {
   /** Phase duration [s] */
@@ -199,11 +223,21 @@ export interface StridePhases {
   swing_extension: PhaseEnergyRecord;
 }
 
+/** One group of unflagged strides: their count and, per summarised field (a stride field such as `electrical_j`, or `<phase>.<field>` such as `swing_flexion.electrical_j`, its unit the one its name ends in), the mean and the sample standard deviation (ddof = 1). */
+export interface SummaryGroup {
+  /** Strides in the group [1] */
+  n: number;
+  /** Mean per field; null where no stride has a finite value (units per field name) */
+  mean: Record<string, number | null>;
+  /** Sample standard deviation per field; null below two finite values (units per field name) */
+  sd: Record<string, number | null>;
+}
+
 /** Whole-trial analysis: every stride, free-form summary groups, and warnings. */
 export interface TrialAnalysisRecord {
   /** Every complete stride, in time order (units per field) */
   strides: StrideRecord[];
-  /** Free-form summary groups, each an object of named figures (units in the names) */
+  /** Free-form summary groups, each an object of named figures (units in the names); `regenlab analyze` writes an AnalysisSummary */
   summary: Record<string, unknown>;
   /** Human-readable warnings, e.g. partial strides dropped (text, no unit) */
   warnings: string[];

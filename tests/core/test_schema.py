@@ -32,6 +32,7 @@ from regenlab_schema import (
 )
 from regenlab_schema import typescript
 from regenlab_schema.log_models import SCHEMA_FILES, schema_bytes
+from regenlab_schema.metadata import UNIT
 
 Schema = dict[str, Any]
 
@@ -169,7 +170,7 @@ def test_every_field_has_a_description_and_numbers_a_unit(title: str) -> None:
         assert prop.get("description"), path
         leaf = _types(prop, schema["title"]) - {"null"}
         if leaf & {"number", "integer", "array<number>", "array<integer>"}:
-            assert prop.get("unit"), f"{path} is numeric and has no unit"
+            assert prop.get(UNIT), f"{path} is numeric and has no unit"
 
 
 def test_typescript_output_is_current_and_complete() -> None:

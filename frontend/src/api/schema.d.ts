@@ -617,7 +617,9 @@ export interface components {
          * @description Everything RegenLab needs to know about one fitted prosthesis.
          */
         DeviceProfile: {
+            /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
             drive?: components["schemas"]["DriveParams"];
+            /** @description Shank + foot pendulum about the knee (5.4) (units per field) */
             leg?: components["schemas"]["LegParams"];
             /**
              * Patient Body Mass Kg
