@@ -2,19 +2,27 @@
 
 Physical quantities carry the bounds of `regenlab_schema.quantities`; the bounds on grid
 sizes, durations and gains keep one request within a couple of seconds of CPU; the core
-checks the physics itself.  Response models document the core's `to_dict()`
-shapes (every array is a plain list, units in the names); the routes send the core's own
-dictionaries, so the numbers are exactly the core's.
+checks the physics itself.  The request models for the core's rig, controller, scenario and
+table axes take their defaults from the core's dataclasses (a test holds their fields to the
+core's).  The response models of the core's result records are derived from the dataclasses
+(`core_models.record_model`): the routes send the core's own `to_dict()` dictionaries, so the
+numbers are exactly the core's and the documented shape is the core's.  Every number carries
+its label, symbol and unit (`regenlab_schema.metadata`).
 """
 
 from __future__ import annotations
 
+import inspect
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from regenlab_core.pwm.surfaces import DEFAULT_DUTY_LEVELS
+from regenlab_core.pwm import emulation_linear, lookup, surfaces
+from regenlab_core.pwm import metrics as pwm_metrics
+from regenlab_core.pwm.damping_emulation import DampingRig, EmulationController, EmulationRun, EmulationScenario
+from regenlab_core.pwm.emulation_summary import EmulationSummary
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
+from regenlab_schema.metadata import labelled
 from regenlab_schema.quantities import (
     Bounds,
     CurrentA,
@@ -30,6 +38,8 @@ from regenlab_schema.quantities import (
     TorqueAmplitudeNm,
     ViscousFrictionNmsPerRad,
 )
+
+from .core_models import record_model
 
 # --- limits -----------------------------------------------------------------------------
 
@@ -47,9 +57,19 @@ MAX_TABLE_CELLS = 131_072  #: 256 kB of int16, about a second to build and check
 ForcingFrequencyHz = Bounds(0.1, MAX_FORCING_HZ, "Hz").annotated()  #: f of the external torque
 EmulationTimeS = Bounds(0.0, MAX_EMULATION_S, "s", low_open=True).annotated()  #: a time within one run
 
+_RIG, _GAINS, _SCENARIO, _AXES = DampingRig(), EmulationController(), EmulationScenario(), lookup.TableAxes()
+
 
 class _In(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra=labelled())
+
+
+def _shown(**fields: tuple[str, str]) -> ConfigDict:
+    return ConfigDict(json_schema_extra=labelled(**fields))
 
 
 def _table_4_1() -> PwmDriveParams:
@@ -66,48 +86,67 @@ def _table_3_2() -> PwmDriveParams:
 class RigIn(_In):
     """The damping-emulation rig at the gearhead output (Table 4.1)."""
 
-    inertia_kg_m2: InertiaKgM2 = Field(0.002, description="I_0, moment of inertia [kg·m²]")
+    model_config = _shown(inertia_kg_m2=("rig inertia", "I_0"), damping_nms_per_rad=("rig viscous damping", "B_0"),
+                          coulomb_friction_nm=("rig Coulomb friction", "τ_0"))
+
+    inertia_kg_m2: InertiaKgM2 = Field(_RIG.inertia_kg_m2, description="I_0, moment of inertia [kg·m²]")
     damping_nms_per_rad: ViscousFrictionNmsPerRad = Field(
-        0.013, description="B_0, intrinsic viscous damping [N·m·s/rad]")
-    coulomb_friction_nm: FrictionTorqueNm = Field(0.0173, description="τ_0, Coulomb friction [N·m]")
+        _RIG.damping_nms_per_rad, description="B_0, intrinsic viscous damping [N·m·s/rad]")
+    coulomb_friction_nm: FrictionTorqueNm = Field(_RIG.coulomb_friction_nm, description="τ_0, Coulomb friction [N·m]")
 
 
 class ControllerIn(_In):
     """PI current controller, velocity filter and digital-loop delays (sections 4.2–4.4)."""
 
-    proportional_gain_per_a: ProportionalGainPerA = Field(0.02, description="k_P, duty per ampere [1/A]")
-    integral_gain_per_a_s: IntegralGainPerAS = Field(200.0, description="k_I [1/(A·s)]")
-    velocity_filter_time_constant_s: FilterTimeConstantS = Field(5e-3, description="T_F, velocity filter [s]")
-    reference_delay_s: LoopDelayS = Field(2e-3, description="Delay from q̂ to i_REF [s]")
-    duty_delay_s: LoopDelayS = Field(1.5 / 5.8e3, description="Delay from the PI output to the bridge [s]")
+    model_config = _shown(
+        proportional_gain_per_a=("proportional gain", "k_P"), integral_gain_per_a_s=("integral gain", "k_I"),
+        velocity_filter_time_constant_s=("velocity filter time constant", "T_F"),
+        reference_delay_s=("reference delay", "τ_ref"), duty_delay_s=("duty delay", "τ_u"))
+
+    proportional_gain_per_a: ProportionalGainPerA = Field(_GAINS.proportional_gain_per_a,
+                                                          description="k_P, duty per ampere [1/A]")
+    integral_gain_per_a_s: IntegralGainPerAS = Field(_GAINS.integral_gain_per_a_s, description="k_I [1/(A·s)]")
+    velocity_filter_time_constant_s: FilterTimeConstantS = Field(_GAINS.velocity_filter_time_constant_s,
+                                                                 description="T_F, velocity filter [s]")
+    reference_delay_s: LoopDelayS = Field(_GAINS.reference_delay_s, description="Delay from q̂ to i_REF [s]")
+    duty_delay_s: LoopDelayS = Field(_GAINS.duty_delay_s, description="Delay from the PI output to the bridge [s]")
 
 
 class ScenarioIn(_In):
     """External torque a·sin(2πft) and the damping command B, stepping once (section 4.3.3)."""
 
-    torque_amplitude_nm: TorqueAmplitudeNm = Field(0.5, description="a, external torque amplitude [N·m]")
-    frequency_hz: ForcingFrequencyHz = Field(5.0, description="f, forcing frequency [Hz]")
-    damping_nms_per_rad: DampingNmsPerRad = Field(0.1, description="B before the step [N·m·s/rad]")
-    damping_after_nms_per_rad: DampingNmsPerRad = Field(1.5, description="B after the step [N·m·s/rad]")
-    step_time_s: EmulationTimeS | None = Field(1.0, description="Time of the B step [s]; null: no step")
-    duration_s: EmulationTimeS = Field(2.0, description="Simulated time [s]")
-    include_coulomb_friction: bool = Field(False, description="Add the rig's τ_0 to (4.7)")
+    model_config = _shown(
+        torque_amplitude_nm=("torque amplitude", "a"), frequency_hz=("forcing frequency", "f"),
+        damping_nms_per_rad=("damping before the step", "B"), damping_after_nms_per_rad=("damping after the step", "B"),
+        step_time_s=("step time", "t_step"), duration_s=("duration", "T"))
+
+    torque_amplitude_nm: TorqueAmplitudeNm = Field(_SCENARIO.torque_amplitude_nm,
+                                                   description="a, external torque amplitude [N·m]")
+    frequency_hz: ForcingFrequencyHz = Field(_SCENARIO.frequency_hz, description="f, forcing frequency [Hz]")
+    damping_nms_per_rad: DampingNmsPerRad = Field(_SCENARIO.damping_nms_per_rad,
+                                                  description="B before the step [N·m·s/rad]")
+    damping_after_nms_per_rad: DampingNmsPerRad = Field(_SCENARIO.damping_after_nms_per_rad,
+                                                        description="B after the step [N·m·s/rad]")
+    step_time_s: EmulationTimeS | None = Field(_SCENARIO.step_time_s,
+                                               description="Time of the B step [s]; null: no step")
+    duration_s: EmulationTimeS = Field(_SCENARIO.duration_s, description="Simulated time [s]")
+    include_coulomb_friction: bool = Field(_SCENARIO.include_coulomb_friction, description="Add the rig's τ_0 to (4.7)")
 
 
-class DrivePresetOut(BaseModel):
+class DrivePresetOut(_Out):
     id: str
     description: str
     params: PwmDriveParams
 
 
-class EmulationCaseOut(BaseModel):
+class EmulationCaseOut(_Out):
     id: str
     description: str
     controller_preset: str
     scenario: ScenarioIn
 
 
-class DrivePresetsOut(BaseModel):
+class DrivePresetsOut(_Out):
     """Built-in parameter sets: drives (Tables 3.2, 4.1), emulation controllers and cases."""
 
     drives: list[DrivePresetOut]
@@ -120,6 +159,12 @@ class DrivePresetsOut(BaseModel):
 
 
 class SurfaceIn(_In):
+    model_config = _shown(
+        omega_max_rad_s=("top motor speed", "ω_top"), omega_points=("speed samples", "N_ω"),
+        duty_points=("duty samples", "N_u"), boundary_points=("boundary samples", "N_b"),
+        output_speed_max_rad_s=("top output speed", "q̇_max"), speed_points=("output speed samples", "N_q̇"),
+        duty_levels=("duty contours", "u"))
+
     drive: PwmDriveParams = Field(default_factory=_table_3_2)
     omega_max_rad_s: MotorSpeedRadS | None = Field(
         None, description="Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX")
@@ -130,44 +175,17 @@ class SurfaceIn(_In):
         None,
         description="Output speed range ±q̇_max of Fig 4.12 [rad/s]; null: 1.25·ω_MAX/n")
     speed_points: int = Field(201, ge=2, le=MAX_LINE_POINTS, description="Output speed samples of Fig 4.12")
-    duty_levels: list[DutyCycle] = Field(list(DEFAULT_DUTY_LEVELS), min_length=0, max_length=MAX_DUTY_LEVELS,
-                                     description="Duty contours of Fig 4.12 [1]")
+    duty_levels: list[DutyCycle] = Field(list(surfaces.DEFAULT_DUTY_LEVELS), min_length=0,
+                                         max_length=MAX_DUTY_LEVELS, description="Duty contours of Fig 4.12 [1]")
 
 
-class DampingSurfaceOut(BaseModel):
-    """Fig 3.4 (a): |z(u, ω)| at the motor shaft, (3.15); grids indexed [speed][duty]."""
-
-    duty: list[float]
-    omega_rad_s: list[float]
-    damping_nms_per_rad: list[list[float]]
-    avg_current_a: list[list[float]]
-    regime: list[list[int]]
-    boundary_omega_rad_s: list[float]
-    boundary_duty: list[float]
-    boundary_damping_nms_per_rad: list[float]
-    max_speed_rad_s: float
-    short_circuit_damping_nms_per_rad: float
-    regime_names: list[str]
+DampingSurfaceOut = record_model(surfaces.DampingSurface, name="DampingSurfaceOut",
+                                 grids=("damping_nms_per_rad", "avg_current_a", "regime"))
+TorqueVelocityOut = record_model(surfaces.TorqueVelocityRegion, name="TorqueVelocityOut",
+                                 grids=("contour_torque_nm", "contour_current_a"))
 
 
-class TorqueVelocityOut(BaseModel):
-    """Fig 4.12: passively reachable torque at the gear output; contour j has duty duty_levels[j]."""
-
-    gear_ratio: float
-    output_speed_rad_s: list[float]
-    motor_speed_rad_s: list[float]
-    open_torque_nm: list[float]
-    shorted_torque_nm: list[float]
-    open_current_a: list[float]
-    shorted_current_a: list[float]
-    duty_levels: list[float]
-    contour_torque_nm: list[list[float]]
-    contour_current_a: list[list[float]]
-    output_max_speed_rad_s: float
-    output_short_circuit_damping_nms_per_rad: float
-
-
-class SurfaceOut(BaseModel):
+class SurfaceOut(_Out):
     surface: DampingSurfaceOut
     torque_velocity: TorqueVelocityOut
 
@@ -176,38 +194,17 @@ class SurfaceOut(BaseModel):
 
 
 class MetricsIn(_In):
+    model_config = _shown(omega_design_rad_s=("design speed", "ω_D"))
+
     drive: PwmDriveParams = Field(default_factory=_table_3_2)
     omega_design_rad_s: MotorSpeedRadS = Field(700.0, description="ω_D, design speed [rad/s]")
 
 
-class ControllabilityOut(BaseModel):
-    """S_R (3.22), S_L (3.23), S_P (3.25) of the requested drive at ω_D."""
-
-    omega_design_rad_s: float
-    range_score: float
-    linearity_score: float
-    linearity_error_estimate: float
-    generation_score: float
-    best_duty: float
-    max_supply_power_w: float
-    ideal_supply_power_w: float
+ControllabilityOut = record_model(pwm_metrics.ControllabilityMetrics, name="ControllabilityOut")
+MetricSweepOut = record_model(pwm_metrics.MetricSweep, name="MetricSweepOut")
 
 
-class MetricSweepOut(BaseModel):
-    """Fig 3.5: the metrics along `axis` (a PwmDriveParams field) at `values`."""
-
-    axis: str
-    values: list[float]
-    range_score: list[float]
-    linearity_score: list[float]
-    generation_score: list[float]
-    best_duty: list[float]
-    omega_design_rad_s: float
-    time_constant_s: float
-    full_range_voltage_v: float
-
-
-class MetricsOut(BaseModel):
+class MetricsOut(_Out):
     design: ControllabilityOut
     supply_voltage: MetricSweepOut = Field(description="1–48 V at the drive's PWM frequency")
     pwm_frequency: MetricSweepOut = Field(description="50 Hz–200 kHz at the drive's supply voltage")
@@ -217,6 +214,8 @@ class MetricsOut(BaseModel):
 
 
 class EmulationIn(_In):
+    model_config = _shown(max_points=("trace samples", "N_max"), locus_points=("root-locus samples", "N_B"))
+
     drive: PwmDriveParams = Field(default_factory=_table_4_1)
     rig: RigIn = Field(default_factory=RigIn)
     controller_preset: Literal["high", "moderate"] | None = Field(
@@ -234,63 +233,26 @@ class EmulationIn(_In):
         return value
 
 
-class EmulationTraceOut(BaseModel):
-    """One run's samples (see `EmulationRun`): SI units in the names; power positive into the mechanism."""
-
-    scheme: str
-    diverged: bool
-    diverged_at_s: float | None
-    time_s: list[float]
-    velocity_rad_s: list[float]
-    filtered_velocity_rad_s: list[float]
-    motor_current_a: list[float]
-    motor_torque_nm: list[float]
-    ideal_damper_torque_nm: list[float]
-    duty: list[float]
-    motor_power_w: list[float]
-    motor_energy_j: list[float]
-    active_energy_j: list[float]
-    resistive_energy_j: list[float]
-    supply_energy_j: list[float]
-    magnetic_energy_j: list[float]
-    damping_nms_per_rad: list[float]
+EmulationTraceOut = record_model(EmulationRun, name="EmulationTraceOut", exclude=("scenario",),
+                                 add={"diverged": bool})
+EmulationSummaryOut = record_model(
+    EmulationSummary, name="EmulationSummaryOut", nullable_floats=True, add={"final_amplitude_ratio": float | None},
+    description=f"{inspect.getdoc(EmulationSummary)}\n\nfinal_amplitude_ratio: the final peak velocity over the ideal "
+                "damper's amplitude (4.9) [1].  A value that is not finite is sent as null.")
 
 
-class EmulationSummaryOut(BaseModel):
-    """Figures of one run against the ideal damper (4.9); null where a value is undefined."""
-
-    scheme: str
-    peak_velocity_before_step_rad_s: float | None
-    peak_velocity_final_rad_s: float | None
-    ideal_peak_velocity_before_step_rad_s: float | None
-    ideal_peak_velocity_final_rad_s: float
-    final_amplitude_ratio: float | None
-    diverged: bool
-    diverged_at_s: float | None
-    saturated: bool
-    saturated_fraction: float
-    active_energy_j: float
-    net_motor_energy_j: float
-    active_time_fraction: float
-    max_magnetic_energy_j: float
-    supply_energy_j: float
-
-
-class EmulationRunOut(BaseModel):
+class EmulationRunOut(_Out):
     trace: EmulationTraceOut
     summary: EmulationSummaryOut
 
 
-class RootLocusOut(BaseModel):
-    """Poles of (4.10) over B (Fig 4.3); pole arrays indexed [B sample][pole]."""
-
-    damping_nms_per_rad: list[float]
-    pole_real_per_s: list[list[float]]
-    pole_imag_rad_s: list[list[float]]
-    max_real_part_per_s: list[float]
+RootLocusOut = record_model(emulation_linear.RootLocus, name="RootLocusOut", exclude=("poles",),
+                            add={"pole_real_per_s": list[list[float]], "pole_imag_rad_s": list[list[float]]},
+                            description=f"{inspect.getdoc(emulation_linear.RootLocus)}\n\nThe complex poles are sent "
+                                        "as their real and imaginary parts, pole_real_per_s and pole_imag_rad_s.")
 
 
-class EmulationOut(BaseModel):
+class EmulationOut(_Out):
     controller: ControllerIn = Field(description="The gains used")
     b_max_nms_per_rad: float = Field(description="B_MAX = (k·n)²/R at the output, section 4.6")
     b_crit_nms_per_rad: float | None = Field(
@@ -308,10 +270,14 @@ class EmulationOut(BaseModel):
 class TableResolutionIn(_In):
     """Table axes: current rows 0–current_max_a, motor speed columns 0–velocity_max_rad_s."""
 
-    current_max_a: CurrentA = Field(2.0, description="Top current row [A]")
-    n_current: int = Field(400, ge=2, le=MAX_TABLE_CURRENTS, description="Current rows")
-    velocity_max_rad_s: MotorSpeedRadS = Field(1200.0, description="Top speed column [rad/s]")
-    n_velocity: int = Field(130, ge=2, le=MAX_TABLE_VELOCITIES, validate_default=True, description="Speed columns")
+    model_config = _shown(current_max_a=("top current row", "i_max"), n_current=("current rows", "N_i"),
+                          velocity_max_rad_s=("top speed column", "ω_max"), n_velocity=("speed columns", "N_ω"))
+
+    current_max_a: CurrentA = Field(_AXES.current_max_a, description="Top current row [A]")
+    n_current: int = Field(_AXES.n_current, ge=2, le=MAX_TABLE_CURRENTS, description="Current rows")
+    velocity_max_rad_s: MotorSpeedRadS = Field(_AXES.velocity_max_rad_s, description="Top speed column [rad/s]")
+    n_velocity: int = Field(_AXES.n_velocity, ge=2, le=MAX_TABLE_VELOCITIES, validate_default=True,
+                            description="Speed columns")
 
     @field_validator("n_velocity")
     @classmethod
@@ -327,49 +293,26 @@ class LookupTableIn(_In):
     resolution: TableResolutionIn = Field(default_factory=TableResolutionIn)
 
 
-class RegionErrorOut(BaseModel):
-    points: int
-    max_abs_current_error_a: float
-    rms_current_error_a: float
-    max_abs_damping_error_nms_per_rad: float
-    rms_damping_error_nms_per_rad: float
-    max_damping_error_fraction_of_max: float
+RegionErrorOut = record_model(lookup.RegionError, name="RegionErrorOut")
+ErrorReportOut = record_model(lookup.ErrorReport, name="ErrorReportOut")
+PlaneOut = record_model(lookup.PlaneFit, name="PlaneOut")
 
 
-class ErrorReportOut(BaseModel):
-    """Accuracy against the averaged model on a test grid `density` times finer than the cells."""
-
-    density: int
-    table: RegionErrorOut
-    plane: RegionErrorOut
-
-
-class PlaneOut(BaseModel):
-    alpha1_a: float
-    alpha2_a_s_per_rad: float
-    alpha3_a: float
-    max_residual_a: float
-    rms_residual_a: float
-    points: int
-    fit_velocity_max_rad_s: float
-    fit_current_max_a: float | None
-
-
-class CurrentAxisOut(BaseModel):
+class CurrentAxisOut(_Out):
     min_a: float
     step_a: float
     count: int
     max_a: float
 
 
-class VelocityAxisOut(BaseModel):
+class VelocityAxisOut(_Out):
     min_rad_s: float
     step_rad_s: float
     count: int
     max_rad_s: float
 
 
-class LookupTableOut(BaseModel):
+class LookupTableOut(_Out):
     """The feedforward of section 4.4.2: int16 duties (units 1/duty_scale, −1 = use the plane (4.15))."""
 
     format: str

@@ -489,7 +489,8 @@ export interface components {
         };
         /**
          * ControllabilityOut
-         * @description S_R (3.22), S_L (3.23), S_P (3.25) of the requested drive at ω_D.
+         * @description S_R (3.22), S_L (3.23) and S_P (3.25) of one parameter set at ω_D, with the duty cycle
+         *     of maximum supply power and the two powers of (3.25).
          */
         ControllabilityOut: {
             /** Best Duty */
@@ -517,7 +518,7 @@ export interface components {
             /**
              * Duty Delay S
              * @description Delay from the PI output to the bridge [s]
-             * @default 0.0002586206896551724
+             * @default 0.00025862068965517237
              */
             duty_delay_s: number;
             /**
@@ -558,7 +559,12 @@ export interface components {
         };
         /**
          * DampingSurfaceOut
-         * @description Fig 3.4 (a): |z(u, ω)| at the motor shaft, (3.15); grids indexed [speed][duty].
+         * @description Fig 3.4 (a): |z(u, ω)| [N·m·s/rad] at the motor shaft, (3.15), grids [speed, duty].
+         *
+         *     The regime boundary line runs from ω = 0 to ω_MAX (3.16) (where its duty reaches 0):
+         *     `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_per_rad`.
+         *     Above the line the current is continuous.  `regime` holds `averaged.Regime` codes,
+         *     `regime_names` their names.
          */
         DampingSurfaceOut: {
             /** Avg Current A */
@@ -793,13 +799,24 @@ export interface components {
         };
         /**
          * EmulationSummaryOut
-         * @description Figures of one run against the ideal damper (4.9); null where a value is undefined.
+         * @description Figures of one run.
+         *
+         *     Peaks are max |q̇| over one forcing period [rad/s]: the last period before the B step
+         *     (None without a step) and the last simulated period; the ideal values are the steady-state
+         *     amplitudes of (4.9) at the B commanded then.  saturated_fraction is the share of samples
+         *     with the bridge duty at its upper limit (|u| = 1 conventional, u = 1 passive).
+         *     active_energy_j ∫max(τ_M·q̇, 0) dt [J] is the energy the motor delivered into the mechanism
+         *     in the active quadrants; net_motor_energy_j ∫τ_M·q̇ dt [J] (negative = absorbed);
+         *     active_time_fraction the share of samples with τ_M·q̇ > 0; max_magnetic_energy_j the
+         *     largest ½·L·i² reached [J]; supply_energy_j ∫v_M·i dt [J] (negative = regenerated).
+         *
+         *     final_amplitude_ratio: the final peak velocity over the ideal damper's amplitude (4.9) [1].  A value that is not finite is sent as null.
          */
         EmulationSummaryOut: {
             /** Active Energy J */
-            active_energy_j: number;
+            active_energy_j: number | null;
             /** Active Time Fraction */
-            active_time_fraction: number;
+            active_time_fraction: number | null;
             /** Diverged */
             diverged: boolean;
             /** Diverged At S */
@@ -809,11 +826,11 @@ export interface components {
             /** Ideal Peak Velocity Before Step Rad S */
             ideal_peak_velocity_before_step_rad_s: number | null;
             /** Ideal Peak Velocity Final Rad S */
-            ideal_peak_velocity_final_rad_s: number;
+            ideal_peak_velocity_final_rad_s: number | null;
             /** Max Magnetic Energy J */
-            max_magnetic_energy_j: number;
+            max_magnetic_energy_j: number | null;
             /** Net Motor Energy J */
-            net_motor_energy_j: number;
+            net_motor_energy_j: number | null;
             /** Peak Velocity Before Step Rad S */
             peak_velocity_before_step_rad_s: number | null;
             /** Peak Velocity Final Rad S */
@@ -821,15 +838,25 @@ export interface components {
             /** Saturated */
             saturated: boolean;
             /** Saturated Fraction */
-            saturated_fraction: number;
+            saturated_fraction: number | null;
             /** Scheme */
             scheme: string;
             /** Supply Energy J */
-            supply_energy_j: number;
+            supply_energy_j: number | null;
         };
         /**
          * EmulationTraceOut
-         * @description One run's samples (see `EmulationRun`): SI units in the names; power positive into the mechanism.
+         * @description One simulated run, all arrays of shape (m,) on the output grid.
+         *
+         *     scheme: ``conventional``, ``conventional_linear`` or ``passive``.  time_s [s],
+         *     velocity_rad_s q̇, filtered_velocity_rad_s q̂ [rad/s], motor_current_a i_M [A],
+         *     motor_torque_nm τ_M = K·i_M and ideal_damper_torque_nm −B·q̇ [N·m], duty u as applied by the
+         *     bridge [1], motor_power_w τ_M·q̇ (positive into the mechanism) [W], motor_energy_j its
+         *     integral [J], active_energy_j the integral of its positive part [J], resistive_energy_j
+         *     ∫R·i² [J], supply_energy_j ∫v_M·i (positive = the supply delivers) [J], magnetic_energy_j
+         *     ½·L·i_M² [J], damping_nms_per_rad the commanded B [N·m·s/rad].  Energy balance of (4.1):
+         *     supply = magnetic + resistive + motor.  diverged_at_s is the time |q̇| crossed the divergence
+         *     limit (None if it never did).
          */
         EmulationTraceOut: {
             /** Active Energy J */
@@ -869,7 +896,9 @@ export interface components {
         };
         /**
          * ErrorReportOut
-         * @description Accuracy against the averaged model on a test grid `density` times finer than the cells.
+         * @description Accuracy of a table on a test grid `density` times finer than its cells, offset from
+         *     them, restricted to reachable targets inside the axes: one `RegionError` per branch.
+         *     The maxima are sampled on that grid, so other points can exceed them slightly.
          */
         ErrorReportOut: {
             /** Density */
@@ -995,7 +1024,10 @@ export interface components {
         };
         /**
          * MetricSweepOut
-         * @description Fig 3.5: the metrics along `axis` (a PwmDriveParams field) at `values`.
+         * @description Fig 3.5: the three metrics along one design axis (`axis` names the swept field of
+         *     `PwmDriveParams`, `values` its values), the duty of maximum supply power at each, the
+         *     electrical time constant λ_P = L/(R_W + 2R_ON) (Table 3.1) for reference, and the lowest
+         *     supply voltage with ω_MAX ≥ ω_D, k·ω_D − 2v_D (3.16), where S_R reaches 1.
          */
         MetricSweepOut: {
             /** Axis */
@@ -1112,7 +1144,10 @@ export interface components {
              */
             motor_mech_j: number;
         };
-        /** PlaneOut */
+        /**
+         * PlaneOut
+         * @description i ≈ α1·u + α2·ω + α3 over the continuous regime (section 4.4.2), with its residuals.
+         */
         PlaneOut: {
             /** Alpha1 A */
             alpha1_a: number;
@@ -1209,7 +1244,11 @@ export interface components {
              */
             winding_resistance_ohm: number;
         };
-        /** RegionErrorOut */
+        /**
+         * RegionErrorOut
+         * @description Error of the feedforward's resulting current and damping against the averaged model
+         *     ((3.11)/(3.12), (3.15)) over the test points that one branch (table or plane) served.
+         */
         RegionErrorOut: {
             /** Max Abs Current Error A */
             max_abs_current_error_a: number;
@@ -1250,7 +1289,12 @@ export interface components {
         };
         /**
          * RootLocusOut
-         * @description Poles of (4.10) over B (Fig 4.3); pole arrays indexed [B sample][pole].
+         * @description Poles of (4.10) over a sweep of B (Fig 4.3).
+         *
+         *     damping_nms_per_rad (m,) [N·m·s/rad]; poles (m, n) [1/s], each row sorted by real part;
+         *     max_real_part_per_s (m,) [1/s], positive where the loop is unstable.
+         *
+         *     The complex poles are sent as their real and imaginary parts, pole_real_per_s and pole_imag_rad_s.
          */
         RootLocusOut: {
             /** Damping Nms Per Rad */
@@ -1577,7 +1621,13 @@ export interface components {
         };
         /**
          * TorqueVelocityOut
-         * @description Fig 4.12: passively reachable torque at the gear output; contour j has duty duty_levels[j].
+         * @description Fig 4.12: the passively reachable torque band at the gear output against output speed.
+         *
+         *     Torques are signed and oppose the output speed q̇ (passive quadrants): τ = −z(u, n·q̇)·n²·q̇
+         *     with z at the motor shaft (3.15); motor currents follow τ = n·k·i.  The band lies between
+         *     the open-leads curve (u = 0: zero below ω_MAX (3.16), the diode-clamped line above) and
+         *     the shorted-leads curve (u = 1: τ = −n²k²/(R_W + 2R_ON)·q̇, (4.16) at u = 1).
+         *     `contour_torque_nm[j]` is the curve of duty `duty_levels[j]`.
          */
         TorqueVelocityOut: {
             /** Contour Current A */
