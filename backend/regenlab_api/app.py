@@ -58,6 +58,9 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
     from .api import api_router
 
     app.include_router(api_router, prefix="/api")
+    from .openapi import install_openapi
+
+    install_openapi(app)
     from .api.fast_paths import StridesFastPath
 
     app.add_middleware(StridesFastPath)

@@ -7,12 +7,14 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
-from regenlab_schema import DeviceProfile
+from regenlab_schema import AnalysisSummary, DeviceProfile
+from regenlab_schema.metadata import labelled
 from regenlab_schema.quantities import BodyMassKg
 from regenlab_schema.records import StrideRecord
 
 from .display_text import clean_display_text
 from .identity import normalize_email
+from .models import JobState, TrialStatus
 
 
 def _as_utc(value: dt.datetime) -> dt.datetime:
@@ -105,12 +107,16 @@ Side = Literal["left", "right"]
 
 
 class PatientIn(_In):
+    model_config = ConfigDict(json_schema_extra=labelled(body_mass_kg=("body mass", "m_B")))
+
     code: PatientCode
     body_mass_kg: BodyMassKg = Field(description="Body mass [kg]")
     side: Side
 
 
 class PatientPatch(_In):
+    model_config = ConfigDict(json_schema_extra=labelled(body_mass_kg=("body mass", "m_B")))
+
     code: PatientCode | None = None
     body_mass_kg: BodyMassKg | None = Field(None, description="Body mass [kg]")
     side: Side | None = None
@@ -166,7 +172,7 @@ class UploadOut(BaseModel):
 class TrialSummaryOut(BaseModel):
     id: str
     filename: str
-    status: str
+    status: TrialStatus
     uploaded_at: UtcDateTime
     patient_id: str | None
     device_id: str | None
@@ -175,8 +181,8 @@ class TrialSummaryOut(BaseModel):
 
 
 class TrialDetailOut(TrialSummaryOut):
-    summary: dict[str, Any] | None
-    warnings: list[Any] | None
+    summary: AnalysisSummary | None = Field(description="The analysis summary; null until the trial is analysed")
+    warnings: list[str] | None
     error: dict[str, Any] | None
     blob_sha256: str
     size_bytes: int
@@ -198,7 +204,7 @@ class JobOut(_Out):
     id: str
     kind: str
     trial_id: str | None
-    state: str
+    state: JobState
     attempts: int
     progress: float = Field(description="0-100 [%]")
     message: str

@@ -456,6 +456,47 @@ export interface paths {
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * AnalysisSummary
+         * @description What `regenlab_core.summary.summarize` makes of a trial's strides: counts, and the
+         *     unflagged strides grouped by controller and walking-speed bin.
+         */
+        AnalysisSummary: {
+            /**
+             * Bin Width M S
+             * @description Width of the walking-speed bins [m/s]
+             */
+            bin_width_m_s: number;
+            /**
+             * Controllers
+             * @description Per controller label, in label order (units per field)
+             */
+            controllers: {
+                [key: string]: components["schemas"]["ControllerSummary"];
+            };
+            /**
+             * Excluded By Flag
+             * @description Flagged strides per flag, in flag order; a stride with two flags counts under both [1]
+             */
+            excluded_by_flag: {
+                [key: string]: number;
+            };
+            /**
+             * N Excluded
+             * @description Flagged strides, left out of the groups [1]
+             */
+            n_excluded: number;
+            /**
+             * N Included
+             * @description Unflagged strides, the ones summarised [1]
+             */
+            n_included: number;
+            /**
+             * N Strides
+             * @description Complete strides, flagged or not [1]
+             */
+            n_strides: number;
+        };
         /** Body_auth-token */
         "Body_auth-token": {
             /** Client Id */
@@ -545,6 +586,99 @@ export interface components {
              * @default 0.005
              */
             velocity_filter_time_constant_s: number;
+        };
+        /**
+         * ControllerParams
+         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
+         */
+        ControllerParams: {
+            /**
+             * Axial Force F0 N
+             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
+             * @default 20
+             */
+            axial_force_f0_n: number;
+            /**
+             * Axial Force F1 N
+             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
+             * @default 400
+             */
+            axial_force_f1_n: number;
+            /**
+             * Baseline Extension Onset Knee Angle Rad
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset)
+             * @default 0.6108652381980153
+             */
+            baseline_extension_onset_knee_angle_rad: number;
+            /**
+             * Baseline Extension Terminal Damping Nms Per Rad
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.6
+             */
+            baseline_extension_terminal_damping_nms_per_rad: number;
+            /**
+             * Baseline Extension Time Constant S
+             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
+             * @default 0.04
+             */
+            baseline_extension_time_constant_s: number;
+            /**
+             * Extension Delta0 Rad
+             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
+             * @default 0.5235987755982988
+             */
+            extension_delta0_rad: number;
+            /**
+             * Extension Delta1 Rad Per M S
+             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
+             * @default -0.3490658503988659
+             */
+            extension_delta1_rad_per_m_s: number;
+            /**
+             * Extension Delta M Nms Per Rad Per M S
+             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
+             * @default 1
+             */
+            extension_delta_m_nms_per_rad_per_m_s: number;
+            /**
+             * Flexion Gamma0 Nms Per Rad
+             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
+             * @default -0.6
+             */
+            flexion_gamma0_nms_per_rad: number;
+            /**
+             * Flexion Gamma1 Nms Per Rad Per M S
+             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
+             * @default 0.9
+             */
+            flexion_gamma1_nms_per_rad_per_m_s: number;
+            /**
+             * Stance Beta0
+             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
+             * @default 0
+             */
+            stance_beta0: number;
+            /**
+             * Stance Beta1 S Per M
+             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
+             * @default 1
+             */
+            stance_beta1_s_per_m: number;
+        };
+        /**
+         * ControllerSummary
+         * @description The unflagged strides of one controller configuration: all of them, and by walking speed.
+         */
+        ControllerSummary: {
+            /** @description Every unflagged stride of the controller (units per field) */
+            overall: components["schemas"]["SummaryGroup"];
+            /**
+             * Speed Bins
+             * @description By walking-speed bin, keyed by the bin centre in m/s ("1.0"), in speed order (units per field)
+             */
+            speed_bins: {
+                [key: string]: components["schemas"]["SummaryGroup"];
+            };
         };
         /** CurrentAxisOut */
         CurrentAxisOut: {
@@ -939,11 +1073,15 @@ export interface components {
             progress: number;
             /** Started At */
             started_at: string | null;
-            /** State */
-            state: string;
+            state: components["schemas"]["JobState"];
             /** Trial Id */
             trial_id: string | null;
         };
+        /**
+         * JobState
+         * @enum {string}
+         */
+        JobState: "queued" | "running" | "succeeded" | "failed" | "cancelled";
         /**
          * LegParams
          * @description Prosthetic shank + foot as a pendulum about the knee (5.4).
@@ -1479,6 +1617,33 @@ export interface components {
             /** Strides */
             strides: components["schemas"]["StrideRecord"][];
         };
+        /**
+         * SummaryGroup
+         * @description One group of unflagged strides: their count and, per summarised field (a stride field such
+         *     as `electrical_j`, or `<phase>.<field>` such as `swing_flexion.electrical_j`, its unit the
+         *     one its name ends in), the mean and the sample standard deviation (ddof = 1).
+         */
+        SummaryGroup: {
+            /**
+             * Mean
+             * @description Mean per field; null where no stride has a finite value (units per field name)
+             */
+            mean: {
+                [key: string]: number | null;
+            };
+            /**
+             * N
+             * @description Strides in the group [1]
+             */
+            n: number;
+            /**
+             * Sd
+             * @description Sample standard deviation per field; null below two finite values (units per field name)
+             */
+            sd: {
+                [key: string]: number | null;
+            };
+        };
         /** SurfaceIn */
         SurfaceIn: {
             /**
@@ -1677,20 +1842,22 @@ export interface components {
             patient_id: string | null;
             /** Size Bytes */
             size_bytes: number;
-            /** Status */
-            status: string;
-            /** Summary */
-            summary: {
-                [key: string]: unknown;
-            } | null;
+            status: components["schemas"]["TrialStatus"];
+            /** @description The analysis summary; null until the trial is analysed */
+            summary: components["schemas"]["AnalysisSummary"] | null;
             /**
              * Uploaded At
              * Format: date-time
              */
             uploaded_at: string;
             /** Warnings */
-            warnings: unknown[] | null;
+            warnings: string[] | null;
         };
+        /**
+         * TrialStatus
+         * @enum {string}
+         */
+        TrialStatus: "queued" | "analyzing" | "analyzed" | "failed";
         /** TrialSummaryOut */
         TrialSummaryOut: {
             /** Device Id */
@@ -1705,8 +1872,7 @@ export interface components {
             n_strides: number | null;
             /** Patient Id */
             patient_id: string | null;
-            /** Status */
-            status: string;
+            status: components["schemas"]["TrialStatus"];
             /**
              * Uploaded At
              * Format: date-time
