@@ -61,7 +61,7 @@ _RIG, _GAINS, _SCENARIO, _AXES = DampingRig(), EmulationController(), EmulationS
 
 
 class _In(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
 
 
 class _Out(BaseModel):

@@ -38,7 +38,8 @@ class ControllerParams(BaseModel):
         extension_delta1_rad_per_m_s=("extension onset speed gain", "δ1"),
         baseline_extension_onset_knee_angle_rad=("baseline extension onset angle", "θ_on"),
         baseline_extension_time_constant_s=("baseline extension time constant", "T_ext"),
-        baseline_extension_terminal_damping_nms_per_rad=("baseline extension terminal damping", "b_ext")))
+        baseline_extension_terminal_damping_nms_per_rad=("baseline extension terminal damping", "b_ext")),
+        json_schema_serialization_defaults_required=True)
 
     axial_force_f0_n: AxialForceN = Field(20.0, description="F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)")
     axial_force_f1_n: AxialForceN = Field(400.0, description="F1: full stance-flexion load, (5.6) [N] (Table 5.3)")

@@ -35,7 +35,7 @@ SWING_RANGE_RAD = math.pi / 2  #: the low-gear knee range over which (5.2) must 
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_serialization_defaults_required=True)
 
 
 class DriveParams(_Frozen):

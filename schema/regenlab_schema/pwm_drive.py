@@ -39,7 +39,8 @@ class PwmDriveParams(BaseModel):
         supply_voltage_v=("supply voltage", "v_E"), supply_resistance_ohm=("supply resistance", "R_E"),
         switch_on_resistance_ohm=("MOSFET on resistance", "R_ON"),
         diode_forward_voltage_v=("diode forward voltage", "v_D"), diode_resistance_ohm=("diode resistance", "R_D"),
-        pwm_frequency_hz=("PWM frequency", "f_PWM"), gear_ratio=("gear ratio (motor/output)", "n")))
+        pwm_frequency_hz=("PWM frequency", "f_PWM"), gear_ratio=("gear ratio (motor/output)", "n")),
+        json_schema_serialization_defaults_required=True)
 
     schema_version: int = Field(PWM_DRIVE_SCHEMA_VERSION, description="Version of this parameter set's layout")
     name: str = Field("custom", max_length=80, description="Label shown with results")

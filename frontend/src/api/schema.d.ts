@@ -4,6 +4,43 @@
  */
 
 export interface paths {
+    "/api/health": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Health */
+        get: operations["health-health"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/auth/token": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Token
+         * @description OAuth2 password flow: form fields `username` (the email) and `password`.
+         */
+        post: operations["auth-token"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/auth/login": {
         parameters: {
             query?: never;
@@ -62,7 +99,28 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
-    "/api/auth/token": {
+    "/api/users": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** List Users */
+        get: operations["users-list_users"];
+        put?: never;
+        /**
+         * Create User
+         * @description A new account in the caller's clinic; emails are unique across RegenLab.
+         */
+        post: operations["users-create_user"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/users/{user_id}": {
         parameters: {
             query?: never;
             header?: never;
@@ -71,15 +129,57 @@ export interface paths {
         };
         get?: never;
         put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
         /**
-         * Token
-         * @description OAuth2 password flow: form fields `username` (the email) and `password`.
+         * Update User
+         * @description Change an account's role, deactivate or reactivate it, or set a new password.  An admin
+         *     cannot demote or deactivate themselves (the clinic would be left without its admin); a
+         *     deactivated account's tokens stop working within the token cache's TTL.
          */
-        post: operations["auth-token"];
+        patch: operations["users-update_user"];
+        trace?: never;
+    };
+    "/api/patients": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** List Patients */
+        get: operations["patients-list_patients"];
+        put?: never;
+        /** Create Patient */
+        post: operations["patients-create_patient"];
         delete?: never;
         options?: never;
         head?: never;
         patch?: never;
+        trace?: never;
+    };
+    "/api/patients/{patient_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Patient */
+        get: operations["patients-get_patient"];
+        put?: never;
+        post?: never;
+        /**
+         * Delete Patient
+         * @description Deletes the patient; their trials stay, no longer linked to a patient.
+         */
+        delete: operations["patients-delete_patient"];
+        options?: never;
+        head?: never;
+        /** Update Patient */
+        patch: operations["patients-update_patient"];
         trace?: never;
     };
     "/api/devices": {
@@ -123,210 +223,6 @@ export interface paths {
          * @description `profile`, when given, replaces the whole profile (validated as a DeviceProfile).
          */
         patch: operations["devices-update_device"];
-        trace?: never;
-    };
-    "/api/drive/emulation": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        get?: never;
-        put?: never;
-        /**
-         * Emulation
-         * @description Damping emulation with conventional (complementary) and passive switching under a
-         *     sinusoidal torque (Figs 4.4–4.5), the root locus of (4.10) over B (Fig 4.3) with its
-         *     stability limit B_crit, and the short-circuit limit B_MAX.  Runs last at most 3 s.
-         */
-        post: operations["drive-emulation"];
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/drive/lookup-table": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        get?: never;
-        put?: never;
-        /**
-         * Lookup Table
-         * @description Plane fit and discontinuous-regime duty table of the feedforward (4.15), with its error
-         *     report against the averaged model (JSON field `report`, and the C header's comment).
-         */
-        post: operations["drive-lookup_table"];
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/drive/metrics": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        get?: never;
-        put?: never;
-        /**
-         * Metrics
-         * @description Range, linearity and generation scores (3.22)–(3.25) at ω_D, and their sweeps over supply
-         *     voltage (1–48 V) and PWM frequency (50 Hz–200 kHz) with the other parameters kept (Fig 3.5).
-         */
-        post: operations["drive-metrics"];
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/drive/presets": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /**
-         * Presets
-         * @description The built-in drive parameter sets, emulation controller gains and the Figs 4.4–4.5 cases.
-         */
-        get: operations["drive-presets"];
-        put?: never;
-        post?: never;
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/drive/surface": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        get?: never;
-        put?: never;
-        /**
-         * Surface
-         * @description z(u, ω) with its regime boundary (Fig 3.4) and the passively reachable torque–velocity
-         *     region at the gear output with duty contours (Fig 4.12).
-         */
-        post: operations["drive-surface"];
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/health": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /** Health */
-        get: operations["health-health"];
-        put?: never;
-        post?: never;
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/jobs/{job_id}": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /** Get Job */
-        get: operations["jobs-get_job"];
-        put?: never;
-        post?: never;
-        /**
-         * Cancel Job
-         * @description A queued job is cancelled at once; a running one stops at its next check (its trial ends
-         *     failed with error code `cancelled`).
-         */
-        delete: operations["jobs-cancel_job"];
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/jobs/{job_id}/events": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /**
-         * Job Events
-         * @description Server-sent events: the job now, then on every change; the stream ends after a terminal state.
-         */
-        get: operations["jobs-job_events"];
-        put?: never;
-        post?: never;
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/patients": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /** List Patients */
-        get: operations["patients-list_patients"];
-        put?: never;
-        /** Create Patient */
-        post: operations["patients-create_patient"];
-        delete?: never;
-        options?: never;
-        head?: never;
-        patch?: never;
-        trace?: never;
-    };
-    "/api/patients/{patient_id}": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        /** Get Patient */
-        get: operations["patients-get_patient"];
-        put?: never;
-        post?: never;
-        /**
-         * Delete Patient
-         * @description Deletes the patient; their trials stay, no longer linked to a patient.
-         */
-        delete: operations["patients-delete_patient"];
-        options?: never;
-        head?: never;
-        /** Update Patient */
-        patch: operations["patients-update_patient"];
         trace?: never;
     };
     "/api/trials": {
@@ -409,28 +305,69 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
-    "/api/users": {
+    "/api/jobs/{job_id}": {
         parameters: {
             query?: never;
             header?: never;
             path?: never;
             cookie?: never;
         };
-        /** List Users */
-        get: operations["users-list_users"];
+        /** Get Job */
+        get: operations["jobs-get_job"];
         put?: never;
+        post?: never;
         /**
-         * Create User
-         * @description A new account in the caller's clinic; emails are unique across RegenLab.
+         * Cancel Job
+         * @description A queued job is cancelled at once; a running one stops at its next check (its trial ends
+         *     failed with error code `cancelled`).
          */
-        post: operations["users-create_user"];
+        delete: operations["jobs-cancel_job"];
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/jobs/{job_id}/events": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Job Events
+         * @description Server-sent events: the job now, then on every change; the stream ends after a terminal state.
+         */
+        get: operations["jobs-job_events"];
+        put?: never;
+        post?: never;
         delete?: never;
         options?: never;
         head?: never;
         patch?: never;
         trace?: never;
     };
-    "/api/users/{user_id}": {
+    "/api/drive/presets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Presets
+         * @description The built-in drive parameter sets, emulation controller gains and the Figs 4.4–4.5 cases.
+         */
+        get: operations["drive-presets"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/surface": {
         parameters: {
             query?: never;
             header?: never;
@@ -439,17 +376,80 @@ export interface paths {
         };
         get?: never;
         put?: never;
-        post?: never;
+        /**
+         * Surface
+         * @description z(u, ω) with its regime boundary (Fig 3.4) and the passively reachable torque–velocity
+         *     region at the gear output with duty contours (Fig 4.12).
+         */
+        post: operations["drive-surface"];
         delete?: never;
         options?: never;
         head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/metrics": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
         /**
-         * Update User
-         * @description Change an account's role, deactivate or reactivate it, or set a new password.  An admin
-         *     cannot demote or deactivate themselves (the clinic would be left without its admin); a
-         *     deactivated account's tokens stop working within the token cache's TTL.
+         * Metrics
+         * @description Range, linearity and generation scores (3.22)–(3.25) at ω_D, and their sweeps over supply
+         *     voltage (1–48 V) and PWM frequency (50 Hz–200 kHz) with the other parameters kept (Fig 3.5).
          */
-        patch: operations["users-update_user"];
+        post: operations["drive-metrics"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/emulation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Emulation
+         * @description Damping emulation with conventional (complementary) and passive switching under a
+         *     sinusoidal torque (Figs 4.4–4.5), the root locus of (4.10) over B (Fig 4.3) with its
+         *     stability limit B_crit, and the short-circuit limit B_MAX.  Runs last at most 3 s.
+         */
+        post: operations["drive-emulation"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/drive/lookup-table": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Lookup Table
+         * @description Plane fit and discontinuous-regime duty table of the feedforward (4.15), with its error
+         *     report against the averaged model (JSON field `report`, and the C header's comment).
+         */
+        post: operations["drive-lookup_table"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
         trace?: never;
     };
 }
@@ -468,12 +468,20 @@ export interface components {
              */
             bin_width_m_s: number;
             /**
-             * Controllers
-             * @description Per controller label, in label order (units per field)
+             * N Strides
+             * @description Complete strides, flagged or not [1]
              */
-            controllers: {
-                [key: string]: components["schemas"]["ControllerSummary"];
-            };
+            n_strides: number;
+            /**
+             * N Included
+             * @description Unflagged strides, the ones summarised [1]
+             */
+            n_included: number;
+            /**
+             * N Excluded
+             * @description Flagged strides, left out of the groups [1]
+             */
+            n_excluded: number;
             /**
              * Excluded By Flag
              * @description Flagged strides per flag, in flag order; a stride with two flags counts under both [1]
@@ -482,32 +490,19 @@ export interface components {
                 [key: string]: number;
             };
             /**
-             * N Excluded
-             * @description Flagged strides, left out of the groups [1]
+             * Controllers
+             * @description Per controller label, in label order (units per field)
              */
-            n_excluded: number;
-            /**
-             * N Included
-             * @description Unflagged strides, the ones summarised [1]
-             */
-            n_included: number;
-            /**
-             * N Strides
-             * @description Complete strides, flagged or not [1]
-             */
-            n_strides: number;
+            controllers: {
+                [key: string]: components["schemas"]["ControllerSummary"];
+            };
         };
         /** Body_auth-token */
         "Body_auth-token": {
-            /** Client Id */
-            client_id?: string | null;
-            /**
-             * Client Secret
-             * Format: password
-             */
-            client_secret?: string | null;
             /** Grant Type */
             grant_type?: string | null;
+            /** Username */
+            username: string;
             /**
              * Password
              * Format: password
@@ -517,9 +512,14 @@ export interface components {
              * Scope
              * @default
              */
-            scope: string;
-            /** Username */
-            username: string;
+            scope?: string;
+            /** Client Id */
+            client_id?: string | null;
+            /**
+             * Client Secret
+             * Format: password
+             */
+            client_secret?: string | null;
         };
         /** ClinicOut */
         ClinicOut: {
@@ -534,40 +534,64 @@ export interface components {
          *     of maximum supply power and the two powers of (3.25).
          */
         ControllabilityOut: {
-            /** Best Duty */
-            best_duty: number;
-            /** Generation Score */
-            generation_score: number;
-            /** Ideal Supply Power W */
-            ideal_supply_power_w: number;
-            /** Linearity Error Estimate */
-            linearity_error_estimate: number;
-            /** Linearity Score */
-            linearity_score: number;
-            /** Max Supply Power W */
-            max_supply_power_w: number;
             /** Omega Design Rad S */
             omega_design_rad_s: number;
             /** Range Score */
             range_score: number;
+            /** Linearity Score */
+            linearity_score: number;
+            /** Linearity Error Estimate */
+            linearity_error_estimate: number;
+            /** Generation Score */
+            generation_score: number;
+            /** Best Duty */
+            best_duty: number;
+            /** Max Supply Power W */
+            max_supply_power_w: number;
+            /** Ideal Supply Power W */
+            ideal_supply_power_w: number;
         };
         /**
          * ControllerIn
          * @description PI current controller, velocity filter and digital-loop delays (sections 4.2–4.4).
          */
-        ControllerIn: {
+        "ControllerIn-Input": {
             /**
-             * Duty Delay S
-             * @description Delay from the PI output to the bridge [s]
-             * @default 0.00025862068965517237
+             * Proportional Gain Per A
+             * @description k_P, duty per ampere [1/A]
+             * @default 0.02
              */
-            duty_delay_s: number;
+            proportional_gain_per_a?: number;
             /**
              * Integral Gain Per A S
              * @description k_I [1/(A·s)]
              * @default 200
              */
-            integral_gain_per_a_s: number;
+            integral_gain_per_a_s?: number;
+            /**
+             * Velocity Filter Time Constant S
+             * @description T_F, velocity filter [s]
+             * @default 0.005
+             */
+            velocity_filter_time_constant_s?: number;
+            /**
+             * Reference Delay S
+             * @description Delay from q̂ to i_REF [s]
+             * @default 0.002
+             */
+            reference_delay_s?: number;
+            /**
+             * Duty Delay S
+             * @description Delay from the PI output to the bridge [s]
+             * @default 0.00025862068965517237
+             */
+            duty_delay_s?: number;
+        };
+        /**
+         * ControllerIn
+         * @description PI current controller, velocity filter and digital-loop delays (sections 4.2–4.4).
+         */
+        "ControllerIn-Output": {
             /**
              * Proportional Gain Per A
              * @description k_P, duty per ampere [1/A]
@@ -575,95 +599,29 @@ export interface components {
              */
             proportional_gain_per_a: number;
             /**
-             * Reference Delay S
-             * @description Delay from q̂ to i_REF [s]
-             * @default 0.002
+             * Integral Gain Per A S
+             * @description k_I [1/(A·s)]
+             * @default 200
              */
-            reference_delay_s: number;
+            integral_gain_per_a_s: number;
             /**
              * Velocity Filter Time Constant S
              * @description T_F, velocity filter [s]
              * @default 0.005
              */
             velocity_filter_time_constant_s: number;
-        };
-        /**
-         * ControllerParams
-         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
-         */
-        ControllerParams: {
             /**
-             * Axial Force F0 N
-             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
-             * @default 20
+             * Reference Delay S
+             * @description Delay from q̂ to i_REF [s]
+             * @default 0.002
              */
-            axial_force_f0_n: number;
+            reference_delay_s: number;
             /**
-             * Axial Force F1 N
-             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
-             * @default 400
+             * Duty Delay S
+             * @description Delay from the PI output to the bridge [s]
+             * @default 0.00025862068965517237
              */
-            axial_force_f1_n: number;
-            /**
-             * Baseline Extension Onset Knee Angle Rad
-             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset)
-             * @default 0.6108652381980153
-             */
-            baseline_extension_onset_knee_angle_rad: number;
-            /**
-             * Baseline Extension Terminal Damping Nms Per Rad
-             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)
-             * @default 1.6
-             */
-            baseline_extension_terminal_damping_nms_per_rad: number;
-            /**
-             * Baseline Extension Time Constant S
-             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
-             * @default 0.04
-             */
-            baseline_extension_time_constant_s: number;
-            /**
-             * Extension Delta0 Rad
-             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
-             * @default 0.5235987755982988
-             */
-            extension_delta0_rad: number;
-            /**
-             * Extension Delta1 Rad Per M S
-             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
-             * @default -0.3490658503988659
-             */
-            extension_delta1_rad_per_m_s: number;
-            /**
-             * Extension Delta M Nms Per Rad Per M S
-             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
-             * @default 1
-             */
-            extension_delta_m_nms_per_rad_per_m_s: number;
-            /**
-             * Flexion Gamma0 Nms Per Rad
-             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
-             * @default -0.6
-             */
-            flexion_gamma0_nms_per_rad: number;
-            /**
-             * Flexion Gamma1 Nms Per Rad Per M S
-             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
-             * @default 0.9
-             */
-            flexion_gamma1_nms_per_rad_per_m_s: number;
-            /**
-             * Stance Beta0
-             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
-             * @default 0
-             */
-            stance_beta0: number;
-            /**
-             * Stance Beta1 S Per M
-             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
-             * @default 1
-             */
-            stance_beta1_s_per_m: number;
+            duty_delay_s: number;
         };
         /**
          * ControllerSummary
@@ -682,14 +640,14 @@ export interface components {
         };
         /** CurrentAxisOut */
         CurrentAxisOut: {
-            /** Count */
-            count: number;
-            /** Max A */
-            max_a: number;
             /** Min A */
             min_a: number;
             /** Step A */
             step_a: number;
+            /** Count */
+            count: number;
+            /** Max A */
+            max_a: number;
         };
         /**
          * DampingSurfaceOut
@@ -701,28 +659,28 @@ export interface components {
          *     `regime_names` their names.
          */
         DampingSurfaceOut: {
-            /** Avg Current A */
-            avg_current_a: number[][];
-            /** Boundary Damping Nms Per Rad */
-            boundary_damping_nms_per_rad: number[];
-            /** Boundary Duty */
-            boundary_duty: number[];
-            /** Boundary Omega Rad S */
-            boundary_omega_rad_s: number[];
-            /** Damping Nms Per Rad */
-            damping_nms_per_rad: number[][];
             /** Duty */
             duty: number[];
-            /** Max Speed Rad S */
-            max_speed_rad_s: number;
             /** Omega Rad S */
             omega_rad_s: number[];
+            /** Damping Nms Per Rad */
+            damping_nms_per_rad: number[][];
+            /** Avg Current A */
+            avg_current_a: number[][];
             /** Regime */
             regime: number[][];
-            /** Regime Names */
-            regime_names: string[];
+            /** Boundary Omega Rad S */
+            boundary_omega_rad_s: number[];
+            /** Boundary Duty */
+            boundary_duty: number[];
+            /** Boundary Damping Nms Per Rad */
+            boundary_damping_nms_per_rad: number[];
+            /** Max Speed Rad S */
+            max_speed_rad_s: number;
             /** Short Circuit Damping Nms Per Rad */
             short_circuit_damping_nms_per_rad: number;
+            /** Regime Names */
+            regime_names: string[];
         };
         /** DeviceIn */
         DeviceIn: {
@@ -732,11 +690,6 @@ export interface components {
         };
         /** DeviceOut */
         DeviceOut: {
-            /**
-             * Created At
-             * Format: date-time
-             */
-            created_at: string;
             /** Id */
             id: string;
             /** Name */
@@ -745,6 +698,11 @@ export interface components {
             profile: {
                 [key: string]: unknown;
             };
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
         };
         /** DevicePatch */
         DevicePatch: {
@@ -757,6 +715,12 @@ export interface components {
          * @description Everything RegenLab needs to know about one fitted prosthesis.
          */
         DeviceProfile: {
+            /**
+             * Schema Version
+             * @description Version of this profile's layout
+             * @default 1
+             */
+            schema_version?: number;
             /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
             drive?: components["schemas"]["DriveParams"];
             /** @description Shank + foot pendulum about the knee (5.4) (units per field) */
@@ -766,19 +730,13 @@ export interface components {
              * @description Patient body mass [kg]
              * @default 85
              */
-            patient_body_mass_kg: number;
-            /**
-             * Schema Version
-             * @description Version of this profile's layout
-             * @default 1
-             */
-            schema_version: number;
+            patient_body_mass_kg?: number;
             /**
              * Walking Speed Scale M Per Rad
              * @description User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m]
              * @default 1
              */
-            walking_speed_scale_m_per_rad: number;
+            walking_speed_scale_m_per_rad?: number;
         };
         /**
          * DriveParams
@@ -786,150 +744,150 @@ export interface components {
          */
         DriveParams: {
             /**
-             * Coulomb Friction Nm
-             * @description Coulomb friction torque τ_C [N·m] (Table 5.2)
-             * @default 0.033
-             */
-            coulomb_friction_nm: number;
-            /**
-             * Embedded Power W
-             * @description Embedded system and sensors, continuous [W] (section 5.4.4)
-             * @default 1.2
-             */
-            embedded_power_w: number;
-            /**
-             * Friction Current Sensitivity Nm Per A
-             * @description Friction sensitivity to motor current β [N·m/A] (Table 5.2)
-             * @default 0.055
-             */
-            friction_current_sensitivity_nm_per_a: number;
-            /**
              * Torque Constant Nm Per A
              * @description Motor torque constant k [N·m/A] (Table 5.2)
              * @default 0.0105
              */
-            torque_constant_nm_per_a: number;
-            /**
-             * Transmission Alpha0
-             * @description Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)
-             * @default 61.39
-             */
-            transmission_alpha0: number;
-            /**
-             * Transmission Alpha1 Per Rad
-             * @description Transmission parabola α1 [1/rad] (5.2)
-             * @default 25.96
-             */
-            transmission_alpha1_per_rad: number;
-            /**
-             * Transmission Alpha2 Per Rad2
-             * @description Transmission parabola α2 [1/rad²] (5.2)
-             * @default -31.91
-             */
-            transmission_alpha2_per_rad2: number;
-            /**
-             * Viscous Friction Nms Per Rad
-             * @description Viscous friction b [N·m·s/rad] (Table 5.2)
-             * @default 0.0022
-             */
-            viscous_friction_nms_per_rad: number;
+            torque_constant_nm_per_a?: number;
             /**
              * Winding Resistance Ohm
              * @description Motor winding resistance R [Ω] (Table 5.2)
              * @default 0.323
              */
-            winding_resistance_ohm: number;
+            winding_resistance_ohm?: number;
+            /**
+             * Transmission Alpha0
+             * @description Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)
+             * @default 61.39
+             */
+            transmission_alpha0?: number;
+            /**
+             * Transmission Alpha1 Per Rad
+             * @description Transmission parabola α1 [1/rad] (5.2)
+             * @default 25.96
+             */
+            transmission_alpha1_per_rad?: number;
+            /**
+             * Transmission Alpha2 Per Rad2
+             * @description Transmission parabola α2 [1/rad²] (5.2)
+             * @default -31.91
+             */
+            transmission_alpha2_per_rad2?: number;
+            /**
+             * Coulomb Friction Nm
+             * @description Coulomb friction torque τ_C [N·m] (Table 5.2)
+             * @default 0.033
+             */
+            coulomb_friction_nm?: number;
+            /**
+             * Viscous Friction Nms Per Rad
+             * @description Viscous friction b [N·m·s/rad] (Table 5.2)
+             * @default 0.0022
+             */
+            viscous_friction_nms_per_rad?: number;
+            /**
+             * Friction Current Sensitivity Nm Per A
+             * @description Friction sensitivity to motor current β [N·m/A] (Table 5.2)
+             * @default 0.055
+             */
+            friction_current_sensitivity_nm_per_a?: number;
+            /**
+             * Embedded Power W
+             * @description Embedded system and sensors, continuous [W] (section 5.4.4)
+             * @default 1.2
+             */
+            embedded_power_w?: number;
         };
         /** DrivePresetOut */
         DrivePresetOut: {
-            /** Description */
-            description: string;
             /** Id */
             id: string;
-            params: components["schemas"]["PwmDriveParams"];
+            /** Description */
+            description: string;
+            params: components["schemas"]["PwmDriveParams-Output"];
         };
         /**
          * DrivePresetsOut
          * @description Built-in parameter sets: drives (Tables 3.2, 4.1), emulation controllers and cases.
          */
         DrivePresetsOut: {
-            /** Controllers */
-            controllers: {
-                [key: string]: components["schemas"]["ControllerIn"];
-            };
             /** Drives */
             drives: components["schemas"]["DrivePresetOut"][];
+            /** Controllers */
+            controllers: {
+                [key: string]: components["schemas"]["ControllerIn-Output"];
+            };
             /** Emulation Cases */
             emulation_cases: components["schemas"]["EmulationCaseOut"][];
-            rig: components["schemas"]["RigIn"];
+            rig: components["schemas"]["RigIn-Output"];
         };
         /** EmulationCaseOut */
         EmulationCaseOut: {
-            /** Controller Preset */
-            controller_preset: string;
-            /** Description */
-            description: string;
             /** Id */
             id: string;
-            scenario: components["schemas"]["ScenarioIn"];
+            /** Description */
+            description: string;
+            /** Controller Preset */
+            controller_preset: string;
+            scenario: components["schemas"]["ScenarioIn-Output"];
         };
         /** EmulationIn */
         EmulationIn: {
-            /** @description Explicit gains instead of a preset */
-            controller?: components["schemas"]["ControllerIn"] | null;
+            drive?: components["schemas"]["PwmDriveParams-Input"];
+            rig?: components["schemas"]["RigIn-Input"];
             /**
              * Controller Preset
              * @description Built-in gains; used when `controller` is not given (default: high)
              */
             controller_preset?: ("high" | "moderate") | null;
-            drive?: components["schemas"]["PwmDriveParams"];
-            /**
-             * Locus Points
-             * @description B samples of the root locus, 0–10·B_MAX
-             * @default 400
-             */
-            locus_points: number;
+            /** @description Explicit gains instead of a preset */
+            controller?: components["schemas"]["ControllerIn-Input"] | null;
+            scenario?: components["schemas"]["ScenarioIn-Input"];
             /**
              * Max Points
              * @description Samples per returned trace, at most
              * @default 2000
              */
-            max_points: number;
-            rig?: components["schemas"]["RigIn"];
-            scenario?: components["schemas"]["ScenarioIn"];
+            max_points?: number;
+            /**
+             * Locus Points
+             * @description B samples of the root locus, 0–10·B_MAX
+             * @default 400
+             */
+            locus_points?: number;
         };
         /** EmulationOut */
         EmulationOut: {
+            /** @description The gains used */
+            controller: components["schemas"]["ControllerIn-Output"];
+            /**
+             * B Max Nms Per Rad
+             * @description B_MAX = (k·n)²/R at the output, section 4.6
+             */
+            b_max_nms_per_rad: number;
             /**
              * B Crit Nms Per Rad
              * @description Stability limit of conventional emulation (4.10); null: stable up to 10·B_MAX
              */
             b_crit_nms_per_rad: number | null;
             /**
-             * B Max Nms Per Rad
-             * @description B_MAX = (k·n)²/R at the output, section 4.6
-             */
-            b_max_nms_per_rad: number;
-            /** @description The gains used */
-            controller: components["schemas"]["ControllerIn"];
-            conventional: components["schemas"]["EmulationRunOut"];
-            /**
              * Decimation
              * @description Every how many simulated samples one is returned
              */
             decimation: number;
+            conventional: components["schemas"]["EmulationRunOut"];
             passive: components["schemas"]["EmulationRunOut"];
+            root_locus: components["schemas"]["RootLocusOut"];
             /**
              * Passive Pole Real Per S
              * @description Eigenvalues of A in (4.13), independent of B
              */
             passive_pole_real_per_s: number[];
-            root_locus: components["schemas"]["RootLocusOut"];
         };
         /** EmulationRunOut */
         EmulationRunOut: {
-            summary: components["schemas"]["EmulationSummaryOut"];
             trace: components["schemas"]["EmulationTraceOut"];
+            summary: components["schemas"]["EmulationSummaryOut"];
         };
         /**
          * EmulationSummaryOut
@@ -947,36 +905,36 @@ export interface components {
          *     final_amplitude_ratio: the final peak velocity over the ideal damper's amplitude (4.9) [1].  A value that is not finite is sent as null.
          */
         EmulationSummaryOut: {
-            /** Active Energy J */
-            active_energy_j: number | null;
-            /** Active Time Fraction */
-            active_time_fraction: number | null;
-            /** Diverged */
-            diverged: boolean;
-            /** Diverged At S */
-            diverged_at_s: number | null;
-            /** Final Amplitude Ratio */
-            final_amplitude_ratio: number | null;
-            /** Ideal Peak Velocity Before Step Rad S */
-            ideal_peak_velocity_before_step_rad_s: number | null;
-            /** Ideal Peak Velocity Final Rad S */
-            ideal_peak_velocity_final_rad_s: number | null;
-            /** Max Magnetic Energy J */
-            max_magnetic_energy_j: number | null;
-            /** Net Motor Energy J */
-            net_motor_energy_j: number | null;
+            /** Scheme */
+            scheme: string;
             /** Peak Velocity Before Step Rad S */
             peak_velocity_before_step_rad_s: number | null;
             /** Peak Velocity Final Rad S */
             peak_velocity_final_rad_s: number | null;
+            /** Ideal Peak Velocity Before Step Rad S */
+            ideal_peak_velocity_before_step_rad_s: number | null;
+            /** Ideal Peak Velocity Final Rad S */
+            ideal_peak_velocity_final_rad_s: number | null;
+            /** Diverged */
+            diverged: boolean;
+            /** Diverged At S */
+            diverged_at_s: number | null;
             /** Saturated */
             saturated: boolean;
             /** Saturated Fraction */
             saturated_fraction: number | null;
-            /** Scheme */
-            scheme: string;
+            /** Active Energy J */
+            active_energy_j: number | null;
+            /** Net Motor Energy J */
+            net_motor_energy_j: number | null;
+            /** Active Time Fraction */
+            active_time_fraction: number | null;
+            /** Max Magnetic Energy J */
+            max_magnetic_energy_j: number | null;
             /** Supply Energy J */
             supply_energy_j: number | null;
+            /** Final Amplitude Ratio */
+            final_amplitude_ratio: number | null;
         };
         /**
          * EmulationTraceOut
@@ -993,40 +951,40 @@ export interface components {
          *     limit (None if it never did).
          */
         EmulationTraceOut: {
-            /** Active Energy J */
-            active_energy_j: number[];
-            /** Damping Nms Per Rad */
-            damping_nms_per_rad: number[];
-            /** Diverged */
-            diverged: boolean;
-            /** Diverged At S */
-            diverged_at_s: number | null;
-            /** Duty */
-            duty: number[];
-            /** Filtered Velocity Rad S */
-            filtered_velocity_rad_s: number[];
-            /** Ideal Damper Torque Nm */
-            ideal_damper_torque_nm: number[];
-            /** Magnetic Energy J */
-            magnetic_energy_j: number[];
-            /** Motor Current A */
-            motor_current_a: number[];
-            /** Motor Energy J */
-            motor_energy_j: number[];
-            /** Motor Power W */
-            motor_power_w: number[];
-            /** Motor Torque Nm */
-            motor_torque_nm: number[];
-            /** Resistive Energy J */
-            resistive_energy_j: number[];
             /** Scheme */
             scheme: string;
-            /** Supply Energy J */
-            supply_energy_j: number[];
             /** Time S */
             time_s: number[];
             /** Velocity Rad S */
             velocity_rad_s: number[];
+            /** Filtered Velocity Rad S */
+            filtered_velocity_rad_s: number[];
+            /** Motor Current A */
+            motor_current_a: number[];
+            /** Motor Torque Nm */
+            motor_torque_nm: number[];
+            /** Ideal Damper Torque Nm */
+            ideal_damper_torque_nm: number[];
+            /** Duty */
+            duty: number[];
+            /** Motor Power W */
+            motor_power_w: number[];
+            /** Motor Energy J */
+            motor_energy_j: number[];
+            /** Active Energy J */
+            active_energy_j: number[];
+            /** Resistive Energy J */
+            resistive_energy_j: number[];
+            /** Supply Energy J */
+            supply_energy_j: number[];
+            /** Magnetic Energy J */
+            magnetic_energy_j: number[];
+            /** Damping Nms Per Rad */
+            damping_nms_per_rad: number[];
+            /** Diverged At S */
+            diverged_at_s: number | null;
+            /** Diverged */
+            diverged: boolean;
         };
         /**
          * ErrorReportOut
@@ -1037,8 +995,8 @@ export interface components {
         ErrorReportOut: {
             /** Density */
             density: number;
-            plane: components["schemas"]["RegionErrorOut"];
             table: components["schemas"]["RegionErrorOut"];
+            plane: components["schemas"]["RegionErrorOut"];
         };
         /** HTTPValidationError */
         HTTPValidationError: {
@@ -1047,35 +1005,35 @@ export interface components {
         };
         /** JobOut */
         JobOut: {
-            /** Attempts */
-            attempts: number;
-            /**
-             * Created At
-             * Format: date-time
-             */
-            created_at: string;
-            /** Error */
-            error: {
-                [key: string]: unknown;
-            } | null;
-            /** Finished At */
-            finished_at: string | null;
             /** Id */
             id: string;
             /** Kind */
             kind: string;
-            /** Message */
-            message: string;
+            /** Trial Id */
+            trial_id: string | null;
+            state: components["schemas"]["JobState"];
+            /** Attempts */
+            attempts: number;
             /**
              * Progress
              * @description 0-100 [%]
              */
             progress: number;
+            /** Message */
+            message: string;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
             /** Started At */
             started_at: string | null;
-            state: components["schemas"]["JobState"];
-            /** Trial Id */
-            trial_id: string | null;
+            /** Finished At */
+            finished_at: string | null;
+            /** Error */
+            error: {
+                [key: string]: unknown;
+            } | null;
         };
         /**
          * JobState
@@ -1088,23 +1046,23 @@ export interface components {
          */
         LegParams: {
             /**
-             * Com Distance M
-             * @description Distance l from knee axis to the shank+foot CoM [m]
-             * @default 0.25
+             * Shank Foot Mass Kg
+             * @description Mass m of shank, prosthesis below the knee and foot [kg]
+             * @default 3
              */
-            com_distance_m: number;
+            shank_foot_mass_kg?: number;
             /**
              * Inertia About Knee Kg M2
              * @description Inertia I about the knee axis [kg·m²]
              * @default 0.25
              */
-            inertia_about_knee_kg_m2: number;
+            inertia_about_knee_kg_m2?: number;
             /**
-             * Shank Foot Mass Kg
-             * @description Mass m of shank, prosthesis below the knee and foot [kg]
-             * @default 3
+             * Com Distance M
+             * @description Distance l from knee axis to the shank+foot CoM [m]
+             * @default 0.25
              */
-            shank_foot_mass_kg: number;
+            com_distance_m?: number;
         };
         /** LoginIn */
         LoginIn: {
@@ -1115,7 +1073,7 @@ export interface components {
         };
         /** LookupTableIn */
         LookupTableIn: {
-            drive?: components["schemas"]["PwmDriveParams"];
+            drive?: components["schemas"]["PwmDriveParams-Input"];
             resolution?: components["schemas"]["TableResolutionIn"];
         };
         /**
@@ -1123,42 +1081,42 @@ export interface components {
          * @description The feedforward of section 4.4.2: int16 duties (units 1/duty_scale, −1 = use the plane (4.15)).
          */
         LookupTableOut: {
-            current_axis: components["schemas"]["CurrentAxisOut"];
-            /** Duty */
-            duty: number[][];
-            /** Duty Scale */
-            duty_scale: number;
-            /** Evaluation */
-            evaluation: string;
             /** Format */
             format: string;
             /** Format Version */
             format_version: number;
-            params: components["schemas"]["PwmDriveParams"];
-            plane: components["schemas"]["PlaneOut"];
-            report: components["schemas"]["ErrorReportOut"] | null;
             /** Units */
             units: {
                 [key: string]: string;
             };
+            /** Duty Scale */
+            duty_scale: number;
             /** Use Plane Sentinel */
             use_plane_sentinel: number;
+            /** Evaluation */
+            evaluation: string;
+            current_axis: components["schemas"]["CurrentAxisOut"];
             velocity_axis: components["schemas"]["VelocityAxisOut"];
+            plane: components["schemas"]["PlaneOut"];
+            params: components["schemas"]["PwmDriveParams-Output"];
+            report: components["schemas"]["ErrorReportOut"] | null;
+            /** Duty */
+            duty: number[][];
         };
         /** MeOut */
         MeOut: {
-            clinic: components["schemas"]["ClinicOut"];
-            /** Email */
-            email: string;
             /** Id */
             id: string;
+            /** Email */
+            email: string;
+            /** Role */
+            role: string;
             /**
              * Permissions
              * @description What this account may do (see the role matrix in the README)
              */
             permissions: string[];
-            /** Role */
-            role: string;
+            clinic: components["schemas"]["ClinicOut"];
         };
         /**
          * MetricSweepOut
@@ -1170,53 +1128,53 @@ export interface components {
         MetricSweepOut: {
             /** Axis */
             axis: string;
-            /** Best Duty */
-            best_duty: number[];
-            /** Full Range Voltage V */
-            full_range_voltage_v: number;
-            /** Generation Score */
-            generation_score: number[];
-            /** Linearity Score */
-            linearity_score: number[];
-            /** Omega Design Rad S */
-            omega_design_rad_s: number;
-            /** Range Score */
-            range_score: number[];
-            /** Time Constant S */
-            time_constant_s: number;
             /** Values */
             values: number[];
+            /** Range Score */
+            range_score: number[];
+            /** Linearity Score */
+            linearity_score: number[];
+            /** Generation Score */
+            generation_score: number[];
+            /** Best Duty */
+            best_duty: number[];
+            /** Omega Design Rad S */
+            omega_design_rad_s: number;
+            /** Time Constant S */
+            time_constant_s: number;
+            /** Full Range Voltage V */
+            full_range_voltage_v: number;
         };
         /** MetricsIn */
         MetricsIn: {
-            drive?: components["schemas"]["PwmDriveParams"];
+            drive?: components["schemas"]["PwmDriveParams-Input"];
             /**
              * Omega Design Rad S
              * @description ω_D, design speed [rad/s]
              * @default 700
              */
-            omega_design_rad_s: number;
+            omega_design_rad_s?: number;
         };
         /** MetricsOut */
         MetricsOut: {
             design: components["schemas"]["ControllabilityOut"];
-            /** @description 50 Hz–200 kHz at the drive's supply voltage */
-            pwm_frequency: components["schemas"]["MetricSweepOut"];
             /** @description 1–48 V at the drive's PWM frequency */
             supply_voltage: components["schemas"]["MetricSweepOut"];
+            /** @description 50 Hz–200 kHz at the drive's supply voltage */
+            pwm_frequency: components["schemas"]["MetricSweepOut"];
         };
         /** PatientIn */
         PatientIn: {
-            /**
-             * Body Mass Kg
-             * @description Body mass [kg]
-             */
-            body_mass_kg: number;
             /**
              * Code
              * @description Pseudonymous code, unique within the clinic (letters, digits, . _ -)
              */
             code: string;
+            /**
+             * Body Mass Kg
+             * @description Body mass [kg]
+             */
+            body_mass_kg: number;
             /**
              * Side
              * @enum {string}
@@ -1225,29 +1183,29 @@ export interface components {
         };
         /** PatientOut */
         PatientOut: {
-            /** Body Mass Kg */
-            body_mass_kg: number;
+            /** Id */
+            id: string;
             /** Code */
             code: string;
+            /** Body Mass Kg */
+            body_mass_kg: number;
+            /** Side */
+            side: string;
             /**
              * Created At
              * Format: date-time
              */
             created_at: string;
-            /** Id */
-            id: string;
-            /** Side */
-            side: string;
         };
         /** PatientPatch */
         PatientPatch: {
+            /** Code */
+            code?: string | null;
             /**
              * Body Mass Kg
              * @description Body mass [kg]
              */
             body_mass_kg?: number | null;
-            /** Code */
-            code?: string | null;
             /** Side */
             side?: ("left" | "right") | null;
         };
@@ -1257,20 +1215,10 @@ export interface components {
          */
         PhaseEnergyRecord: {
             /**
-             * Battery J
-             * @description Battery energy, integral of V·I; charging negative [J]
-             */
-            battery_j: number;
-            /**
              * Duration S
              * @description Phase duration [s]
              */
             duration_s: number;
-            /**
-             * Electrical J
-             * @description Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]
-             */
-            electrical_j: number;
             /**
              * Joint Mech J
              * @description Joint mechanical energy E_K, integral of P_K = τ_K·θ̇_K (5.1) [J]
@@ -1281,6 +1229,16 @@ export interface components {
              * @description Motor mechanical energy E_M, integral of P_M = n(θ_K)·k·i·θ̇_K [J]
              */
             motor_mech_j: number;
+            /**
+             * Electrical J
+             * @description Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]
+             */
+            electrical_j: number;
+            /**
+             * Battery J
+             * @description Battery energy, integral of V·I; charging negative [J]
+             */
+            battery_j: number;
         };
         /**
          * PlaneOut
@@ -1293,22 +1251,148 @@ export interface components {
             alpha2_a_s_per_rad: number;
             /** Alpha3 A */
             alpha3_a: number;
-            /** Fit Current Max A */
-            fit_current_max_a: number | null;
-            /** Fit Velocity Max Rad S */
-            fit_velocity_max_rad_s: number;
             /** Max Residual A */
             max_residual_a: number;
-            /** Points */
-            points: number;
             /** Rms Residual A */
             rms_residual_a: number;
+            /** Points */
+            points: number;
+            /** Fit Velocity Max Rad S */
+            fit_velocity_max_rad_s: number;
+            /** Fit Current Max A */
+            fit_current_max_a: number | null;
         };
         /**
          * PwmDriveParams
          * @description Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols).
          */
-        PwmDriveParams: {
+        "PwmDriveParams-Input": {
+            /**
+             * Schema Version
+             * @description Version of this parameter set's layout
+             * @default 1
+             */
+            schema_version?: number;
+            /**
+             * Name
+             * @description Label shown with results
+             * @default custom
+             */
+            name?: string;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R_W [Ω]
+             * @default 0.323
+             */
+            winding_resistance_ohm?: number;
+            /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A]
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a?: number;
+            /**
+             * Inductance H
+             * @description Motor winding inductance L [H]
+             * @default 0.0000283
+             */
+            inductance_h?: number;
+            /**
+             * Supply Voltage V
+             * @description Supply (EPS) voltage v_E [V]
+             * @default 24
+             */
+            supply_voltage_v?: number;
+            /**
+             * Supply Resistance Ohm
+             * @description Supply series resistance R_E [Ω]
+             * @default 0.1
+             */
+            supply_resistance_ohm?: number;
+            /**
+             * Switch On Resistance Ohm
+             * @description MOSFET on resistance R_ON [Ω]
+             * @default 0.0081
+             */
+            switch_on_resistance_ohm?: number;
+            /**
+             * Diode Forward Voltage V
+             * @description Diode forward voltage v_D [V]
+             * @default 0.65
+             */
+            diode_forward_voltage_v?: number;
+            /**
+             * Diode Resistance Ohm
+             * @description Diode series resistance R_D [Ω]
+             * @default 0.0182
+             */
+            diode_resistance_ohm?: number;
+            /**
+             * Pwm Frequency Hz
+             * @description PWM frequency 1/T_PWM [Hz]
+             * @default 45000
+             */
+            pwm_frequency_hz?: number;
+            /**
+             * Gear Ratio
+             * @description Transmission ratio n, motor speed / output speed [1]
+             * @default 1
+             */
+            gear_ratio?: number;
+        };
+        /**
+         * PwmDriveParams
+         * @description Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols).
+         */
+        "PwmDriveParams-Output": {
+            /**
+             * Schema Version
+             * @description Version of this parameter set's layout
+             * @default 1
+             */
+            schema_version: number;
+            /**
+             * Name
+             * @description Label shown with results
+             * @default custom
+             */
+            name: string;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R_W [Ω]
+             * @default 0.323
+             */
+            winding_resistance_ohm: number;
+            /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A]
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a: number;
+            /**
+             * Inductance H
+             * @description Motor winding inductance L [H]
+             * @default 0.0000283
+             */
+            inductance_h: number;
+            /**
+             * Supply Voltage V
+             * @description Supply (EPS) voltage v_E [V]
+             * @default 24
+             */
+            supply_voltage_v: number;
+            /**
+             * Supply Resistance Ohm
+             * @description Supply series resistance R_E [Ω]
+             * @default 0.1
+             */
+            supply_resistance_ohm: number;
+            /**
+             * Switch On Resistance Ohm
+             * @description MOSFET on resistance R_ON [Ω]
+             * @default 0.0081
+             */
+            switch_on_resistance_ohm: number;
             /**
              * Diode Forward Voltage V
              * @description Diode forward voltage v_D [V]
@@ -1322,65 +1406,17 @@ export interface components {
              */
             diode_resistance_ohm: number;
             /**
-             * Gear Ratio
-             * @description Transmission ratio n, motor speed / output speed [1]
-             * @default 1
-             */
-            gear_ratio: number;
-            /**
-             * Inductance H
-             * @description Motor winding inductance L [H]
-             * @default 0.0000283
-             */
-            inductance_h: number;
-            /**
-             * Name
-             * @description Label shown with results
-             * @default custom
-             */
-            name: string;
-            /**
              * Pwm Frequency Hz
              * @description PWM frequency 1/T_PWM [Hz]
              * @default 45000
              */
             pwm_frequency_hz: number;
             /**
-             * Schema Version
-             * @description Version of this parameter set's layout
+             * Gear Ratio
+             * @description Transmission ratio n, motor speed / output speed [1]
              * @default 1
              */
-            schema_version: number;
-            /**
-             * Supply Resistance Ohm
-             * @description Supply series resistance R_E [Ω]
-             * @default 0.1
-             */
-            supply_resistance_ohm: number;
-            /**
-             * Supply Voltage V
-             * @description Supply (EPS) voltage v_E [V]
-             * @default 24
-             */
-            supply_voltage_v: number;
-            /**
-             * Switch On Resistance Ohm
-             * @description MOSFET on resistance R_ON [Ω]
-             * @default 0.0081
-             */
-            switch_on_resistance_ohm: number;
-            /**
-             * Torque Constant Nm Per A
-             * @description Motor torque constant k [N·m/A]
-             * @default 0.0105
-             */
-            torque_constant_nm_per_a: number;
-            /**
-             * Winding Resistance Ohm
-             * @description Motor winding resistance R_W [Ω]
-             * @default 0.323
-             */
-            winding_resistance_ohm: number;
+            gear_ratio: number;
         };
         /**
          * RegionErrorOut
@@ -1388,30 +1424,54 @@ export interface components {
          *     ((3.11)/(3.12), (3.15)) over the test points that one branch (table or plane) served.
          */
         RegionErrorOut: {
-            /** Max Abs Current Error A */
-            max_abs_current_error_a: number;
-            /** Max Abs Damping Error Nms Per Rad */
-            max_abs_damping_error_nms_per_rad: number;
-            /** Max Damping Error Fraction Of Max */
-            max_damping_error_fraction_of_max: number;
             /** Points */
             points: number;
+            /** Max Abs Current Error A */
+            max_abs_current_error_a: number;
             /** Rms Current Error A */
             rms_current_error_a: number;
+            /** Max Abs Damping Error Nms Per Rad */
+            max_abs_damping_error_nms_per_rad: number;
             /** Rms Damping Error Nms Per Rad */
             rms_damping_error_nms_per_rad: number;
+            /** Max Damping Error Fraction Of Max */
+            max_damping_error_fraction_of_max: number;
         };
         /**
          * RigIn
          * @description The damping-emulation rig at the gearhead output (Table 4.1).
          */
-        RigIn: {
+        "RigIn-Input": {
+            /**
+             * Inertia Kg M2
+             * @description I_0, moment of inertia [kg·m²]
+             * @default 0.002
+             */
+            inertia_kg_m2?: number;
+            /**
+             * Damping Nms Per Rad
+             * @description B_0, intrinsic viscous damping [N·m·s/rad]
+             * @default 0.013
+             */
+            damping_nms_per_rad?: number;
             /**
              * Coulomb Friction Nm
              * @description τ_0, Coulomb friction [N·m]
              * @default 0.0173
              */
-            coulomb_friction_nm: number;
+            coulomb_friction_nm?: number;
+        };
+        /**
+         * RigIn
+         * @description The damping-emulation rig at the gearhead output (Table 4.1).
+         */
+        "RigIn-Output": {
+            /**
+             * Inertia Kg M2
+             * @description I_0, moment of inertia [kg·m²]
+             * @default 0.002
+             */
+            inertia_kg_m2: number;
             /**
              * Damping Nms Per Rad
              * @description B_0, intrinsic viscous damping [N·m·s/rad]
@@ -1419,11 +1479,11 @@ export interface components {
              */
             damping_nms_per_rad: number;
             /**
-             * Inertia Kg M2
-             * @description I_0, moment of inertia [kg·m²]
-             * @default 0.002
+             * Coulomb Friction Nm
+             * @description τ_0, Coulomb friction [N·m]
+             * @default 0.0173
              */
-            inertia_kg_m2: number;
+            coulomb_friction_nm: number;
         };
         /**
          * RootLocusOut
@@ -1439,34 +1499,70 @@ export interface components {
             damping_nms_per_rad: number[];
             /** Max Real Part Per S */
             max_real_part_per_s: number[];
-            /** Pole Imag Rad S */
-            pole_imag_rad_s: number[][];
             /** Pole Real Per S */
             pole_real_per_s: number[][];
+            /** Pole Imag Rad S */
+            pole_imag_rad_s: number[][];
         };
         /**
          * ScenarioIn
          * @description External torque a·sin(2πft) and the damping command B, stepping once (section 4.3.3).
          */
-        ScenarioIn: {
+        "ScenarioIn-Input": {
             /**
-             * Damping After Nms Per Rad
-             * @description B after the step [N·m·s/rad]
-             * @default 1.5
+             * Torque Amplitude Nm
+             * @description a, external torque amplitude [N·m]
+             * @default 0.5
              */
-            damping_after_nms_per_rad: number;
+            torque_amplitude_nm?: number;
+            /**
+             * Frequency Hz
+             * @description f, forcing frequency [Hz]
+             * @default 5
+             */
+            frequency_hz?: number;
             /**
              * Damping Nms Per Rad
              * @description B before the step [N·m·s/rad]
              * @default 0.1
              */
-            damping_nms_per_rad: number;
+            damping_nms_per_rad?: number;
+            /**
+             * Damping After Nms Per Rad
+             * @description B after the step [N·m·s/rad]
+             * @default 1.5
+             */
+            damping_after_nms_per_rad?: number;
+            /**
+             * Step Time S
+             * @description Time of the B step [s]; null: no step
+             * @default 1
+             */
+            step_time_s?: number | null;
             /**
              * Duration S
              * @description Simulated time [s]
              * @default 2
              */
-            duration_s: number;
+            duration_s?: number;
+            /**
+             * Include Coulomb Friction
+             * @description Add the rig's τ_0 to (4.7)
+             * @default false
+             */
+            include_coulomb_friction?: boolean;
+        };
+        /**
+         * ScenarioIn
+         * @description External torque a·sin(2πft) and the damping command B, stepping once (section 4.3.3).
+         */
+        "ScenarioIn-Output": {
+            /**
+             * Torque Amplitude Nm
+             * @description a, external torque amplitude [N·m]
+             * @default 0.5
+             */
+            torque_amplitude_nm: number;
             /**
              * Frequency Hz
              * @description f, forcing frequency [Hz]
@@ -1474,11 +1570,17 @@ export interface components {
              */
             frequency_hz: number;
             /**
-             * Include Coulomb Friction
-             * @description Add the rig's τ_0 to (4.7)
-             * @default false
+             * Damping Nms Per Rad
+             * @description B before the step [N·m·s/rad]
+             * @default 0.1
              */
-            include_coulomb_friction: boolean;
+            damping_nms_per_rad: number;
+            /**
+             * Damping After Nms Per Rad
+             * @description B after the step [N·m·s/rad]
+             * @default 1.5
+             */
+            damping_after_nms_per_rad: number;
             /**
              * Step Time S
              * @description Time of the B step [s]; null: no step
@@ -1486,31 +1588,97 @@ export interface components {
              */
             step_time_s: number | null;
             /**
-             * Torque Amplitude Nm
-             * @description a, external torque amplitude [N·m]
-             * @default 0.5
+             * Duration S
+             * @description Simulated time [s]
+             * @default 2
              */
-            torque_amplitude_nm: number;
+            duration_s: number;
+            /**
+             * Include Coulomb Friction
+             * @description Add the rig's τ_0 to (4.7)
+             * @default false
+             */
+            include_coulomb_friction: boolean;
         };
         /**
          * StridePhases
          * @description The four phases of a stride (Table 5.1).
          */
         StridePhases: {
-            /** @description Stance flexion: late stance, low gear, until toe-off */
-            stance_flexion: components["schemas"]["PhaseEnergyRecord"];
             /** @description Stance support: heel strike to start of late-stance flexion */
             stance_support: components["schemas"]["PhaseEnergyRecord"];
-            /** @description Swing extension: peak swing flexion to heel strike */
-            swing_extension: components["schemas"]["PhaseEnergyRecord"];
+            /** @description Stance flexion: late stance, low gear, until toe-off */
+            stance_flexion: components["schemas"]["PhaseEnergyRecord"];
             /** @description Swing flexion: toe-off to peak swing flexion */
             swing_flexion: components["schemas"]["PhaseEnergyRecord"];
+            /** @description Swing extension: peak swing flexion to heel strike */
+            swing_extension: components["schemas"]["PhaseEnergyRecord"];
         };
         /**
          * StrideRecord
          * @description One stride (heel strike to the next heel strike) of a measured or simulated trial.
          */
         StrideRecord: {
+            /**
+             * Index
+             * @description Stride number within the trial, from 0 [1]
+             */
+            index: number;
+            /**
+             * T Start S
+             * @description Heel-strike time starting the stride [s]
+             */
+            t_start_s: number;
+            /**
+             * T End S
+             * @description Heel-strike time ending the stride [s]
+             */
+            t_end_s: number;
+            /**
+             * Duration S
+             * @description Stride duration [s]
+             */
+            duration_s: number;
+            /**
+             * Swing Duration S
+             * @description Toe-off to heel strike [s]
+             */
+            swing_duration_s: number;
+            /**
+             * Walking Speed M S
+             * @description Walking speed estimate from mean stance shank angular velocity [m/s]
+             */
+            walking_speed_m_s: number;
+            /**
+             * Peak Flexion Rad
+             * @description Peak swing knee flexion [rad]
+             */
+            peak_flexion_rad: number;
+            /**
+             * Terminal Swing Velocity Rad S
+             * @description Knee angular velocity at heel strike ending the swing [rad/s]
+             */
+            terminal_swing_velocity_rad_s: number;
+            /**
+             * Controller
+             * @description Label of the controller configuration active in this stride (text, no unit)
+             */
+            controller: string;
+            /**
+             * Joint Mech J
+             * @description Joint mechanical energy E_K over the stride [J]
+             */
+            joint_mech_j: number;
+            /**
+             * Motor Mech J
+             * @description Motor mechanical energy E_M over the stride [J]
+             */
+            motor_mech_j: number;
+            /**
+             * Electrical J
+             * @description Motor electrical energy E_E over the stride (5.3); regeneration negative [J]
+             */
+            electrical_j: number;
             /**
              * Battery J
              * @description Battery energy over the stride; charging negative [J]
@@ -1522,57 +1690,10 @@ export interface components {
              */
             clutch_j: number;
             /**
-             * Controller
-             * @description Label of the controller configuration active in this stride (text, no unit)
-             */
-            controller: string;
-            /**
-             * Duration S
-             * @description Stride duration [s]
-             */
-            duration_s: number;
-            /**
-             * Electrical J
-             * @description Motor electrical energy E_E over the stride (5.3); regeneration negative [J]
-             */
-            electrical_j: number;
-            /**
              * Embedded J
              * @description Energy drawn by the embedded system over the stride (section 5.4.4) [J]
              */
             embedded_j: number;
-            /**
-             * Flags
-             * @description Quality flags, e.g. short, long, stumble (text, no unit)
-             */
-            flags: string[];
-            /**
-             * Index
-             * @description Stride number within the trial, from 0 [1]
-             */
-            index: number;
-            /**
-             * Joint Mech J
-             * @description Joint mechanical energy E_K over the stride [J]
-             */
-            joint_mech_j: number;
-            /**
-             * Motor Efficiency
-             * @description Motor efficiency E_E/E_M; null where undefined [1]
-             */
-            motor_efficiency: number | null;
-            /**
-             * Motor Mech J
-             * @description Motor mechanical energy E_M over the stride [J]
-             */
-            motor_mech_j: number;
-            /**
-             * Peak Flexion Rad
-             * @description Peak swing knee flexion [rad]
-             */
-            peak_flexion_rad: number;
-            /** @description Per-phase durations and energies (units per field) */
-            phases: components["schemas"]["StridePhases"];
             /**
              * Regen Efficiency
              * @description Regeneration efficiency E_E/E_K (Fig 5.11); null where undefined [1]
@@ -1584,30 +1705,17 @@ export interface components {
              */
             reverse_drive_efficiency: number | null;
             /**
-             * Swing Duration S
-             * @description Toe-off to heel strike [s]
+             * Motor Efficiency
+             * @description Motor efficiency E_E/E_M; null where undefined [1]
              */
-            swing_duration_s: number;
+            motor_efficiency: number | null;
             /**
-             * T End S
-             * @description Heel-strike time ending the stride [s]
+             * Flags
+             * @description Quality flags, e.g. short, long, stumble (text, no unit)
              */
-            t_end_s: number;
-            /**
-             * T Start S
-             * @description Heel-strike time starting the stride [s]
-             */
-            t_start_s: number;
-            /**
-             * Terminal Swing Velocity Rad S
-             * @description Knee angular velocity at heel strike ending the swing [rad/s]
-             */
-            terminal_swing_velocity_rad_s: number;
-            /**
-             * Walking Speed M S
-             * @description Walking speed estimate from mean stance shank angular velocity [m/s]
-             */
-            walking_speed_m_s: number;
+            flags: string[];
+            /** @description Per-phase durations and energies (units per field) */
+            phases: components["schemas"]["StridePhases"];
         };
         /**
          * StridesOut
@@ -1625,17 +1733,17 @@ export interface components {
          */
         SummaryGroup: {
             /**
+             * N
+             * @description Strides in the group [1]
+             */
+            n: number;
+            /**
              * Mean
              * @description Mean per field; null where no stride has a finite value (units per field name)
              */
             mean: {
                 [key: string]: number | null;
             };
-            /**
-             * N
-             * @description Strides in the group [1]
-             */
-            n: number;
             /**
              * Sd
              * @description Sample standard deviation per field; null below two finite values (units per field name)
@@ -1646,13 +1754,41 @@ export interface components {
         };
         /** SurfaceIn */
         SurfaceIn: {
+            drive?: components["schemas"]["PwmDriveParams-Input"];
+            /**
+             * Omega Max Rad S
+             * @description Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX
+             */
+            omega_max_rad_s?: number | null;
+            /**
+             * Omega Points
+             * @description Speed samples of the z grid
+             * @default 121
+             */
+            omega_points?: number;
+            /**
+             * Duty Points
+             * @description Duty samples of the z grid
+             * @default 101
+             */
+            duty_points?: number;
             /**
              * Boundary Points
              * @description Samples of the regime boundary
              * @default 121
              */
-            boundary_points: number;
-            drive?: components["schemas"]["PwmDriveParams"];
+            boundary_points?: number;
+            /**
+             * Output Speed Max Rad S
+             * @description Output speed range ±q̇_max of Fig 4.12 [rad/s]; null: 1.25·ω_MAX/n
+             */
+            output_speed_max_rad_s?: number | null;
+            /**
+             * Speed Points
+             * @description Output speed samples of Fig 4.12
+             * @default 201
+             */
+            speed_points?: number;
             /**
              * Duty Levels
              * @description Duty contours of Fig 4.12 [1]
@@ -1668,35 +1804,7 @@ export interface components {
              *       0.9
              *     ]
              */
-            duty_levels: number[];
-            /**
-             * Duty Points
-             * @description Duty samples of the z grid
-             * @default 101
-             */
-            duty_points: number;
-            /**
-             * Omega Max Rad S
-             * @description Top of the z(u, ω) speed axis [rad/s]; null: 1.25·ω_MAX
-             */
-            omega_max_rad_s?: number | null;
-            /**
-             * Omega Points
-             * @description Speed samples of the z grid
-             * @default 121
-             */
-            omega_points: number;
-            /**
-             * Output Speed Max Rad S
-             * @description Output speed range ±q̇_max of Fig 4.12 [rad/s]; null: 1.25·ω_MAX/n
-             */
-            output_speed_max_rad_s?: number | null;
-            /**
-             * Speed Points
-             * @description Output speed samples of Fig 4.12
-             * @default 201
-             */
-            speed_points: number;
+            duty_levels?: number[];
         };
         /** SurfaceOut */
         SurfaceOut: {
@@ -1713,38 +1821,33 @@ export interface components {
              * @description Top current row [A]
              * @default 2
              */
-            current_max_a: number;
+            current_max_a?: number;
             /**
              * N Current
              * @description Current rows
              * @default 400
              */
-            n_current: number;
-            /**
-             * N Velocity
-             * @description Speed columns
-             * @default 130
-             */
-            n_velocity: number;
+            n_current?: number;
             /**
              * Velocity Max Rad S
              * @description Top speed column [rad/s]
              * @default 1200
              */
-            velocity_max_rad_s: number;
+            velocity_max_rad_s?: number;
+            /**
+             * N Velocity
+             * @description Speed columns
+             * @default 130
+             */
+            n_velocity?: number;
         };
         /** TimeseriesOut */
         TimeseriesOut: {
             /**
-             * Decimation
-             * @description Samples per min/max bucket; 1 = every sample
+             * T S
+             * @description Sample times of the returned points [s]
              */
-            decimation: number;
-            /**
-             * N Total
-             * @description Samples in the window before decimation
-             */
-            n_total: number;
+            t_s: number[];
             /**
              * Signals
              * @description One array per field, aligned with t_s (units in the names)
@@ -1763,26 +1866,31 @@ export interface components {
              */
             t1: number;
             /**
-             * T S
-             * @description Sample times of the returned points [s]
+             * N Total
+             * @description Samples in the window before decimation
              */
-            t_s: number[];
+            n_total: number;
+            /**
+             * Decimation
+             * @description Samples per min/max bucket; 1 = every sample
+             */
+            decimation: number;
         };
         /** TokenOut */
         TokenOut: {
             /** Access Token */
             access_token: string;
             /**
-             * Expires In
-             * @description Lifetime of the token [s]
-             */
-            expires_in: number;
-            /**
              * Token Type
              * @default bearer
              * @constant
              */
-            token_type: "bearer";
+            token_type?: "bearer";
+            /**
+             * Expires In
+             * @description Lifetime of the token [s]
+             */
+            expires_in: number;
         };
         /**
          * TorqueVelocityOut
@@ -1795,63 +1903,63 @@ export interface components {
          *     `contour_torque_nm[j]` is the curve of duty `duty_levels[j]`.
          */
         TorqueVelocityOut: {
-            /** Contour Current A */
-            contour_current_a: number[][];
-            /** Contour Torque Nm */
-            contour_torque_nm: number[][];
-            /** Duty Levels */
-            duty_levels: number[];
             /** Gear Ratio */
             gear_ratio: number;
+            /** Output Speed Rad S */
+            output_speed_rad_s: number[];
             /** Motor Speed Rad S */
             motor_speed_rad_s: number[];
-            /** Open Current A */
-            open_current_a: number[];
             /** Open Torque Nm */
             open_torque_nm: number[];
+            /** Shorted Torque Nm */
+            shorted_torque_nm: number[];
+            /** Open Current A */
+            open_current_a: number[];
+            /** Shorted Current A */
+            shorted_current_a: number[];
+            /** Duty Levels */
+            duty_levels: number[];
+            /** Contour Torque Nm */
+            contour_torque_nm: number[][];
+            /** Contour Current A */
+            contour_current_a: number[][];
             /** Output Max Speed Rad S */
             output_max_speed_rad_s: number;
             /** Output Short Circuit Damping Nms Per Rad */
             output_short_circuit_damping_nms_per_rad: number;
-            /** Output Speed Rad S */
-            output_speed_rad_s: number[];
-            /** Shorted Current A */
-            shorted_current_a: number[];
-            /** Shorted Torque Nm */
-            shorted_torque_nm: number[];
         };
         /** TrialDetailOut */
         TrialDetailOut: {
-            /** Blob Sha256 */
-            blob_sha256: string;
-            /** Device Id */
-            device_id: string | null;
-            /** Error */
-            error: {
-                [key: string]: unknown;
-            } | null;
-            /** Filename */
-            filename: string;
             /** Id */
             id: string;
-            /** Job Id */
-            job_id: string | null;
-            /** N Strides */
-            n_strides: number | null;
-            /** Patient Id */
-            patient_id: string | null;
-            /** Size Bytes */
-            size_bytes: number;
+            /** Filename */
+            filename: string;
             status: components["schemas"]["TrialStatus"];
-            /** @description The analysis summary; null until the trial is analysed */
-            summary: components["schemas"]["AnalysisSummary"] | null;
             /**
              * Uploaded At
              * Format: date-time
              */
             uploaded_at: string;
+            /** Patient Id */
+            patient_id: string | null;
+            /** Device Id */
+            device_id: string | null;
+            /** N Strides */
+            n_strides: number | null;
+            /** Job Id */
+            job_id: string | null;
+            /** @description The analysis summary; null until the trial is analysed */
+            summary: components["schemas"]["AnalysisSummary"] | null;
             /** Warnings */
             warnings: string[] | null;
+            /** Error */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /** Blob Sha256 */
+            blob_sha256: string;
+            /** Size Bytes */
+            size_bytes: number;
         };
         /**
          * TrialStatus
@@ -1860,27 +1968,31 @@ export interface components {
         TrialStatus: "queued" | "analyzing" | "analyzed" | "failed";
         /** TrialSummaryOut */
         TrialSummaryOut: {
-            /** Device Id */
-            device_id: string | null;
-            /** Filename */
-            filename: string;
             /** Id */
             id: string;
-            /** Job Id */
-            job_id: string | null;
-            /** N Strides */
-            n_strides: number | null;
-            /** Patient Id */
-            patient_id: string | null;
+            /** Filename */
+            filename: string;
             status: components["schemas"]["TrialStatus"];
             /**
              * Uploaded At
              * Format: date-time
              */
             uploaded_at: string;
+            /** Patient Id */
+            patient_id: string | null;
+            /** Device Id */
+            device_id: string | null;
+            /** N Strides */
+            n_strides: number | null;
+            /** Job Id */
+            job_id: string | null;
         };
         /** UploadOut */
         UploadOut: {
+            /** Trial Id */
+            trial_id: string;
+            /** Job Id */
+            job_id: string;
             /** Blob Sha256 */
             blob_sha256: string;
             /**
@@ -1888,10 +2000,6 @@ export interface components {
              * @description This clinic already uploaded a file with the same content
              */
             duplicate: boolean;
-            /** Job Id */
-            job_id: string;
-            /** Trial Id */
-            trial_id: string;
         };
         /** UserIn */
         UserIn: {
@@ -1907,52 +2015,130 @@ export interface components {
         };
         /** UserOut */
         UserOut: {
+            /** Id */
+            id: string;
+            /** Email */
+            email: string;
+            /** Role */
+            role: string;
+            /** Is Active */
+            is_active: boolean;
             /**
              * Created At
              * Format: date-time
              */
             created_at: string;
-            /** Email */
-            email: string;
-            /** Id */
-            id: string;
-            /** Is Active */
-            is_active: boolean;
-            /** Role */
-            role: string;
         };
         /** UserPatch */
         UserPatch: {
+            /** Role */
+            role?: ("admin" | "clinician" | "researcher") | null;
             /** Is Active */
             is_active?: boolean | null;
             /** Password */
             password?: string | null;
-            /** Role */
-            role?: ("admin" | "clinician" | "researcher") | null;
         };
         /** ValidationError */
         ValidationError: {
-            /** Context */
-            ctx?: Record<string, never>;
-            /** Input */
-            input?: unknown;
             /** Location */
             loc: (string | number)[];
             /** Message */
             msg: string;
             /** Error Type */
             type: string;
+            /** Input */
+            input?: unknown;
+            /** Context */
+            ctx?: Record<string, never>;
         };
         /** VelocityAxisOut */
         VelocityAxisOut: {
-            /** Count */
-            count: number;
-            /** Max Rad S */
-            max_rad_s: number;
             /** Min Rad S */
             min_rad_s: number;
             /** Step Rad S */
             step_rad_s: number;
+            /** Count */
+            count: number;
+            /** Max Rad S */
+            max_rad_s: number;
+        };
+        /**
+         * ControllerParams
+         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
+         */
+        ControllerParams: {
+            /**
+             * Axial Force F0 N
+             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
+             * @default 20
+             */
+            axial_force_f0_n?: number;
+            /**
+             * Axial Force F1 N
+             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
+             * @default 400
+             */
+            axial_force_f1_n?: number;
+            /**
+             * Stance Beta0
+             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
+             * @default 0
+             */
+            stance_beta0?: number;
+            /**
+             * Stance Beta1 S Per M
+             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
+             * @default 1
+             */
+            stance_beta1_s_per_m?: number;
+            /**
+             * Flexion Gamma0 Nms Per Rad
+             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
+             * @default -0.6
+             */
+            flexion_gamma0_nms_per_rad?: number;
+            /**
+             * Flexion Gamma1 Nms Per Rad Per M S
+             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
+             * @default 0.9
+             */
+            flexion_gamma1_nms_per_rad_per_m_s?: number;
+            /**
+             * Extension Delta M Nms Per Rad Per M S
+             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
+             * @default 1
+             */
+            extension_delta_m_nms_per_rad_per_m_s?: number;
+            /**
+             * Extension Delta0 Rad
+             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
+             * @default 0.5235987755982988
+             */
+            extension_delta0_rad?: number;
+            /**
+             * Extension Delta1 Rad Per M S
+             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
+             * @default -0.3490658503988659
+             */
+            extension_delta1_rad_per_m_s?: number;
+            /**
+             * Baseline Extension Onset Knee Angle Rad
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset)
+             * @default 0.6108652381980153
+             */
+            baseline_extension_onset_knee_angle_rad?: number;
+            /**
+             * Baseline Extension Time Constant S
+             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
+             * @default 0.04
+             */
+            baseline_extension_time_constant_s?: number;
+            /**
+             * Baseline Extension Terminal Damping Nms Per Rad
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.6
+             */
+            baseline_extension_terminal_damping_nms_per_rad?: number;
         };
     };
     responses: never;
@@ -1963,6 +2149,61 @@ export interface components {
 }
 export type $defs = Record<string, never>;
 export interface operations {
+    "health-health": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        [key: string]: string;
+                    };
+                };
+            };
+        };
+    };
+    "auth-token": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/x-www-form-urlencoded": components["schemas"]["Body_auth-token"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["TokenOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     "auth-login": {
         parameters: {
             query?: never;
@@ -2034,40 +2275,7 @@ export interface operations {
             };
         };
     };
-    "auth-token": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody: {
-            content: {
-                "application/x-www-form-urlencoded": components["schemas"]["Body_auth-token"];
-            };
-        };
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["TokenOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "devices-list_devices": {
+    "users-list_users": {
         parameters: {
             query?: never;
             header?: never;
@@ -2082,12 +2290,12 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["DeviceOut"][];
+                    "application/json": components["schemas"]["UserOut"][];
                 };
             };
         };
     };
-    "devices-create_device": {
+    "users-create_user": {
         parameters: {
             query?: never;
             header?: never;
@@ -2096,7 +2304,7 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["DeviceIn"];
+                "application/json": components["schemas"]["UserIn"];
             };
         };
         responses: {
@@ -2106,7 +2314,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["DeviceOut"];
+                    "application/json": components["schemas"]["UserOut"];
                 };
             };
             /** @description Validation Error */
@@ -2120,78 +2328,18 @@ export interface operations {
             };
         };
     };
-    "devices-get_device": {
+    "users-update_user": {
         parameters: {
             query?: never;
             header?: never;
             path: {
-                device_id: string;
-            };
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["DeviceOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "devices-delete_device": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path: {
-                device_id: string;
-            };
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            204: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content?: never;
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "devices-update_device": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path: {
-                device_id: string;
+                user_id: string;
             };
             cookie?: never;
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["DevicePatch"];
+                "application/json": components["schemas"]["UserPatch"];
             };
         };
         responses: {
@@ -2201,284 +2349,7 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["DeviceOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "drive-emulation": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody: {
-            content: {
-                "application/json": components["schemas"]["EmulationIn"];
-            };
-        };
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["EmulationOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "drive-lookup_table": {
-        parameters: {
-            query?: {
-                format?: "json" | "c";
-            };
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody: {
-            content: {
-                "application/json": components["schemas"]["LookupTableIn"];
-            };
-        };
-        responses: {
-            /** @description The table as a download: JSON (`?format=json`) or a C99 header (`?format=c`) */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["LookupTableOut"];
-                    "text/x-c": string;
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "drive-metrics": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody: {
-            content: {
-                "application/json": components["schemas"]["MetricsIn"];
-            };
-        };
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["MetricsOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "drive-presets": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["DrivePresetsOut"];
-                };
-            };
-        };
-    };
-    "drive-surface": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody: {
-            content: {
-                "application/json": components["schemas"]["SurfaceIn"];
-            };
-        };
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["SurfaceOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "health-health": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path?: never;
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": {
-                        [key: string]: string;
-                    };
-                };
-            };
-        };
-    };
-    "jobs-get_job": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path: {
-                job_id: string;
-            };
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["JobOut"];
-                };
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "jobs-cancel_job": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path: {
-                job_id: string;
-            };
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description Successful Response */
-            202: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["JobOut"];
-                };
-            };
-            /** @description the job has already finished */
-            409: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content?: never;
-            };
-            /** @description Validation Error */
-            422: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "application/json": components["schemas"]["HTTPValidationError"];
-                };
-            };
-        };
-    };
-    "jobs-job_events": {
-        parameters: {
-            query?: never;
-            header?: never;
-            path: {
-                job_id: string;
-            };
-            cookie?: never;
-        };
-        requestBody?: never;
-        responses: {
-            /** @description `event: job` with the Job JSON on every change, until it ends */
-            200: {
-                headers: {
-                    [name: string]: unknown;
-                };
-                content: {
-                    "text/event-stream": unknown;
+                    "application/json": components["schemas"]["UserOut"];
                 };
             };
             /** @description Validation Error */
@@ -2640,6 +2511,154 @@ export interface operations {
             };
         };
     };
+    "devices-list_devices": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceOut"][];
+                };
+            };
+        };
+    };
+    "devices-create_device": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["DeviceIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "devices-get_device": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                device_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "devices-delete_device": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                device_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "devices-update_device": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                device_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["DevicePatch"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
     "trials-list_trials": {
         parameters: {
             query?: never;
@@ -2670,13 +2689,13 @@ export interface operations {
         requestBody: {
             content: {
                 "multipart/form-data": {
-                    device_id?: string;
                     /**
                      * Format: binary
                      * @description MCAP or CSV trial log
                      */
                     file: string;
                     patient_id?: string;
+                    device_id?: string;
                 };
             };
         };
@@ -2797,7 +2816,107 @@ export interface operations {
             };
         };
     };
-    "users-list_users": {
+    "jobs-get_job": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "jobs-cancel_job": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["JobOut"];
+                };
+            };
+            /** @description the job has already finished */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "jobs-job_events": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                job_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description `event: job` with the Job JSON on every change, until it ends */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "text/event-stream": unknown;
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-presets": {
         parameters: {
             query?: never;
             header?: never;
@@ -2812,12 +2931,12 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["UserOut"][];
+                    "application/json": components["schemas"]["DrivePresetsOut"];
                 };
             };
         };
     };
-    "users-create_user": {
+    "drive-surface": {
         parameters: {
             query?: never;
             header?: never;
@@ -2826,17 +2945,17 @@ export interface operations {
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["UserIn"];
+                "application/json": components["schemas"]["SurfaceIn"];
             };
         };
         responses: {
             /** @description Successful Response */
-            201: {
+            200: {
                 headers: {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["UserOut"];
+                    "application/json": components["schemas"]["SurfaceOut"];
                 };
             };
             /** @description Validation Error */
@@ -2850,18 +2969,16 @@ export interface operations {
             };
         };
     };
-    "users-update_user": {
+    "drive-metrics": {
         parameters: {
             query?: never;
             header?: never;
-            path: {
-                user_id: string;
-            };
+            path?: never;
             cookie?: never;
         };
         requestBody: {
             content: {
-                "application/json": components["schemas"]["UserPatch"];
+                "application/json": components["schemas"]["MetricsIn"];
             };
         };
         responses: {
@@ -2871,7 +2988,76 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content: {
-                    "application/json": components["schemas"]["UserOut"];
+                    "application/json": components["schemas"]["MetricsOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-emulation": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["EmulationIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["EmulationOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "drive-lookup_table": {
+        parameters: {
+            query?: {
+                format?: "json" | "c";
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["LookupTableIn"];
+            };
+        };
+        responses: {
+            /** @description The table as a download: JSON (`?format=json`) or a C99 header (`?format=c`) */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["LookupTableOut"];
+                    "text/x-c": string;
                 };
             };
             /** @description Validation Error */
