@@ -1,8 +1,7 @@
 // The single-page app: history-API routing, session check, navigation bar.
 
 import "./style.css";
-import { setUnauthorizedHandler } from "./api/client";
-import { logout, me } from "./api/endpoints";
+import { api, setUnauthorizedHandler } from "./api/client";
 import { clear, el } from "./lib/dom";
 import { loginUrl, parseRoute } from "./lib/route";
 import { renderDrive } from "./pages/drive";
@@ -21,7 +20,7 @@ function renderNav(): void {
   if (!userEmail) return;
   const out = el("button", { type: "button", class: "link", "data-testid": "logout" }, "Log out");
   out.addEventListener("click", () => {
-    void logout().finally(() => {
+    void api.post("/api/auth/logout", { allowUnauthorized: true }).finally(() => {
       userEmail = null;
       navigate("/login");
     });
@@ -41,7 +40,7 @@ const ctx: PageContext = {
 async function ensureUser(): Promise<boolean> {
   if (userEmail) return true;
   try {
-    ctx.setUser((await me()).email);
+    ctx.setUser((await api.get("/api/auth/me")).email);
     return true;
   } catch {
     return false; // a 401 has already sent the browser to /login

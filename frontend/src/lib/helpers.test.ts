@@ -1,7 +1,6 @@
 import { describe, expect, it } from "vitest";
-import { toProblem, isUnsafe } from "../api/client";
+import { api, toProblem, isUnsafe } from "../api/client";
 import type { StrideRecord, TrialAnalysisSummary } from "../api/types";
-import { timeseriesUrl } from "../api/endpoints";
 import { needsRefresh } from "../pages/trials";
 import { bytes, describeError, exactValue, fixed, meanSd, radToDeg } from "./format";
 import { isTerminal, progressPercent } from "./jobs";
@@ -137,11 +136,12 @@ describe("jobs, uploads, client", () => {
     expect(isUnsafe("GET")).toBe(false);
   });
   it("builds the timeseries query", () => {
-    expect(timeseriesUrl(5, { t0_s: 1.5, t1_s: 2.75, max_points: 300, fields: ["a", "b"] })).toBe(
+    const query = { t0: 1.5, t1: 2.75, max_points: 300, fields: ["a", "b"].join(",") };
+    expect(api.url("/api/trials/{trial_id}/timeseries", { path: { trial_id: "5" }, query })).toBe(
       "/api/trials/5/timeseries?t0=1.5&t1=2.75&max_points=300&fields=a%2Cb");
   });
   it("refreshes the list while anything is being analysed", () => {
-    const base = { id: 1, filename: "a", uploaded_at: "", patient_id: null, device_id: null, n_strides: null, job_id: 1 };
+    const base = { id: "1", filename: "a", uploaded_at: "", patient_id: null, device_id: null, n_strides: null, job_id: "1" };
     expect(needsRefresh([{ ...base, status: "analyzed" }, { ...base, status: "queued" }])).toBe(true);
     expect(needsRefresh([{ ...base, status: "analyzed" }, { ...base, status: "failed" }])).toBe(false);
   });

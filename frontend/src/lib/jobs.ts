@@ -1,8 +1,7 @@
 // Following a job live: server-sent events, with polling as the fallback when the stream
 // cannot be opened or drops (EventSource gives no status code, so GET /api/jobs/{id} tells).
 
-import { getJob, jobEventsUrl } from "../api/endpoints";
-import { errorMessage } from "../api/client";
+import { api, errorMessage } from "../api/client";
 import { TERMINAL_JOB_STATES, type Job } from "../api/types";
 
 export const POLL_INTERVAL_MS = 1000;
@@ -27,7 +26,7 @@ export interface JobCallbacks {
   onError(message: string): void;
 }
 
-export function followJob(jobId: string | number, callbacks: JobCallbacks): JobFollower {
+export function followJob(jobId: string, callbacks: JobCallbacks): JobFollower {
   let stopped = false;
   let source: EventSource | null = null;
   let timer: number | undefined;
@@ -40,7 +39,7 @@ export function followJob(jobId: string | number, callbacks: JobCallbacks): JobF
   const poll = async (): Promise<void> => {
     if (stopped) return;
     try {
-      deliver(await getJob(jobId));
+      deliver(await api.get("/api/jobs/{job_id}", { path: { job_id: jobId } }));
     } catch (error) {
       callbacks.onError(errorMessage(error));
       stop();
@@ -54,7 +53,7 @@ export function followJob(jobId: string | number, callbacks: JobCallbacks): JobF
     window.clearTimeout(timer);
   };
 
-  source = new EventSource(jobEventsUrl(jobId), { withCredentials: true });
+  source = new EventSource(api.url("/api/jobs/{job_id}/events", { path: { job_id: jobId } }), { withCredentials: true });
   source.addEventListener("job", (event) => deliver(JSON.parse((event as MessageEvent<string>).data) as Job));
   source.onerror = () => {
     source?.close();

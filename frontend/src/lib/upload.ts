@@ -1,13 +1,15 @@
 // Multipart upload through XMLHttpRequest: fetch() cannot report upload progress.
 
-import { ApiError, CSRF_HEADER, CSRF_VALUE, handleUnauthorized, toProblem } from "../api/client";
-import type { UploadAccepted } from "../api/types";
+import {
+  ApiError, CSRF_HEADER, CSRF_VALUE, handleUnauthorized, toProblem, type Operation, type PathOf, type ResponseOf,
+} from "../api/client";
 
-export interface UploadFields {
-  file: File;
-  patient_id?: string;
-  device_id?: string;
-}
+const UPLOAD_PATH = "/api/trials" satisfies PathOf<"post">;
+type UploadAccepted = ResponseOf<typeof UPLOAD_PATH, "post">;
+type UploadForm = Operation<typeof UPLOAD_PATH, "post">["requestBody"]["content"]["multipart/form-data"];
+
+/** The upload form's fields as the API declares them, the file a browser File. */
+export type UploadFields = { [K in keyof UploadForm]: K extends "file" ? File : UploadForm[K] };
 
 /** Fraction 0..1 of the request body sent; null while the size is unknown. */
 export type ProgressListener = (fraction: number | null, sent_bytes: number) => void;
@@ -24,7 +26,7 @@ export function uploadTrial(fields: UploadFields, onProgress: ProgressListener):
   if (fields.device_id) form.append("device_id", fields.device_id);
   return new Promise((resolve, reject) => {
     const xhr = new XMLHttpRequest();
-    xhr.open("POST", "/api/trials");
+    xhr.open("POST", UPLOAD_PATH);
     xhr.setRequestHeader(CSRF_HEADER, CSRF_VALUE);
     xhr.setRequestHeader("Accept", "application/json");
     xhr.upload.onprogress = (event) => onProgress(uploadFraction(event.loaded, event.total, event.lengthComputable), event.loaded);

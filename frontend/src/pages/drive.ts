@@ -2,12 +2,11 @@
 // drives four requests: Figs 3.4 and 4.12, Fig 3.5, Figs 4.3–4.5 and the lookup table.  Edits
 // re-query after a pause; the URL carries the preset and the edited values.
 
-import { ApiError, errorMessage } from "../api/client";
-import { driveEmulation, driveLookupTable, driveMetrics, driveSurface, getDrivePresets } from "../api/endpoints";
+import { ApiError, api, errorMessage } from "../api/client";
 import { debounce, Latest, type Debounced } from "../lib/debounce";
 import { clear, el, errorBox } from "../lib/dom";
-import { driveQuery, parseDriveQuery, problemFields } from "../lib/drive-fields";
-import type { DrivePresets, LookupFormat, LookupTable } from "../lib/drive-types";
+import { dispositionFilename, driveQuery, parseDriveQuery, problemFields } from "../lib/drive-fields";
+import type { DrivePresets, LookupFormat, LookupRequest } from "../lib/drive-types";
 import { DriveForm } from "./drive-form";
 import { EmulationSection } from "./drive-emulation";
 import { MetricsSection, SurfaceSections } from "./drive-figures";
@@ -16,6 +15,18 @@ import type { Section } from "./drive-section";
 import type { Cleanup } from "./page";
 
 export const REQUERY_DELAY_MS = 400;
+
+interface Download {
+  blob: Blob;
+  filename: string;
+}
+
+/** The feedforward table as the server's download (JSON or C header) and its filename. */
+async function lookupDownload(body: LookupRequest, format: LookupFormat): Promise<Download> {
+  const response = await api.response("post", "/api/drive/lookup-table", { body, query: { format } });
+  const fallback = `regenlab-feedforward.${format === "c" ? "h" : "json"}`;
+  return { blob: await response.blob(), filename: dispositionFilename(response.headers.get("content-disposition"), fallback) };
+}
 
 const PARTS = ["surface", "metrics", "emulation", "lookup"] as const;
 type Part = (typeof PARTS)[number];
@@ -47,7 +58,7 @@ class DrivePage {
     clear(this.root);
     this.root.append(el("h1", {}, "Drive designer"), el("p", { class: "muted", "data-testid": "drive-loading" }, "loading parameter sets…"));
     try {
-      const presets = await getDrivePresets();
+      const presets = await api.get("/api/drive/presets");
       if (!this.stopped) this.build(presets);
     } catch (error) {
       if (this.stopped) return;
@@ -115,22 +126,22 @@ class DrivePage {
   private refresh(part: Part): void {
     const drive = this.form.params();
     if (part === "surface") {
-      void this.run(part, { sections: this.surface.sections(), fetch: () => driveSurface({ drive }),
+      void this.run(part, { sections: this.surface.sections(), fetch: () => api.post("/api/drive/surface", { body: { drive } }),
         render: (result) => this.surface.render(result, drive), pending: () => this.surface.pending() });
     } else if (part === "metrics") {
       void this.run(part, { sections: [this.metrics.section],
-        fetch: () => driveMetrics({ drive, omega_design_rad_s: this.metrics.omegaDesign() }),
+        fetch: () => api.post("/api/drive/metrics", { body: { drive, omega_design_rad_s: this.metrics.omegaDesign() } }),
         render: (result) => this.metrics.render(result, drive), markInvalid: (f) => this.metrics.markInvalid(f),
         pending: () => this.metrics.pending() });
     } else if (part === "emulation") {
       const request = this.emulation.request(drive);
-      void this.run(part, { sections: [this.emulation.section], fetch: () => driveEmulation(request),
+      void this.run(part, { sections: [this.emulation.section], fetch: () => api.post("/api/drive/emulation", { body: request }),
         render: (result) => this.emulation.render(result, request), markInvalid: (f) => this.emulation.markInvalid(f),
         pending: () => this.emulation.pending() });
     } else {
       const request = this.lookup.request(drive);
       void this.run(part, { sections: [this.lookup.section],
-        fetch: async () => JSON.parse(await (await driveLookupTable(request, "json")).blob.text()) as LookupTable,
+        fetch: () => api.post("/api/drive/lookup-table", { body: request, query: { format: "json" } }),
         render: (table) => this.lookup.render(table), markInvalid: (f) => this.lookup.markInvalid(f) });
     }
   }
@@ -156,7 +167,7 @@ class DrivePage {
   }
 
   private async download(format: LookupFormat): Promise<void> {
-    const file = await driveLookupTable(this.lookup.request(this.form.params()), format);
+    const file = await lookupDownload(this.lookup.request(this.form.params()), format);
     const url = URL.createObjectURL(file.blob);
     const link = el("a", { href: url, download: file.filename, hidden: true });
     document.body.appendChild(link);

@@ -1,5 +1,4 @@
-import { login } from "../api/endpoints";
-import { errorMessage } from "../api/client";
+import { api, errorMessage } from "../api/client";
 import { clear, el, errorBox } from "../lib/dom";
 import type { Cleanup, PageContext } from "./page";
 
@@ -24,7 +23,7 @@ export function renderLogin(root: HTMLElement, next: string, ctx: PageContext): 
     event.preventDefault();
     submit.disabled = true;
     clear(status);
-    login(email.value.trim(), password.value)
+    api.post("/api/auth/login", { body: { email: email.value.trim(), password: password.value }, allowUnauthorized: true })
       .then((user) => {
         ctx.setUser(user.email);
         ctx.navigate(next);

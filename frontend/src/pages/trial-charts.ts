@@ -2,8 +2,7 @@
 // angle and power, and the per-speed summary.  Every axis names its unit.
 
 import type { Chart, ChartDataset } from "chart.js";
-import { ApiError, errorMessage } from "../api/client";
-import { getTimeseries } from "../api/endpoints";
+import { ApiError, api, errorMessage } from "../api/client";
 import type { StrideRecord, TimeSeries, TrialAnalysisSummary } from "../api/types";
 import { axis, chartIn, colorFor, PHASE_COLORS, withAlpha } from "../lib/charts";
 import { el, errorBox } from "../lib/dom";
@@ -38,8 +37,9 @@ async function inBatches<T, R>(items: readonly T[], size: number, work: (item: T
   return out;
 }
 
-function strideWindow(trial_id: string | number, stride: StrideRecord, fields: readonly string[]): Promise<TimeSeries> {
-  return getTimeseries(trial_id, { t0_s: stride.t_start_s, t1_s: stride.t_end_s, max_points: POINTS_PER_STRIDE, fields });
+function strideWindow(trial_id: string, stride: StrideRecord, fields: readonly string[]): Promise<TimeSeries> {
+  return api.get("/api/trials/{trial_id}/timeseries", { path: { trial_id },
+    query: { t0: stride.t_start_s, t1: stride.t_end_s, max_points: POINTS_PER_STRIDE, fields: fields.join(",") } });
 }
 
 interface StrideTrace {
@@ -80,7 +80,7 @@ function overlayChart(parent: HTMLElement, testid: string, title: string, yTitle
   });
 }
 
-async function fetchTraces(trial_id: string | number, picked: readonly StrideRecord[]): Promise<{ traces: StrideTrace[]; note: string | null }> {
+async function fetchTraces(trial_id: string, picked: readonly StrideRecord[]): Promise<{ traces: StrideTrace[]; note: string | null }> {
   try {
     return { traces: await inBatches(picked, PARALLEL_REQUESTS, async (stride) => ({ stride, series: await strideWindow(trial_id, stride, OVERLAY_FIELDS) })), note: null };
   } catch (error) {
@@ -91,7 +91,7 @@ async function fetchTraces(trial_id: string | number, picked: readonly StrideRec
 }
 
 /** Overlaid strides (an even sample of at most MAX_OVERLAID_STRIDES); returns the charts made. */
-export async function strideOverlays(parent: HTMLElement, trial_id: string | number, strides: readonly StrideRecord[]): Promise<Chart[]> {
+export async function strideOverlays(parent: HTMLElement, trial_id: string, strides: readonly StrideRecord[]): Promise<Chart[]> {
   const picked = pickEvenly(strides.filter((stride) => stride.flags.length === 0), MAX_OVERLAID_STRIDES);
   if (picked.length === 0) {
     parent.appendChild(el("p", { class: "muted" }, "No unflagged strides to overlay."));

@@ -2,8 +2,7 @@
 // overlays) and the CSV download.  A trial still being analysed is followed live.
 
 import type { Chart } from "chart.js";
-import { errorMessage } from "../api/client";
-import { getStrides, getTrial, stridesCsvUrl } from "../api/endpoints";
+import { api, errorMessage } from "../api/client";
 import type { StrideRecord, TrialDetail } from "../api/types";
 import { clear, el, errorBox, progressBar } from "../lib/dom";
 import { bytes, dateTime, describeError } from "../lib/format";
@@ -47,7 +46,7 @@ class TrialPage {
     clear(this.root);
     this.root.appendChild(el("p", { class: "muted" }, "loading…"));
     try {
-      const trial = await getTrial(this.id);
+      const trial = await api.get("/api/trials/{trial_id}", { path: { trial_id: this.id } });
       if (this.stopped) return;
       document.title = `${trial.filename || `Trial ${trial.id}`} – RegenLab`;
       if (trial.status === "analyzed") await this.showAnalysed(trial);
@@ -81,10 +80,10 @@ class TrialPage {
   }
 
   private async showAnalysed(trial: TrialDetail): Promise<void> {
-    const { strides } = await getStrides(this.id);
+    const { strides } = await api.get("/api/trials/{trial_id}/strides", { path: { trial_id: this.id } });
     if (this.stopped) return;
     clear(this.root);
-    const download = el("a", { href: stridesCsvUrl(this.id), download: `trial-${this.id}-strides.csv`, "data-testid": "strides-csv" }, "Download strides (CSV)");
+    const download = el("a", { href: api.url("/api/trials/{trial_id}/strides", { path: { trial_id: this.id }, query: { format: "csv" } }), download: `trial-${this.id}-strides.csv`, "data-testid": "strides-csv" }, "Download strides (CSV)");
     const overlays = section("Overlaid strides", "overlays");
     const bars = section("Energy per stride and gait phase", "phase-bars");
     const speed = section("Per-speed summary", "speed-summary-section");

@@ -1,8 +1,7 @@
 // /trials: the clinic's trials (refreshed while any is being analysed) and the upload form,
 // which then follows the analysis job live.
 
-import { errorMessage } from "../api/client";
-import { listPatients, listTrials } from "../api/endpoints";
+import { api, errorMessage } from "../api/client";
 import type { Job, Patient, TrialSummary } from "../api/types";
 import { clear, el, errorBox, progressBar } from "../lib/dom";
 import { dateTime, describeError } from "../lib/format";
@@ -48,7 +47,7 @@ class TrialList {
   private readonly body = el("div");
   private timer: number | undefined;
   private stopped = false;
-  private readonly patients: Promise<PatientCodes> = listPatients()
+  private readonly patients: Promise<PatientCodes> = api.get("/api/patients")
     .then((all) => new Map(all.map((patient) => [String(patient.id), patient.code])))
     .catch(() => new Map());
 
@@ -59,7 +58,7 @@ class TrialList {
   async refresh(): Promise<void> {
     window.clearTimeout(this.timer);
     try {
-      const [trials, patients] = await Promise.all([listTrials(), this.patients]);
+      const [trials, patients] = await Promise.all([api.get("/api/trials"), this.patients]);
       if (this.stopped) return;
       clear(this.body);
       this.body.appendChild(trialTable(trials, patients));
@@ -79,7 +78,7 @@ class TrialList {
 
 function patientSelect(): HTMLSelectElement {
   const select = el("select", { name: "patient_id", "data-testid": "upload-patient" }, el("option", { value: "" }, "none"));
-  listPatients()
+  api.get("/api/patients")
     .then((patients: Patient[]) => {
       for (const patient of patients) select.appendChild(el("option", { value: String(patient.id) }, `${patient.code} (${patient.side})`));
     })
@@ -125,7 +124,7 @@ class UploadPanel {
     }
   }
 
-  private follow(job_id: string | number, trial_id: string | number): void {
+  private follow(job_id: string, trial_id: string): void {
     const analysis = progressBar("job-progress", "Analysis");
     analysis.root.dataset.state = "queued";
     analysis.set(0, "queued");
@@ -140,7 +139,7 @@ class UploadPanel {
     });
   }
 
-  private finished(job: Job, trial_id: string | number): void {
+  private finished(job: Job, trial_id: string): void {
     this.onChange();
     if (job.state === "succeeded") {
       this.status.appendChild(
