@@ -1,5 +1,5 @@
-"""The checked-in TypeScript API types are generated from the current OpenAPI document, by the
-very commands of `npm run gen:api`.
+"""The checked-in TypeScript API types and field metadata are generated from the current
+OpenAPI document, by the very commands of `npm run gen:api`.
 
 Regenerate with `cd frontend && npm run gen:api` after changing a route or schema.
 """
@@ -16,7 +16,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 FRONTEND = ROOT / "frontend"
-GENERATED = {"src/api/schema.d.ts": "schema.d.ts"}
+GENERATED = {"src/api/schema.d.ts": "schema.d.ts", "src/api/fields.ts": "fields.ts"}
 DOCUMENT = "node_modules/.cache/openapi.json"
 
 

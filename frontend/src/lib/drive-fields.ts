@@ -1,10 +1,15 @@
-// The drive parameter form's fields: symbol, label and display unit of every PwmDriveParams
-// value, exact conversion between SI values and what the inputs show, and the page URL
+// The drive parameter form's fields: every PwmDriveParams number with the label, symbol and unit
+// the API schema gives it (api/fields.ts) in the drive designer's display units, exact
+// conversion between SI values and what the inputs show, and the page URL
 // (`/drive?preset=table4.1&supply_voltage_v=20`, overrides in SI).
 
+import { FIELDS, type FieldMeta } from "../api/fields";
 import type { PwmDriveParams } from "./drive-types";
+import { DRIVE_UNITS, shownUnit } from "./units";
 
-export type DriveField = Exclude<keyof PwmDriveParams, "schema_version" | "name">;
+type DriveMeta = typeof FIELDS.PwmDriveParams;
+/** Every labelled number of a parameter set but its layout version. */
+export type DriveField = Exclude<keyof DriveMeta, "schema_version">;
 
 export interface FieldSpec {
   key: DriveField;
@@ -13,20 +18,22 @@ export interface FieldSpec {
   /** The unit the input shows; the value is SI × 10^-exponent. */
   unit: string;
   exponent: number;
+  meta: FieldMeta;
 }
 
-export const DRIVE_FIELDS: readonly FieldSpec[] = [
-  { key: "supply_voltage_v", symbol: "v_E", label: "supply voltage", unit: "V", exponent: 0 },
-  { key: "pwm_frequency_hz", symbol: "f_PWM", label: "PWM frequency", unit: "kHz", exponent: 3 },
-  { key: "winding_resistance_ohm", symbol: "R_W", label: "winding resistance", unit: "Ω", exponent: 0 },
-  { key: "torque_constant_nm_per_a", symbol: "k", label: "torque constant", unit: "mN·m/A", exponent: -3 },
-  { key: "inductance_h", symbol: "L", label: "winding inductance", unit: "µH", exponent: -6 },
-  { key: "gear_ratio", symbol: "n", label: "gear ratio (motor/output)", unit: "–", exponent: 0 },
-  { key: "supply_resistance_ohm", symbol: "R_E", label: "supply resistance", unit: "Ω", exponent: 0 },
-  { key: "switch_on_resistance_ohm", symbol: "R_ON", label: "MOSFET on resistance", unit: "mΩ", exponent: -3 },
-  { key: "diode_forward_voltage_v", symbol: "v_D", label: "diode forward voltage", unit: "V", exponent: 0 },
-  { key: "diode_resistance_ohm", symbol: "R_D", label: "diode resistance", unit: "mΩ", exponent: -3 },
-];
+/** The two design choices Fig 3.5 sweeps come first; then the schema's order. */
+const FIRST: readonly DriveField[] = ["supply_voltage_v", "pwm_frequency_hz"];
+
+function spec(key: DriveField): FieldSpec {
+  const meta: FieldMeta = FIELDS.PwmDriveParams[key];
+  const shown = shownUnit(meta, DRIVE_UNITS);
+  return { key, symbol: meta.symbol, label: meta.label, unit: shown.unit, exponent: shown.exponent, meta };
+}
+
+const SCHEMA_ORDER = (Object.keys(FIELDS.PwmDriveParams) as (keyof DriveMeta)[])
+  .filter((key): key is DriveField => key !== "schema_version");
+export const DRIVE_FIELDS: readonly FieldSpec[] = [...FIRST, ...SCHEMA_ORDER.filter((key) => !FIRST.includes(key))]
+  .map(spec);
 
 export const DEFAULT_PRESET = "table3.2";
 const PLAIN_DECIMAL = /^[+-]?(\d+\.?\d*|\.\d+)$/;

@@ -1,24 +1,21 @@
 // Pure transforms from the API's stride records and summary to table rows and plot series.
+// Phase names and field labels are the API schema's (api/fields.ts).
 
+import { FIELDS } from "../api/fields";
 import type { StatGroup, StrideRecord, TrialAnalysisSummary } from "../api/types";
+import { fieldLabel, TRIAL_UNITS } from "./units";
 
-export const PHASES = ["stance_support", "stance_flexion", "swing_flexion", "swing_extension"] as const;
-export type Phase = (typeof PHASES)[number];
-export const PHASE_LABELS: Record<Phase, string> = {
-  stance_support: "stance support",
-  stance_flexion: "stance flexion",
-  swing_flexion: "swing flexion",
-  swing_extension: "swing extension",
-};
+export type Phase = keyof typeof FIELDS.StridePhases;
+/** The gait phases in the schema's order (Table 5.1). */
+export const PHASES = Object.keys(FIELDS.StridePhases) as readonly Phase[];
+export const PHASE_LABELS = Object.fromEntries(PHASES.map((phase) => [phase, FIELDS.StridePhases[phase].label])) as
+  Record<Phase, string>;
 
 export const ENERGY_COLUMNS = ["joint_mech_j", "motor_mech_j", "electrical_j", "battery_j"] as const;
 export type EnergyColumn = (typeof ENERGY_COLUMNS)[number];
-export const ENERGY_LABELS: Record<EnergyColumn, string> = {
-  joint_mech_j: "joint [J]",
-  motor_mech_j: "motor [J]",
-  electrical_j: "electrical [J]",
-  battery_j: "battery [J]",
-};
+/** "joint energy [J]", …: each column's label and unit from the schema. */
+export const ENERGY_LABELS = Object.fromEntries(
+  ENERGY_COLUMNS.map((field) => [field, fieldLabel(FIELDS.StrideRecord[field], TRIAL_UNITS)])) as Record<EnergyColumn, string>;
 
 export interface PhaseStack {
   stride_labels: string[];

@@ -1,23 +1,25 @@
 // The damping-emulation section (Figs 4.3–4.5): case, gains and scenario inputs; conventional
 // vs passive traces, the power plane, the root locus, B_crit and B_MAX, and a summary table.
 
+import { FIELDS } from "../api/fields";
 import { el } from "../lib/dom";
 import { sig } from "../lib/drive-data";
 import type { DrivePresets, EmulationRequest, EmulationResult, EmulationSummary, PwmDriveParams, Scenario } from "../lib/drive-types";
 import { exactValue } from "../lib/format";
+import { fieldLabel, fieldTitle } from "../lib/units";
 import { dutyChart, powerPlaneChart, rootLocusChart, stabilityChart, torqueTimeChart, velocityChart } from "./drive-charts";
 import { Figure, figureList, labelled, optionInput, optionValue, Section } from "./drive-section";
 
-type ScenarioNumber = Exclude<keyof Scenario, "include_coulomb_friction">;
+type ScenarioNumber = keyof typeof FIELDS.ScenarioIn;
 
-const SCENARIO_INPUTS: readonly [ScenarioNumber, string][] = [
-  ["torque_amplitude_nm", "torque amplitude a [N·m]"],
-  ["frequency_hz", "frequency f [Hz]"],
-  ["damping_nms_per_rad", "B before the step [N·m·s/rad]"],
-  ["damping_after_nms_per_rad", "B after the step [N·m·s/rad]"],
-  ["step_time_s", "step at t [s] (blank: none)"],
-  ["duration_s", "duration [s] (≤ 3)"],
-];
+/** One input per number of the scenario, labelled from the API schema (blank: null where allowed). */
+const SCENARIO_INPUTS: readonly ScenarioNumber[] = Object.keys(FIELDS.ScenarioIn) as ScenarioNumber[];
+
+function scenarioLabel(key: ScenarioNumber): string {
+  const meta = FIELDS.ScenarioIn[key];
+  const blank = "nullable" in meta && meta.nullable ? " (blank: none)" : "";
+  return `${fieldLabel(meta, {}, { symbol: true })}${blank}`;
+}
 const CUSTOM = "custom";
 
 interface SummaryColumn {
@@ -80,10 +82,11 @@ export class EmulationSection {
     this.caseSelect.addEventListener("change", () => this.chooseCase(this.caseSelect.value));
     this.gainSelect.addEventListener("change", () => this.edited());
     this.friction.addEventListener("change", () => this.edited());
-    const fields = SCENARIO_INPUTS.map(([key, label]) => {
+    const fields = SCENARIO_INPUTS.map((key) => {
       const input = optionInput(`scenario-${key}`, "", () => this.edited());
+      input.title = fieldTitle(FIELDS.ScenarioIn[key], {});
       this.inputs.set(key, input);
-      return labelled(label, input);
+      return labelled(scenarioLabel(key), input);
     });
     this.section.options.append(labelled("case", this.caseSelect), labelled("PI gains", this.gainSelect), ...fields,
       el("label", { class: "option checkbox" }, this.friction, "Coulomb friction τ_0"),
@@ -96,7 +99,7 @@ export class EmulationSection {
     this.caseSelect.value = found ? id : CUSTOM;
     if (found) {
       this.gainSelect.value = found.controller_preset;
-      for (const [key] of SCENARIO_INPUTS) {
+      for (const key of SCENARIO_INPUTS) {
         const input = this.inputs.get(key);
         const value = found.scenario[key];
         if (input) input.value = value === null || value === undefined ? "" : String(value);
@@ -113,7 +116,7 @@ export class EmulationSection {
 
   request(drive: PwmDriveParams): EmulationRequest {
     const scenario: Record<string, unknown> = { include_coulomb_friction: this.friction.checked };
-    for (const [key] of SCENARIO_INPUTS) scenario[key] = optionValue(this.inputs.get(key)?.value ?? "");
+    for (const key of SCENARIO_INPUTS) scenario[key] = optionValue(this.inputs.get(key)?.value ?? "");
     return {
       drive, rig: this.presets.rig, controller_preset: this.gainSelect.value as EmulationRequest["controller_preset"],
       scenario: scenario as Scenario, max_points: 2000, locus_points: 400,

@@ -2,11 +2,13 @@
 // z-vs-u curves), Fig 4.12 (torque reachable passively) and Fig 3.5 (metric sweeps), plus the
 // key numbers they carry.
 
+import { FIELDS } from "../api/fields";
 import { el } from "../lib/dom";
 import { regimeLabelPositions, sig } from "../lib/drive-data";
 import type { MetricsResult, PwmDriveParams, SurfaceResult } from "../lib/drive-types";
 import { heatmapIn } from "../lib/heatmap";
 import { extent, siScale } from "../lib/plot-scale";
+import { fieldLabel, fieldTitle } from "../lib/units";
 import { dampingCurves, metricChart, torqueVelocityChart } from "./drive-charts";
 import { Figure, figureList, labelled, optionInput, optionValue, Section } from "./drive-section";
 
@@ -84,8 +86,10 @@ export class MetricsSection {
   private readonly speed: HTMLInputElement;
 
   constructor(onChange: () => void) {
-    this.speed = optionInput("omega-design", "700", onChange);
-    this.section.options.append(labelled("design speed ω_D [rad/s] (motor)", this.speed),
+    const meta = FIELDS.MetricsIn.omega_design_rad_s;
+    this.speed = optionInput("omega-design", String(meta.default), onChange);
+    this.speed.title = fieldTitle(meta, {});
+    this.section.options.append(labelled(`${fieldLabel(meta, {}, { symbol: true })} (motor)`, this.speed),
       figureList("metric-figures", [this.range, this.linearity, this.generation, this.bestDuty, this.power]));
   }
 

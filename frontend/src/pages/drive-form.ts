@@ -1,5 +1,6 @@
-// The drive designer's parameter form: a preset selector and every PwmDriveParams field in its
-// display unit.  Unedited fields keep the preset's exact SI values; edits become overrides.
+// The drive designer's parameter form: a preset selector and every PwmDriveParams field with the
+// symbol, label and range the API schema gives it, in the drive designer's display unit.
+// Unedited fields keep the preset's exact SI values; edits become overrides.
 
 import { el } from "../lib/dom";
 import {
@@ -13,6 +14,7 @@ import {
   type Overrides,
 } from "../lib/drive-fields";
 import type { DrivePreset, PwmDriveParams } from "../lib/drive-types";
+import { DRIVE_UNITS, fieldTitle } from "../lib/units";
 
 export class DriveForm {
   readonly root: HTMLElement;
@@ -49,7 +51,7 @@ export class DriveForm {
     const spec = DRIVE_FIELDS.find((field) => field.key === key);
     if (!spec) throw new Error(`unknown field ${key}`);
     const input = el("input", { type: "text", inputmode: "decimal", autocomplete: "off", name: key,
-      "data-testid": `drive-${key}`, "aria-describedby": "drive-errors" });
+      "data-testid": `drive-${key}`, "aria-describedby": "drive-errors", title: fieldTitle(spec.meta, DRIVE_UNITS) });
     input.addEventListener("input", () => this.edit(key, input.value));
     this.inputs.set(key, input);
     return el("label", { class: "field" },

@@ -2,18 +2,16 @@
 // report against the averaged model, and the JSON / C header downloads.
 
 import { errorMessage } from "../api/client";
+import { FIELDS } from "../api/fields";
 import { el, errorBox } from "../lib/dom";
 import { sig } from "../lib/drive-data";
 import type { ErrorReport, LookupFormat, LookupRequest, LookupTable, PwmDriveParams, TableResolution } from "../lib/drive-types";
 import { exactValue } from "../lib/format";
+import { fieldLabel, fieldTitle } from "../lib/units";
 import { Figure, figureList, labelled, optionInput, optionValue, Section } from "./drive-section";
 
-const RESOLUTION_INPUTS: readonly [keyof TableResolution, string, string][] = [
-  ["current_max_a", "top current row [A]", "2"],
-  ["n_current", "current rows", "400"],
-  ["velocity_max_rad_s", "top speed column [rad/s]", "1200"],
-  ["n_velocity", "speed columns", "130"],
-];
+/** One input per table axis setting, labelled and filled from the API schema. */
+const RESOLUTION_INPUTS = Object.keys(FIELDS.TableResolutionIn) as (keyof typeof FIELDS.TableResolutionIn)[];
 
 type RegionKey = "table" | "plane";
 const REPORT_COLUMNS: readonly [keyof ErrorReport["table"], string, number][] = [
@@ -50,10 +48,12 @@ export class LookupSection {
   private readonly downloadError = el("div");
 
   constructor(private readonly onChange: () => void, private readonly download: (format: LookupFormat) => Promise<void>) {
-    const fields = RESOLUTION_INPUTS.map(([key, label, initial]) => {
-      const input = optionInput(`resolution-${key}`, initial, () => this.onChange());
+    const fields = RESOLUTION_INPUTS.map((key) => {
+      const meta = FIELDS.TableResolutionIn[key];
+      const input = optionInput(`resolution-${key}`, String(meta.default), () => this.onChange());
+      input.title = fieldTitle(meta, {});
       this.inputs.set(key, input);
-      return labelled(label, input);
+      return labelled(fieldLabel(meta, {}), input);
     });
     const json = this.button("Download JSON", "download-json", "json");
     const header = this.button("Download C header", "download-c", "c");
@@ -74,7 +74,7 @@ export class LookupSection {
 
   request(drive: PwmDriveParams): LookupRequest {
     const resolution: Record<string, unknown> = {};
-    for (const [key] of RESOLUTION_INPUTS) resolution[key] = optionValue(this.inputs.get(key)?.value ?? "");
+    for (const key of RESOLUTION_INPUTS) resolution[key] = optionValue(this.inputs.get(key)?.value ?? "");
     return { drive, resolution: resolution as TableResolution };
   }
 

@@ -1,13 +1,16 @@
 // The trial page's plots: stacked per-phase energy per stride, overlaid strides of knee
-// angle and power, and the per-speed summary.  Every axis names its unit.
+// angle and power, and the per-speed summary.  Every axis names its unit; the stride plots'
+// labels and units are the API schema's (api/fields.ts).
 
 import type { Chart, ChartDataset } from "chart.js";
 import { ApiError, api, errorMessage } from "../api/client";
+import { FIELDS } from "../api/fields";
 import type { StrideRecord, TimeSeries, TrialAnalysisSummary } from "../api/types";
 import { axis, chartIn, colorFor, PHASE_COLORS, withAlpha } from "../lib/charts";
 import { el, errorBox } from "../lib/dom";
 import { radToDeg } from "../lib/format";
 import { controllers, percentOfStride, phaseStack, pickEvenly, speedSeries } from "../lib/strides";
+import { fieldLabel, TRIAL_UNITS } from "../lib/units";
 
 export const MAX_OVERLAID_STRIDES = 24;
 export const POINTS_PER_STRIDE = 300;
@@ -26,7 +29,10 @@ export function phaseBars(parent: HTMLElement, strides: readonly StrideRecord[],
     },
     options: {
       plugins: { title: { display: true, text: title } },
-      scales: { x: { stacked: true, ...axis("stride #") }, y: { stacked: true, ...axis("energy [J]") } },
+      scales: {
+        x: { stacked: true, ...axis(`${FIELDS.StrideRecord.index.label} ${FIELDS.StrideRecord.index.symbol}`) },
+        y: { stacked: true, ...axis(fieldLabel(FIELDS.PhaseEnergyRecord[field], TRIAL_UNITS)) },
+      },
     },
   });
 }
@@ -137,7 +143,10 @@ export function speedSummaryChart(parent: HTMLElement, summary: TrialAnalysisSum
     data: { datasets },
     options: {
       plugins: { title: { display: true, text: "Mean energy per stride by walking speed (solid: electrical, dashed: joint)" } },
-      scales: { x: { type: "linear", ...axis("walking speed [m/s]") }, y: axis("energy per stride [J]") },
+      scales: {
+        x: { type: "linear", ...axis(fieldLabel(FIELDS.StrideRecord.walking_speed_m_s, TRIAL_UNITS)) },
+        y: axis(`energy per stride [${FIELDS.StrideRecord.electrical_j.unit}]`),
+      },
     },
   });
 }
