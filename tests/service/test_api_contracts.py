@@ -131,8 +131,9 @@ REQUESTS = [
 @pytest.mark.parametrize(("model", "core", "internal"), REQUESTS, ids=[model.__name__ for model, _, _ in REQUESTS])
 def test_drive_requests_hold_to_the_cores_dataclasses(model: type[pydantic.BaseModel], core: type,
                                                       internal: set[str]) -> None:
-    hints = typing.get_type_hints(core)
-    expected = {field.name: _kind(hints[field.name]) for field in dataclasses.fields(core) if field.name not in internal}
+    core_hints = typing.get_type_hints(core)
+    expected = {field.name: _kind(core_hints[field.name]) for field in dataclasses.fields(core)
+                if field.name not in internal}
     hints = typing.get_type_hints(model, include_extras=True)
     assert {name: _kind(hints[name]) for name in model.model_fields} == expected
     assert list(model.model_fields) == list(expected), "in the core's order"
