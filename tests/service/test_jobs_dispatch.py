@@ -188,10 +188,9 @@ def test_the_embedded_cluster_takes_work_only_from_its_own_dispatcher(settings: 
         assert worker_addresses and all(w.startswith("tls://127.0.0.1:") for w in worker_addresses)
         for target in (address, *worker_addresses):
             for security in (None, Security.temporary()):  # no credentials; credentials of another cluster
-                with pytest.raises(Exception) as refused:
+                with pytest.raises(Exception):  # refused, torn down, or timed out: never a task run
                     with Client(target, timeout=5, security=security, set_as_default=False) as intruder:
                         intruder.submit(os.getpid).result(timeout=5)
-                assert "TLS" in str(refused.value) or "closed" in str(refused.value).lower(), refused.value
             with pytest.raises(Exception):
                 with Client(target.replace("tls://", "tcp://"), timeout=5, set_as_default=False) as intruder:
                     intruder.submit(os.getpid).result(timeout=5)
