@@ -3,6 +3,7 @@
 from .device import DEVICE_SCHEMA_VERSION as DEVICE_SCHEMA_VERSION
 from .device import DeviceProfile as DeviceProfile
 from .device import DriveParams as DriveParams
+from .device import MotorParams as MotorParams
 from .device import LegParams as LegParams
 from .log_models import ProsthesisState as ProsthesisState
 from .log_models import ProsthesisStateBlock as ProsthesisStateBlock

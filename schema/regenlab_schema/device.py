@@ -38,7 +38,34 @@ class _Frozen(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", json_schema_serialization_defaults_required=True)
 
 
-class DriveParams(_Frozen):
+class MotorParams(_Frozen):
+    """A DC motor as every drive model of RegenLab sees it: torque constant k and winding
+    resistance R_W (the ECT's of Table 5.2 by default, equal to Table 3.2's)."""
+
+    model_config = ConfigDict(json_schema_extra=labelled(
+        torque_constant_nm_per_a=("torque constant", "k"), winding_resistance_ohm=("winding resistance", "R_W")))
+
+    torque_constant_nm_per_a: TorqueConstantNmPerA = Field(
+        0.0105, description="Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)"
+    )
+    winding_resistance_ohm: WindingResistanceOhm = Field(
+        0.323, description="Motor winding resistance R [Ω] (Tables 3.2 and 5.2)"
+    )
+
+    @property
+    def motor(self) -> "MotorParams":
+        """The motor alone, to compare the motor of two parameter sets."""
+        return MotorParams(torque_constant_nm_per_a=self.torque_constant_nm_per_a,
+                           winding_resistance_ohm=self.winding_resistance_ohm)
+
+    @property
+    def winding_short_circuit_damping_nms_rad(self) -> float:
+        """B_E = k²/R_W at the motor shaft, leads shorted through the winding alone [N·m·s/rad]
+        (sections 3.2.1 and 5.7); the bridge's k²/(R_W + 2R_ON) is a different quantity."""
+        return self.torque_constant_nm_per_a**2 / self.winding_resistance_ohm
+
+
+class DriveParams(MotorParams):
     """ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1)."""
 
     model_config = ConfigDict(json_schema_extra=labelled(
@@ -50,12 +77,6 @@ class DriveParams(_Frozen):
         friction_current_sensitivity_nm_per_a=("friction per motor current", "β"),
         embedded_power_w=("embedded-system power", "P_ES")))
 
-    torque_constant_nm_per_a: TorqueConstantNmPerA = Field(
-        0.0105, description="Motor torque constant k [N·m/A] (Table 5.2)"
-    )
-    winding_resistance_ohm: WindingResistanceOhm = Field(
-        0.323, description="Motor winding resistance R [Ω] (Table 5.2)"
-    )
     transmission_alpha0: TransmissionAlpha0 = Field(
         61.39, description="Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)"
     )

@@ -12,8 +12,9 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
+from .device import MotorParams
 from .metadata import labelled
 from .quantities import (
     DiodeVoltageV,
@@ -23,17 +24,15 @@ from .quantities import (
     SeriesResistanceOhm,
     SupplyVoltageV,
     SwitchResistanceOhm,
-    TorqueConstantNmPerA,
-    WindingResistanceOhm,
 )
 
 PWM_DRIVE_SCHEMA_VERSION = 1
 
 
-class PwmDriveParams(BaseModel):
+class PwmDriveParams(MotorParams):
     """Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+    model_config = ConfigDict(json_schema_extra=labelled(
         schema_version=("schema version", ""), winding_resistance_ohm=("winding resistance", "R_W"),
         torque_constant_nm_per_a=("torque constant", "k"), inductance_h=("winding inductance", "L"),
         supply_voltage_v=("supply voltage", "v_E"), supply_resistance_ohm=("supply resistance", "R_E"),
@@ -44,8 +43,6 @@ class PwmDriveParams(BaseModel):
 
     schema_version: int = Field(PWM_DRIVE_SCHEMA_VERSION, description="Version of this parameter set's layout")
     name: str = Field("custom", max_length=80, description="Label shown with results")
-    winding_resistance_ohm: WindingResistanceOhm = Field(0.323, description="Motor winding resistance R_W [Ω]")
-    torque_constant_nm_per_a: TorqueConstantNmPerA = Field(0.0105, description="Motor torque constant k [N·m/A]")
     inductance_h: InductanceH = Field(28.3e-6, description="Motor winding inductance L [H]")
     supply_voltage_v: SupplyVoltageV = Field(24.0, description="Supply (EPS) voltage v_E [V]")
     supply_resistance_ohm: SeriesResistanceOhm = Field(0.1, description="Supply series resistance R_E [Ω]")
@@ -61,14 +58,10 @@ class PwmDriveParams(BaseModel):
         return 1.0 / self.pwm_frequency_hz
 
     @property
-    def short_circuit_damping_nms_per_rad(self) -> float:
-        """b_E = k²/R_W at the motor shaft [N·m·s/rad] (section 3.2.1), ignoring R_ON."""
-        return self.torque_constant_nm_per_a**2 / self.winding_resistance_ohm
-
-    @property
-    def output_short_circuit_damping_nms_per_rad(self) -> float:
-        """B_MAX = (k·n)²/R at the gear output [N·m·s/rad] (section 4.6, from (4.16) at u = 1)."""
-        return (self.torque_constant_nm_per_a * self.gear_ratio) ** 2 / self.winding_resistance_ohm
+    def output_winding_short_circuit_damping_nms_rad(self) -> float:
+        """B_MAX = (k·n)²/R_W at the gear output [N·m·s/rad] (section 4.6, from (4.16) at u = 1): the
+        largest damping passive switching can emulate in steady state, ≈ 1.93 for Table 4.1."""
+        return self.winding_short_circuit_damping_nms_rad * self.gear_ratio**2
 
     @model_validator(mode="after")
     def _known_version(self) -> "PwmDriveParams":

@@ -99,9 +99,9 @@ export interface DeviceProfile {
 
 /** ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1). */
 export interface DriveParams {
-  /** Motor torque constant k [N·m/A] (Table 5.2) (range: [0.0001, 10]) */
+  /** Motor torque constant k [N·m/A] (Tables 3.2 and 5.2) (range: [0.0001, 10]) */
   torque_constant_nm_per_a?: number;
-  /** Motor winding resistance R [Ω] (Table 5.2) (range: [0.001, 100]) */
+  /** Motor winding resistance R [Ω] (Tables 3.2 and 5.2) (range: [0.001, 100]) */
   winding_resistance_ohm?: number;
   /** Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2) (unit: 1) (range: [-1000, 1000]) */
   transmission_alpha0?: number;
@@ -245,14 +245,14 @@ export interface TrialAnalysisRecord {
 
 /** Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols). */
 export interface PwmDriveParams {
+  /** Motor torque constant k [N·m/A] (Tables 3.2 and 5.2) (range: [0.0001, 10]) */
+  torque_constant_nm_per_a?: number;
+  /** Motor winding resistance R [Ω] (Tables 3.2 and 5.2) (range: [0.001, 100]) */
+  winding_resistance_ohm?: number;
   /** Version of this parameter set's layout (unit: 1) */
   schema_version?: number;
   /** Label shown with results */
   name?: string;
-  /** Motor winding resistance R_W [Ω] (range: [0.001, 100]) */
-  winding_resistance_ohm?: number;
-  /** Motor torque constant k [N·m/A] (range: [0.0001, 10]) */
-  torque_constant_nm_per_a?: number;
   /** Motor winding inductance L [H] (range: [1e-07, 1]) */
   inductance_h?: number;
   /** Supply (EPS) voltage v_E [V] (range: [0.1, 1000]) */

@@ -12,6 +12,7 @@ import pytest
 import regenlab_core
 
 PHYSICS_MODULES = (
+    "regenlab_core.knee_physics",
     "regenlab_core.drive",
     "regenlab_core.leg",
     "regenlab_core.control",
@@ -27,8 +28,10 @@ CITATION = re.compile(r"\((?:\d\.\d+|W\d+)\)|Table \d|section \d|transmission \(
 
 
 def _public_functions(module_name: str):
+    """Public functions defined in the module, compiled (numba) ones by their Python source."""
     module = importlib.import_module(module_name)
     for name, value in vars(module).items():
+        value = getattr(value, "py_func", value)
         if name.startswith("_") or not inspect.isfunction(value) or value.__module__ != module_name:
             continue
         yield name, value

@@ -16,7 +16,7 @@ from regenlab_core.pwm.averaged import (
     max_speed_rad_s,
     operating_points,
     regime_boundary_duty,
-    short_circuit_damping_nms_per_rad,
+    bridge_short_circuit_damping_nms_rad,
 )
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
 
@@ -49,13 +49,13 @@ def test_full_duty_is_the_short_circuit_damping_at_every_speed(params: PwmDriveP
     speeds = np.geomspace(1.0, 3 * max_speed_rad_s(params), 100)
     expected = params.torque_constant_nm_per_a**2 / (params.winding_resistance_ohm + 2 * params.switch_on_resistance_ohm)
     np.testing.assert_allclose(damping(1.0, speeds, params), expected, rtol=1e-12)
-    assert short_circuit_damping_nms_per_rad(params) == pytest.approx(expected, rel=1e-15)
+    assert bridge_short_circuit_damping_nms_rad(params) == pytest.approx(expected, rel=1e-15)
 
 
 def test_table_4_1_output_short_circuit_damping_is_the_seeds_1_93() -> None:
     params = PWM_DRIVE_PRESETS["table4.1"]
     b_max = (params.torque_constant_nm_per_a * params.gear_ratio) ** 2 / params.winding_resistance_ohm
-    assert params.output_short_circuit_damping_nms_per_rad == pytest.approx(b_max, rel=1e-15)
+    assert params.output_winding_short_circuit_damping_nms_rad == pytest.approx(b_max, rel=1e-15)
     assert round(b_max, 2) == 1.93
 
 

@@ -19,7 +19,6 @@ from regenlab_core.pwm.damping_emulation import (
     EmulationScenario,
     ideal_damper_velocity_amplitude,
     output_torque_constant_nm_per_a,
-    short_circuit_damping_limit,
 )
 from regenlab_core.pwm.emulation_linear import (
     conventional_eigenvalues,
@@ -69,10 +68,10 @@ def fig44_passive() -> EmulationRun:
 
 def test_short_circuit_limit_is_kn_squared_over_r_and_the_seeds_1_93() -> None:
     assert output_torque_constant_nm_per_a(DRIVE) == pytest.approx(0.014 * 72.1, rel=1e-15)
-    assert short_circuit_damping_limit(DRIVE) == pytest.approx(B_MAX, rel=1e-12)
-    schema_value = DRIVE.output_short_circuit_damping_nms_per_rad
-    assert short_circuit_damping_limit(DRIVE) == pytest.approx(schema_value, rel=1e-12)
-    assert round(short_circuit_damping_limit(DRIVE), 2) == 1.93  # section 4.6
+    b_max = DRIVE.output_winding_short_circuit_damping_nms_rad
+    assert b_max == pytest.approx(B_MAX, rel=1e-12)
+    assert b_max == pytest.approx(output_torque_constant_nm_per_a(DRIVE) ** 2 / DRIVE.winding_resistance_ohm, rel=1e-12)
+    assert round(b_max, 2) == 1.93  # section 4.6
 
 
 def test_rig_defaults_are_table_4_1() -> None:

@@ -16,12 +16,12 @@ import pytest
 
 from regenlab_core import drive as drive_model
 from regenlab_core.energy import power_signals
+from regenlab_core.errors import ParameterError
 from regenlab_core.leg import shank_acceleration
-from regenlab_core.pwm.averaged import max_speed_rad_s, operating_points, short_circuit_damping_nms_per_rad
+from regenlab_core.pwm.averaged import bridge_short_circuit_damping_nms_rad, max_speed_rad_s, operating_points
 from regenlab_core.pwm.knee_drive import (
     FEEDFORWARD_MAX_ITERATIONS,
     FEEDFORWARD_REL_TOL,
-    knee_drive_params,
 )
 from regenlab_core.reference_gait import reference_stride
 from regenlab_core.report import simulation_to_dict
@@ -113,7 +113,7 @@ def test_supply_receives_less_than_5_3_in_every_phase(speed: float, configuratio
     """Energy balance of the averaged circuit (exact in (3.8)): k·|i_AVG|·|ω| = R_W·mean(i²) +
     bridge and supply losses + P (3.24) ≥ R_W·i_AVG² + P, so P ≤ −P_E of (5.3) at every sample."""
     r = _run(speed, configuration, NOMINAL)
-    drive = knee_drive_params(DEVICE.drive, NOMINAL)
+    drive = DEVICE.drive
     p_e = power_signals(r.knee_angle_rad, r.knee_velocity_rad_s, r.motor_current_a, drive).electrical_w
     assert np.all(r.pwm.supply_power_w >= 0.0)
     assert np.all(r.pwm.supply_power_w + p_e <= 1e-12)
@@ -167,7 +167,7 @@ def test_commands_beyond_the_short_circuit_are_clipped_at_z_of_full_duty(speed: 
     r = _run(speed, "baseline", NOMINAL)
     record = r.pwm
     z_full = NOMINAL.torque_constant_nm_per_a**2 / (NOMINAL.winding_resistance_ohm + 2 * NOMINAL.switch_on_resistance_ohm)
-    assert z_full == pytest.approx(short_circuit_damping_nms_per_rad(NOMINAL), rel=1e-15)
+    assert z_full == pytest.approx(bridge_short_circuit_damping_nms_rad(NOMINAL), rel=1e-15)
     assert z_full < NOMINAL.torque_constant_nm_per_a**2 / NOMINAL.winding_resistance_ohm
     command = record.commanded_motor_damping_nms_per_rad[0]
     beyond = command > z_full * (1 + FEEDFORWARD_REL_TOL)
@@ -189,7 +189,7 @@ def test_rk4_steps_hold_the_sampled_duty_cycle() -> None:
     whose current is the averaged model's (`operating_points`) at the sample's held u."""
     r = _run(1.0, "optimized_swing", NOMINAL)
     swing = SwingInputs.from_reference(reference_stride(1.0))
-    drive = knee_drive_params(DEVICE.drive, NOMINAL)
+    drive = DEVICE.drive
     t = r.t_s[0]
     h = t[1] - t[0]
     signals = np.array([getattr(swing, f) for f in ("thigh_angle_rad", "thigh_velocity_rad_s", "knee_accel_x_m_s2", "knee_accel_y_m_s2")])
@@ -252,15 +252,16 @@ def test_ideal_damper_is_the_default() -> None:
     assert _run(1.0, "optimized_swing", NOMINAL).drive_model is NOMINAL
 
 
-def test_the_pwm_sets_motor_replaces_the_devices() -> None:
-    table_4_1 = PWM_DRIVE_PRESETS["table4.1"]
-    drive = knee_drive_params(DEVICE.drive, table_4_1)
-    assert drive.torque_constant_nm_per_a == table_4_1.torque_constant_nm_per_a
-    assert drive.winding_resistance_ohm == table_4_1.winding_resistance_ohm
-    assert drive.transmission_alpha0 == DEVICE.drive.transmission_alpha0
-    assert drive.coulomb_friction_nm == DEVICE.drive.coulomb_friction_nm
-    # Table 3.2 is the ECT's motor of Table 5.2
-    assert knee_drive_params(DEVICE.drive, NOMINAL) == DEVICE.drive
+def test_a_pwm_set_with_another_motor_is_refused_not_swapped_in() -> None:
+    table_4_1 = PWM_DRIVE_PRESETS["table4.1"]  # the damping-emulation rig's motor, not the knee's
+    with pytest.raises(ParameterError) as refused:
+        _run(1.0, "optimized_swing", table_4_1)
+    assert refused.value.parameter == "drive_model"
+    assert "k = 0.014" in str(refused.value) and "k = 0.0105" in str(refused.value)
+    # Table 3.2 is the ECT's motor of Table 5.2: the same MotorParams
+    assert NOMINAL.motor == DEVICE.drive.motor
+    same_motor = table_4_1.model_copy(update=DEVICE.drive.motor.model_dump())
+    assert _run(1.0, "optimized_swing", same_motor).pwm is not None
 
 
 def _regenlab(*args: str) -> subprocess.CompletedProcess[str]:

@@ -45,7 +45,19 @@ def test_shipped_fit_is_what_the_tool_makes_from_the_data() -> None:
     spec.loader.exec_module(tool)
     rebuilt = json.loads(json.dumps(tool.build_fit(DATA)))
     shipped = json.loads((REPO / "worker" / "regenlab_core" / "data" / "reference_gait_fit.json").read_text())
-    assert rebuilt == shipped
+    # least squares rounds differently on different CPUs' vector units: equal to 1e-12, not bit for bit
+    assert rebuilt == _approx_tree(shipped)
+
+
+def _approx_tree(value: object) -> object:
+    """`value` with every float replaced by pytest.approx(rel=1e-12, abs=1e-15), recursively."""
+    if isinstance(value, dict):
+        return {key: _approx_tree(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_approx_tree(item) for item in value]
+    if isinstance(value, float):
+        return pytest.approx(value, rel=1e-12, abs=1e-15)
+    return value
 
 
 def test_stride_time_mapping_passes_through_the_documented_anchors() -> None:

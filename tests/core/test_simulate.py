@@ -258,7 +258,7 @@ def test_exact_coulomb_sign_stays_close_to_the_smoothed_one() -> None:
 
 
 def test_stage_angle_offsets_by_angle_addition_are_exact_to_rounding() -> None:
-    from regenlab_core.simulate import _rotate
+    from regenlab_core.simulate.kernel import rotate as _rotate
 
     for theta in np.linspace(-1.5, 1.5, 31):
         s, c = math.sin(theta), math.cos(theta)

@@ -22,7 +22,6 @@ from regenlab_core.pwm.damping_emulation import (
     DampingRig,
     EmulationController,
     EmulationScenario,
-    short_circuit_damping_limit,
 )
 from regenlab_core.pwm.emulation_linear import default_damping_grid, root_locus, stability_limit
 from regenlab_core.pwm.emulation_sim import simulate_conventional, simulate_passive
@@ -133,8 +132,7 @@ def test_emulation_equals_the_core(client: TestClient, alice: Account) -> None:
     locus = root_locus(default_damping_grid(TABLE_4_1, 50), TABLE_4_1, rig, controller)
     assert shown["root_locus"] == _json(locus.to_dict())
     assert shown["b_crit_nms_per_rad"] == stability_limit(TABLE_4_1, rig, controller)
-    assert shown["b_max_nms_per_rad"] == short_circuit_damping_limit(TABLE_4_1)
-    assert shown["b_max_nms_per_rad"] == TABLE_4_1.output_short_circuit_damping_nms_per_rad
+    assert shown["b_max_nms_per_rad"] == TABLE_4_1.output_winding_short_circuit_damping_nms_rad
     assert shown["controller"] == asdict(controller)
     assert 1.0 < shown["b_crit_nms_per_rad"] < shown["b_max_nms_per_rad"]  # section 4.3.2: unstable below B_MAX
 

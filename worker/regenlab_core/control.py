@@ -19,6 +19,7 @@ import numpy.typing as npt
 from regenlab_schema import ControllerParams, DriveParams
 
 from . import drive as drive_model
+from . import knee_physics as kp
 from .errors import ParameterError
 
 FloatArray = npt.NDArray[np.float64]
@@ -74,36 +75,44 @@ class SaturatedDamping:
     saturated: BoolArray
 
 
+_knee_from_motor = kp.elementwise(kp.knee_from_motor_damping, 2)
+_motor_from_knee = kp.elementwise(kp.motor_from_knee_damping, 2)
+_saturate = kp.elementwise(kp.saturate_knee_damping, 3)
+_baseline_flexion = kp.elementwise(kp.baseline_flexion_damping, 3)
+_normalized_axial_force = kp.elementwise(kp.normalized_axial_force, 3)
+_optimized_stance_flexion = kp.elementwise(kp.optimized_stance_flexion_damping_motor, 6)
+_extension_onset = kp.elementwise(kp.extension_onset_angle, 4)
+_optimized_extension = kp.elementwise(kp.optimized_extension_damping, 4)
+_baseline_extension = kp.elementwise(kp.baseline_extension_damping, 3)
+
+
 def knee_from_motor_damping(motor_damping_nms_rad: npt.ArrayLike, knee_angle_rad: npt.ArrayLike, drive: DriveParams) -> FloatArray:
     """Damping reflected to the knee: b_knee = b_mot·n(θ_K)² (transmission (5.2))."""
-    return np.asarray(motor_damping_nms_rad) * drive_model.transmission_ratio(knee_angle_rad, drive) ** 2
+    return _knee_from_motor(motor_damping_nms_rad, drive_model.transmission_ratio(knee_angle_rad, drive))
 
 
 def motor_from_knee_damping(knee_damping_nms_rad: npt.ArrayLike, knee_angle_rad: npt.ArrayLike, drive: DriveParams) -> FloatArray:
     """Damping at the motor: b_mot = b_knee / n(θ_K)² (transmission (5.2))."""
-    return np.asarray(knee_damping_nms_rad) / drive_model.transmission_ratio(knee_angle_rad, drive) ** 2
+    return _motor_from_knee(knee_damping_nms_rad, drive_model.transmission_ratio(knee_angle_rad, drive))
 
 
 def saturate_knee_damping(knee_damping_nms_rad: npt.ArrayLike, knee_angle_rad: npt.ArrayLike, drive: DriveParams) -> SaturatedDamping:
     """Limit to 0 <= b_knee <= (k·n(θ_K))²/R, the passive (regenerating or short-circuit)
     range of section 5.2 (B_E = k²/R, section 5.7) reflected through (5.2)."""
     b = np.asarray(knee_damping_nms_rad, dtype=np.float64)
-    upper = drive_model.short_circuit_damping_knee(knee_angle_rad, drive)
-    limited = np.clip(b, 0.0, upper)
+    n = drive_model.transmission_ratio(knee_angle_rad, drive)
+    limited = np.asarray(_saturate(b, n, drive.winding_short_circuit_damping_nms_rad))
     return SaturatedDamping(limited, np.asarray(limited != b))
 
 
 def baseline_flexion_damping_knee(walking_speed_m_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Baseline stance and swing flexion knee damping b = γ0 + γ1·w, dissertation (5.7)."""
-    w = np.asarray(walking_speed_m_s, dtype=np.float64)
-    return params.flexion_gamma0_nms_per_rad + params.flexion_gamma1_nms_per_rad_per_m_s * w
+    return _baseline_flexion(walking_speed_m_s, params.flexion_gamma0_nms_per_rad, params.flexion_gamma1_nms_per_rad_per_m_s)
 
 
 def normalized_axial_force(axial_force_n: npt.ArrayLike, params: Params) -> FloatArray:
     """F̂ = sat((F1 − F)/(F1 − F0), 0, 1), dissertation (5.6)."""
-    f = np.asarray(axial_force_n, dtype=np.float64)
-    f0, f1 = params.axial_force_f0_n, params.axial_force_f1_n
-    return np.clip((f1 - f) / (f1 - f0), 0.0, 1.0)
+    return _normalized_axial_force(axial_force_n, params.axial_force_f0_n, params.axial_force_f1_n)
 
 
 def optimized_swing_flexion_damping_motor(
@@ -125,11 +134,10 @@ def optimized_stance_flexion_damping_motor(
 
     Before toe-off b_opt.sw.flx (5.8) is evaluated at the current knee angle (it is the value
     that toe-off will sample)."""
-    f_hat = normalized_axial_force(axial_force_n, params)
-    w = np.asarray(walking_speed_m_s, dtype=np.float64)
-    swing = optimized_swing_flexion_damping_motor(knee_angle_rad, w, params, drive)
-    fraction = np.clip(params.stance_beta0 + params.stance_beta1_s_per_m * w, 0.0, 1.0)
-    return f_hat * swing + (1.0 - f_hat) * fraction * drive_model.mpt_damping_motor(drive)
+    swing = optimized_swing_flexion_damping_motor(knee_angle_rad, walking_speed_m_s, params, drive)
+    return _optimized_stance_flexion(normalized_axial_force(axial_force_n, params), swing, walking_speed_m_s,
+                                     params.stance_beta0, params.stance_beta1_s_per_m,
+                                     drive.winding_short_circuit_damping_nms_rad)
 
 
 def stance_flexion_damping_knee(
@@ -151,11 +159,8 @@ def stance_flexion_damping_knee(
 
 def extension_onset_angle_rad(peak_knee_angle_rad: npt.ArrayLike, walking_speed_m_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Knee angle where (5.9) starts damping: θ_K(peak) − δ1·w − δ0."""
-    return (
-        np.asarray(peak_knee_angle_rad, dtype=np.float64)
-        - params.extension_delta1_rad_per_m_s * np.asarray(walking_speed_m_s)
-        - params.extension_delta0_rad
-    )
+    return _extension_onset(peak_knee_angle_rad, walking_speed_m_s, params.extension_delta0_rad,
+                            params.extension_delta1_rad_per_m_s)
 
 
 def optimized_swing_extension_damping_knee(
@@ -165,16 +170,12 @@ def optimized_swing_extension_damping_knee(
 
     A linear ramp from 0 at θ_on to δ_M·w at full extension.  An onset at or below full
     extension (θ_on <= 0) commands no damping."""
-    w = np.asarray(walking_speed_m_s, dtype=np.float64)
-    onset = extension_onset_angle_rad(peak_knee_angle_rad, w, params)
-    safe = np.where(onset > 0.0, onset, 1.0)
-    ramp = np.where(onset > 0.0, np.maximum((onset - np.asarray(knee_angle_rad)) / safe, 0.0), 0.0)
-    return params.extension_delta_m_nms_per_rad_per_m_s * w * ramp
+    onset = extension_onset_angle_rad(peak_knee_angle_rad, walking_speed_m_s, params)
+    return _optimized_extension(knee_angle_rad, onset, walking_speed_m_s, params.extension_delta_m_nms_per_rad_per_m_s)
 
 
 def baseline_swing_extension_damping_knee(time_since_onset_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Baseline extension (section 5.3.4.3): motor off until the knee passes the onset angle, then a fast
     first-order rise b = b_end·(1 − exp(−t/τ)), t the time since onset (negative or NaN: off)."""
-    t = np.nan_to_num(np.asarray(time_since_onset_s, dtype=np.float64), nan=-1.0)
-    rise = -np.expm1(-np.maximum(t, 0.0) / params.baseline_extension_time_constant_s)
-    return params.baseline_extension_terminal_damping_nms_per_rad * rise
+    return _baseline_extension(time_since_onset_s, params.baseline_extension_terminal_damping_nms_per_rad,
+                               params.baseline_extension_time_constant_s)

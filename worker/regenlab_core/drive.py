@@ -1,5 +1,9 @@
 """ECT drive in low gear: transmission (5.2), joint torque (5.1), powers (5.3) and damping limits.
 
+The numpy face of `knee_physics`: every function here broadcasts the compiled scalar function
+of the same name over arrays, so the analysis of a log and the swing integrator evaluate one
+implementation.
+
 Sign conventions (see README): flexion positive; positive motor current produces
 positive (flexion-direction) knee torque; power positive from the battery to the joint.
 """
@@ -11,8 +15,19 @@ import numpy.typing as npt
 
 from regenlab_schema import DriveParams
 
+from . import knee_physics as kp
+
 FloatArray = npt.NDArray[np.float64]
 ArrayLike = npt.ArrayLike
+
+_transmission_ratio = kp.elementwise(kp.transmission_ratio, 4)
+_friction_torque = kp.elementwise(kp.friction_torque, 6)
+_motor_torque = kp.elementwise(kp.motor_torque, 3)
+_joint_torque = kp.elementwise(kp.joint_torque, 8)
+_motor_mechanical_power = kp.elementwise(kp.motor_mechanical_power, 4)
+_electrical_power = kp.elementwise(kp.electrical_power, 5)
+_current_for_knee_damping = kp.elementwise(kp.current_for_knee_damping, 4)
+_knee_from_motor_damping = kp.elementwise(kp.knee_from_motor_damping, 2)
 
 
 def transmission_ratio(knee_angle_rad: ArrayLike, drive: DriveParams) -> FloatArray:
@@ -20,20 +35,19 @@ def transmission_ratio(knee_angle_rad: ArrayLike, drive: DriveParams) -> FloatAr
 
     knee_angle_rad [rad] -> [-]
     """
-    theta = np.asarray(knee_angle_rad, dtype=np.float64)
-    return (drive.transmission_alpha2_per_rad2 * theta + drive.transmission_alpha1_per_rad) * theta + drive.transmission_alpha0
+    return _transmission_ratio(knee_angle_rad, drive.transmission_alpha0, drive.transmission_alpha1_per_rad,
+                               drive.transmission_alpha2_per_rad2)
 
 
 def motor_torque_at_knee(knee_angle_rad: ArrayLike, motor_current_a: ArrayLike, drive: DriveParams) -> FloatArray:
     """Motor term of (5.1): n(θ_K)·k·i.  [rad], [A] -> [N·m]"""
-    return transmission_ratio(knee_angle_rad, drive) * drive.torque_constant_nm_per_a * np.asarray(motor_current_a)
+    return _motor_torque(transmission_ratio(knee_angle_rad, drive), motor_current_a, drive.torque_constant_nm_per_a)
 
 
 def friction_torque(knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike, drive: DriveParams) -> FloatArray:
     """Friction terms of (5.1): −b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K.  [rad/s], [A] -> [N·m]"""
-    velocity = np.asarray(knee_velocity_rad_s, dtype=np.float64)
-    coulomb = drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * np.abs(motor_current_a)
-    return -drive.viscous_friction_nms_per_rad * velocity - coulomb * np.sign(velocity)
+    return _friction_torque(knee_velocity_rad_s, motor_current_a, drive.viscous_friction_nms_per_rad,
+                            drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 
 def joint_torque(
@@ -43,9 +57,9 @@ def joint_torque(
 
     knee_angle_rad [rad], knee_velocity_rad_s [rad/s], motor_current_a [A] -> [N·m]
     """
-    return motor_torque_at_knee(knee_angle_rad, motor_current_a, drive) + friction_torque(
-        knee_velocity_rad_s, motor_current_a, drive
-    )
+    return _joint_torque(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s, motor_current_a,
+                         drive.torque_constant_nm_per_a, drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+                         drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 
 def joint_power(
@@ -59,7 +73,8 @@ def motor_mechanical_power(
     knee_angle_rad: ArrayLike, knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike, drive: DriveParams
 ) -> FloatArray:
     """Motor mechanical power P_M = n(θ_K)·k·i·θ̇_K (the first term of (5.3)).  -> [W]"""
-    return motor_torque_at_knee(knee_angle_rad, motor_current_a, drive) * np.asarray(knee_velocity_rad_s)
+    return _motor_mechanical_power(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s, motor_current_a,
+                                   drive.torque_constant_nm_per_a)
 
 
 def motor_electrical_power(
@@ -69,30 +84,23 @@ def motor_electrical_power(
 
     Negative when the motor regenerates into the battery.
     """
-    current = np.asarray(motor_current_a, dtype=np.float64)
-    return motor_mechanical_power(knee_angle_rad, knee_velocity_rad_s, current, drive) + (
-        drive.winding_resistance_ohm * current**2
-    )
-
-
-def short_circuit_damping_motor(drive: DriveParams) -> float:
-    """Short-circuit (u = 0) damping at the motor, B_E = k²/R, section 5.7 [N·m·s/rad]."""
-    return drive.torque_constant_nm_per_a**2 / drive.winding_resistance_ohm
+    return _electrical_power(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s, motor_current_a,
+                             drive.torque_constant_nm_per_a, drive.winding_resistance_ohm)
 
 
 def mpt_damping_motor(drive: DriveParams) -> float:
     """Maximum-power-transfer damping at the motor, B_MPT = k²/(2R), dissertation (5.12) [N·m·s/rad]."""
-    return 0.5 * short_circuit_damping_motor(drive)
+    return 0.5 * drive.winding_short_circuit_damping_nms_rad
 
 
 def short_circuit_damping_knee(knee_angle_rad: ArrayLike, drive: DriveParams) -> FloatArray:
     """Largest passive damping reflected to the knee, (k·n(θ_K))²/R: B_E of section 5.7 through (5.2) [N·m·s/rad]."""
-    return short_circuit_damping_motor(drive) * transmission_ratio(knee_angle_rad, drive) ** 2
+    return _knee_from_motor_damping(drive.winding_short_circuit_damping_nms_rad, transmission_ratio(knee_angle_rad, drive))
 
 
 def current_for_knee_damping(
     knee_angle_rad: ArrayLike, knee_velocity_rad_s: ArrayLike, knee_damping_nms_rad: ArrayLike, drive: DriveParams
 ) -> FloatArray:
     """Motor current that makes the motor term of (5.1) equal −B·θ̇_K: i = −B·θ̇_K / (n(θ_K)·k).  -> [A]"""
-    n = transmission_ratio(knee_angle_rad, drive)
-    return -np.asarray(knee_damping_nms_rad) * np.asarray(knee_velocity_rad_s) / (n * drive.torque_constant_nm_per_a)
+    return _current_for_knee_damping(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s,
+                                     knee_damping_nms_rad, drive.torque_constant_nm_per_a)

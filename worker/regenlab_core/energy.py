@@ -37,7 +37,12 @@ def power_integrals(
 ) -> PowerIntegrals:
     """Trapezoidal integrals over the last axis of P_K = τ_K·θ̇_K (5.1), P_M = n·k·i·θ̇_K and
     P_E = n·k·i·θ̇_K + R·i² (5.3), the integrands being `power_signals`.  t_s [s] -> [J]."""
-    powers = power_signals(knee_angle_rad, knee_velocity_rad_s, motor_current_a, drive)
+    return integrate_powers(t_s, power_signals(knee_angle_rad, knee_velocity_rad_s, motor_current_a, drive))
+
+
+def integrate_powers(t_s: npt.ArrayLike, powers: "PowerSignals") -> PowerIntegrals:
+    """The trapezoidal rule of `power_integrals` over the last axis, for powers already computed
+    (of any `actuator.Actuator`); `t_s` may carry extra leading axes (windows).  -> [J]"""
     t = np.asarray(t_s, dtype=np.float64)
     return PowerIntegrals(
         joint_mech_j=np.trapezoid(powers.joint_w, t, axis=-1),

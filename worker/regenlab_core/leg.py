@@ -11,8 +11,11 @@ import numpy.typing as npt
 
 from regenlab_schema import LegParams
 
+from . import knee_physics as kp
+
 FloatArray = npt.NDArray[np.float64]
-STANDARD_GRAVITY_M_S2 = 9.80665
+STANDARD_GRAVITY_M_S2 = 9.80665  #: g of (5.4), the one gravity of the core (synthetic trials use it too)
+_shank_acceleration = kp.elementwise(kp.shank_acceleration, 8)
 
 
 def knee_angle(thigh_angle_rad: npt.ArrayLike, shank_angle_rad: npt.ArrayLike) -> FloatArray:
@@ -37,9 +40,9 @@ def shank_acceleration(
     moving pivot) — the sign of each term is the one of the co-state (5.27).
     """
     theta = np.asarray(shank_angle_rad, dtype=np.float64)
-    ml = leg.shank_foot_mass_kg * leg.com_distance_m
-    pivot = np.asarray(knee_accel_x_m_s2) * np.cos(theta) + (np.asarray(knee_accel_y_m_s2) + gravity_m_s2) * np.sin(theta)
-    return (-np.asarray(knee_torque_nm) - ml * pivot) / leg.inertia_about_knee_kg_m2
+    record = kp.leg_constants(leg, gravity_m_s2)
+    return _shank_acceleration(knee_torque_nm, np.sin(theta), np.cos(theta), knee_accel_x_m_s2, knee_accel_y_m_s2,
+                               record.inverse_inertia_per_kg_m2, record.mass_com_distance_kg_m, record.gravity_m_s2)
 
 
 def pendulum_energy(

@@ -25,12 +25,12 @@ from . import control
 from . import drive as drive_model
 from .energy import power_integrals
 from .errors import ParameterError
+from .leg import STANDARD_GRAVITY_M_S2
 from .reference_gait import ReferenceStride, reference_stride
 from .samples import TrialSamples
 from .simulate import SwingInputs, simulate_swing
 
 FloatArray = npt.NDArray[np.float64]
-GRAVITY_M_S2 = 9.81
 CONFIGURATIONS = ("baseline", "optimized_swing", "optimized_stance_swing")
 
 
@@ -277,7 +277,7 @@ def _knee_motion(t: FloatArray, onset_s: float, toe_off_s: float, swing: _SwingT
 def _axial_force(t: FloatArray, onset_s: float, toe_off_s: float, body_mass_kg: float) -> FloatArray:
     """Shank axial load [N]: a fast rise at heel strike, a body-weight plateau with a mild double
     hump, unloading through stance flexion to zero at toe-off, zero in swing."""
-    weight = body_mass_kg * GRAVITY_M_S2
+    weight = body_mass_kg * STANDARD_GRAVITY_M_S2
     u = np.clip(t / onset_s, 0.0, 1.0)
     support = weight * (1.0 - np.exp(-t / 0.012)) * (1.0 + 0.1 * np.cos(3.0 * math.pi * u))
     at_onset = weight * (1.0 - math.exp(-onset_s / 0.012)) * (1.0 + 0.1 * math.cos(3.0 * math.pi))

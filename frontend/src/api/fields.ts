@@ -61,8 +61,8 @@ export const FIELDS = {
     walking_speed_scale_m_per_rad: { label: "walking-speed scale", symbol: "L", unit: "m/rad", type: "number", description: "User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m]", minimum: 0.1, maximum: 5.0, default: 1.0 },
   },
   DriveParams: {
-    torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A] (Table 5.2)", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
-    winding_resistance_ohm: { label: "winding resistance", symbol: "R", unit: "Ω", type: "number", description: "Motor winding resistance R [Ω] (Table 5.2)", minimum: 0.001, maximum: 100.0, default: 0.323 },
+    torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
+    winding_resistance_ohm: { label: "winding resistance", symbol: "R", unit: "Ω", type: "number", description: "Motor winding resistance R [Ω] (Tables 3.2 and 5.2)", minimum: 0.001, maximum: 100.0, default: 0.323 },
     transmission_alpha0: { label: "transmission ratio at extension", symbol: "α0", unit: "1", type: "number", description: "Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)", minimum: -1000.0, maximum: 1000.0, default: 61.39 },
     transmission_alpha1_per_rad: { label: "transmission ratio slope", symbol: "α1", unit: "1/rad", type: "number", description: "Transmission parabola α1 [1/rad] (5.2)", minimum: -1000.0, maximum: 1000.0, default: 25.96 },
     transmission_alpha2_per_rad2: { label: "transmission ratio curvature", symbol: "α2", unit: "1/rad²", type: "number", description: "Transmission parabola α2 [1/rad²] (5.2)", minimum: -1000.0, maximum: 1000.0, default: -31.91 },
@@ -97,9 +97,9 @@ export const FIELDS = {
     battery_j: { label: "battery energy", symbol: "E_B", unit: "J", type: "number", description: "Battery energy, integral of V·I; charging negative [J]" },
   },
   PwmDriveParams: {
+    torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
+    winding_resistance_ohm: { label: "winding resistance", symbol: "R_W", unit: "Ω", type: "number", description: "Motor winding resistance R [Ω] (Tables 3.2 and 5.2)", minimum: 0.001, maximum: 100.0, default: 0.323 },
     schema_version: { label: "schema version", symbol: "", unit: "1", type: "integer", description: "Version of this parameter set's layout", default: 1 },
-    winding_resistance_ohm: { label: "winding resistance", symbol: "R_W", unit: "Ω", type: "number", description: "Motor winding resistance R_W [Ω]", minimum: 0.001, maximum: 100.0, default: 0.323 },
-    torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A]", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
     inductance_h: { label: "winding inductance", symbol: "L", unit: "H", type: "number", description: "Motor winding inductance L [H]", minimum: 1e-07, maximum: 1.0, default: 2.83e-05 },
     supply_voltage_v: { label: "supply voltage", symbol: "v_E", unit: "V", type: "number", description: "Supply (EPS) voltage v_E [V]", minimum: 0.1, maximum: 1000.0, default: 24.0 },
     supply_resistance_ohm: { label: "supply resistance", symbol: "R_E", unit: "Ω", type: "number", description: "Supply series resistance R_E [Ω]", minimum: 0.0, maximum: 100.0, default: 0.1 },

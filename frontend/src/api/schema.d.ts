@@ -677,8 +677,8 @@ export interface components {
             boundary_damping_nms_per_rad: number[];
             /** Max Speed Rad S */
             max_speed_rad_s: number;
-            /** Short Circuit Damping Nms Per Rad */
-            short_circuit_damping_nms_per_rad: number;
+            /** Bridge Short Circuit Damping Nms Rad */
+            bridge_short_circuit_damping_nms_rad: number;
             /** Regime Names */
             regime_names: string[];
         };
@@ -745,13 +745,13 @@ export interface components {
         DriveParams: {
             /**
              * Torque Constant Nm Per A
-             * @description Motor torque constant k [N·m/A] (Table 5.2)
+             * @description Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)
              * @default 0.0105
              */
             torque_constant_nm_per_a?: number;
             /**
              * Winding Resistance Ohm
-             * @description Motor winding resistance R [Ω] (Table 5.2)
+             * @description Motor winding resistance R [Ω] (Tables 3.2 and 5.2)
              * @default 0.323
              */
             winding_resistance_ohm?: number;
@@ -1282,6 +1282,18 @@ export interface components {
          */
         "PwmDriveParams-Input": {
             /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a?: number;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R [Ω] (Tables 3.2 and 5.2)
+             * @default 0.323
+             */
+            winding_resistance_ohm?: number;
+            /**
              * Schema Version
              * @description Version of this parameter set's layout
              * @default 1
@@ -1293,18 +1305,6 @@ export interface components {
              * @default custom
              */
             name?: string;
-            /**
-             * Winding Resistance Ohm
-             * @description Motor winding resistance R_W [Ω]
-             * @default 0.323
-             */
-            winding_resistance_ohm?: number;
-            /**
-             * Torque Constant Nm Per A
-             * @description Motor torque constant k [N·m/A]
-             * @default 0.0105
-             */
-            torque_constant_nm_per_a?: number;
             /**
              * Inductance H
              * @description Motor winding inductance L [H]
@@ -1360,6 +1360,18 @@ export interface components {
          */
         "PwmDriveParams-Output": {
             /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a: number;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R [Ω] (Tables 3.2 and 5.2)
+             * @default 0.323
+             */
+            winding_resistance_ohm: number;
+            /**
              * Schema Version
              * @description Version of this parameter set's layout
              * @default 1
@@ -1371,18 +1383,6 @@ export interface components {
              * @default custom
              */
             name: string;
-            /**
-             * Winding Resistance Ohm
-             * @description Motor winding resistance R_W [Ω]
-             * @default 0.323
-             */
-            winding_resistance_ohm: number;
-            /**
-             * Torque Constant Nm Per A
-             * @description Motor torque constant k [N·m/A]
-             * @default 0.0105
-             */
-            torque_constant_nm_per_a: number;
             /**
              * Inductance H
              * @description Motor winding inductance L [H]
@@ -1939,8 +1939,8 @@ export interface components {
             contour_current_a: number[][];
             /** Output Max Speed Rad S */
             output_max_speed_rad_s: number;
-            /** Output Short Circuit Damping Nms Per Rad */
-            output_short_circuit_damping_nms_per_rad: number;
+            /** Output Bridge Short Circuit Damping Nms Rad */
+            output_bridge_short_circuit_damping_nms_rad: number;
         };
         /** TrialDetailOut */
         TrialDetailOut: {

@@ -43,8 +43,8 @@ export class SurfaceSections {
     const { surface, torque_velocity: region } = result;
     this.omegaMax.set(surface.max_speed_rad_s);
     this.outputOmegaMax.set(region.output_max_speed_rad_s);
-    this.shortCircuit.set(surface.short_circuit_damping_nms_per_rad);
-    this.outputShortCircuit.set(region.output_short_circuit_damping_nms_per_rad);
+    this.shortCircuit.set(surface.bridge_short_circuit_damping_nms_rad);
+    this.outputShortCircuit.set(region.output_bridge_short_circuit_damping_nms_rad);
     const z = siScale(extent(surface.damping_nms_per_rad)[1]);
     const grid = el("div", { class: "chart-grid" });
     this.damping.replace(grid);

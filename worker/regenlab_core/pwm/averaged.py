@@ -216,9 +216,9 @@ def max_speed_rad_s(params: PwmDriveParams) -> float:
     return (params.supply_voltage_v + 2 * params.diode_forward_voltage_v) / params.torque_constant_nm_per_a
 
 
-def short_circuit_damping_nms_per_rad(params: PwmDriveParams) -> float:
-    """z(1, ω) = k²/(R_W + 2R_ON) [N·m·s/rad]: leads shorted every period (line B of Fig 3.2,
-    section 3.2.1; with R_ON = 0 it is b_E = k²/R_W)."""
+def bridge_short_circuit_damping_nms_rad(params: PwmDriveParams) -> float:
+    """z(1, ω) = k²/(R_W + 2R_ON) [N·m·s/rad]: leads shorted through the bridge every period (line B
+    of Fig 3.2, section 3.2.1); with R_ON = 0 it is the winding's B_E = k²/R_W of `MotorParams`."""
     circuit = SwitchingCircuit.from_params(params)
     return circuit.torque_constant_nm_per_a**2 / circuit.shorted_resistance_ohm
 

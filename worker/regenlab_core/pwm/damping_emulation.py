@@ -135,14 +135,6 @@ def output_torque_constant_nm_per_a(drive: PwmDriveParams) -> float:
     return drive.torque_constant_nm_per_a * drive.gear_ratio
 
 
-def short_circuit_damping_limit(drive: PwmDriveParams) -> float:
-    """B_MAX = (k·n)²/R at the gearhead output [N·m·s/rad], section 4.6 ((4.16) at u = 1).
-
-    The largest damping passive switching can emulate in steady state; ≈ 1.93 for Table 4.1.
-    """
-    return output_torque_constant_nm_per_a(drive) ** 2 / drive.winding_resistance_ohm
-
-
 def ideal_damper_velocity_amplitude(
     damping_nms_per_rad: float, rig: DampingRig, torque_amplitude_nm: float, frequency_hz: float
 ) -> float:

@@ -28,7 +28,6 @@ from .damping_emulation import (
     DampingRig,
     EmulationController,
     output_torque_constant_nm_per_a,
-    short_circuit_damping_limit,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -143,7 +142,7 @@ def root_locus(
 
 def default_damping_grid(drive: PwmDriveParams, points: int = 400) -> FloatArray:
     """Sweep for the stability search: 0 to 10·B_MAX (section 4.6), `points` samples."""
-    return np.linspace(0.0, 10.0 * short_circuit_damping_limit(drive), points)
+    return np.linspace(0.0, 10.0 * drive.output_winding_short_circuit_damping_nms_rad, points)
 
 
 def stability_limit(

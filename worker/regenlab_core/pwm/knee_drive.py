@@ -11,9 +11,10 @@ u is held until the next sample (zero-order hold, as firmware does) and `held_cu
 the average current (3.11)/(3.12) that it produces at any motor speed in between: the motor
 term of (5.1) is n·k·i with i = −sgn(θ̇_K)·|i_AVG|, which equals −n²·z·θ̇_K.
 
-The motor is the PWM set's (k, R_W, L) and its bridge and supply (R_ON, v_D, R_D, R_E, v_E,
-T_PWM); the transmission n(θ_K) and the drive friction of (5.1) stay the device profile's
-(`knee_drive_params`).  The set's `gear_ratio` (a gearhead on the Table 4.1 rig) is not used:
+The motor (k, R_W) is the device's and must be the PWM set's (`actuator.EctLowGearDrive`
+refuses another); the set adds the winding inductance L, the bridge and the supply (R_ON, v_D,
+R_D, R_E, v_E, T_PWM); the transmission n(θ_K) and the drive friction of (5.1) are the device
+profile's.  The set's `gear_ratio` (a gearhead on the Table 4.1 rig) is not used:
 on the knee the motor-to-joint ratio is n(θ_K).
 
 Power into the supply is (3.24), v_E·(charge into the supply per period)/T_PWM; its energy
@@ -32,7 +33,7 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from regenlab_schema import DriveParams, PwmDriveParams
+from regenlab_schema import PwmDriveParams
 
 from ..errors import ParameterError
 from .averaged import _OMEGA_FLOOR_RAD_S, SwitchingCircuit, operating_point_kernel
@@ -67,16 +68,6 @@ def circuit_array(
     if not 1 <= max_iterations <= 100:
         raise ParameterError("max_iterations", "the feedforward needs 1 to 100 iterations M")
     return np.array([*SwitchingCircuit.from_params(params).as_tuple(), rel_tol, float(max_iterations)])
-
-
-def knee_drive_params(drive: DriveParams, params: PwmDriveParams) -> DriveParams:
-    """The device's ECT drive (5.1)-(5.2) with the PWM set's motor: k and R = R_W of Table 3.2
-    (equal to Table 5.2's for the built-in set), so the ideal limit (k·n)²/R and the energy
-    accounting (5.3) describe the motor that is switched."""
-    return drive.model_copy(update={
-        "torque_constant_nm_per_a": params.torque_constant_nm_per_a,
-        "winding_resistance_ohm": params.winding_resistance_ohm,
-    })
 
 
 @numba.njit(cache=True, inline="always")

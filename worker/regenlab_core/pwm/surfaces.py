@@ -30,7 +30,7 @@ from .averaged import (
     max_speed_rad_s,
     operating_points,
     regime_boundary_duty,
-    short_circuit_damping_nms_per_rad,
+    bridge_short_circuit_damping_nms_rad,
 )
 from .metrics import best_supply_power, ideal_supply_power_w
 
@@ -81,7 +81,7 @@ class DampingSurface:
     boundary_duty: FloatArray
     boundary_damping_nms_per_rad: FloatArray
     max_speed_rad_s: float
-    short_circuit_damping_nms_per_rad: float
+    bridge_short_circuit_damping_nms_rad: float
     regime_names: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
@@ -112,7 +112,7 @@ def damping_surface(params: PwmDriveParams, *, omega_max_rad_s: float | None = N
         boundary_duty=line_duty,
         boundary_damping_nms_per_rad=damping(line_duty, line_speeds, params),
         max_speed_rad_s=limit,
-        short_circuit_damping_nms_per_rad=short_circuit_damping_nms_per_rad(params),
+        bridge_short_circuit_damping_nms_rad=bridge_short_circuit_damping_nms_rad(params),
         regime_names=tuple(REGIME_NAMES[code] for code in sorted(REGIME_NAMES)),
     )
 
@@ -139,7 +139,7 @@ class TorqueVelocityRegion:
     contour_torque_nm: FloatArray
     contour_current_a: FloatArray
     output_max_speed_rad_s: float
-    output_short_circuit_damping_nms_per_rad: float
+    output_bridge_short_circuit_damping_nms_rad: float
 
     def to_dict(self) -> dict[str, Any]:
         """Lists and numbers for JSON."""
@@ -175,7 +175,7 @@ def torque_velocity_region(params: PwmDriveParams, *, output_speed_max_rad_s: fl
         contour_torque_nm=torque[2:],
         contour_current_a=current[2:],
         output_max_speed_rad_s=max_speed_rad_s(params) / n,
-        output_short_circuit_damping_nms_per_rad=n * n * short_circuit_damping_nms_per_rad(params),
+        output_bridge_short_circuit_damping_nms_rad=n * n * bridge_short_circuit_damping_nms_rad(params),
     )
 
 

@@ -30,7 +30,6 @@ from regenlab_core.pwm.damping_emulation import (
     DampingRig,
     EmulationController,
     EmulationScenario,
-    short_circuit_damping_limit,
 )
 from regenlab_core.pwm.emulation_linear import (
     default_damping_grid,
@@ -243,7 +242,7 @@ def emulation_data(body: EmulationIn) -> dict[str, Any]:
     passive_poles = passive_linear_eigenvalues(drive, rig, controller)
     return {
         "controller": asdict(controller),
-        "b_max_nms_per_rad": short_circuit_damping_limit(drive),
+        "b_max_nms_per_rad": drive.output_winding_short_circuit_damping_nms_rad,
         "b_crit_nms_per_rad": _finite_or_none(b_crit),
         "decimation": every,
         "conventional": {"trace": conventional.to_dict(every=every), "summary": _summary(conventional, rig)},
