@@ -197,7 +197,7 @@ class MetricsIn(_In):
     model_config = _shown(omega_design_rad_s=("design speed", "ω_D"))
 
     drive: PwmDriveParams = Field(default_factory=_table_3_2)
-    omega_design_rad_s: MotorSpeedRadS = Field(700.0, description="ω_D, design speed [rad/s]")
+    omega_design_rad_s: MotorSpeedRadS = Field(pwm_metrics.DESIGN_SPEED_RAD_S, description="ω_D, design speed [rad/s]")
 
 
 ControllabilityOut = record_model(pwm_metrics.ControllabilityMetrics, name="ControllabilityOut")

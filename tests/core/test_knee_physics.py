@@ -7,6 +7,8 @@ from __future__ import annotations
 import ast
 import inspect
 import math
+import re
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -202,3 +204,14 @@ def test_the_ect_drive_is_an_actuator_with_one_motor() -> None:
                                device.drive.winding_short_circuit_damping_nms_rad
                                * drive_model.transmission_ratio(knee, device.drive) ** 2, rtol=1e-15)
     assert actuator.label == "ect_low_gear"
+
+
+def test_one_gravity_and_one_design_speed_in_the_code() -> None:
+    """g and ω_D are each defined once (leg.STANDARD_GRAVITY_M_S2, pwm.metrics.DESIGN_SPEED_RAD_S)."""
+    root = Path(__file__).resolve().parents[2]
+    sources = [*root.joinpath("worker").rglob("*.py"), *root.joinpath("backend").rglob("*.py"),
+               *root.joinpath("schema").rglob("*.py")]
+    gravity = [p for p in sources if re.search(r"\b9\.8(0665|1)?\b", p.read_text(encoding="utf-8"))]
+    design_speed = [p for p in sources if re.search(r"(?<![\d.])700(\.0)?(?![\d.])", p.read_text(encoding="utf-8"))]
+    assert [p.name for p in gravity] == ["leg.py"]
+    assert [p.name for p in design_speed] == ["metrics.py"]

@@ -34,6 +34,7 @@ from ..errors import ParameterError
 from .averaged import SwitchingCircuit, damping, operating_point_kernel
 from .inversion import FeedforwardInverter
 from .lookup import FeedforwardTable, build_table, lookup
+from .metrics import DESIGN_SPEED_RAD_S
 
 FloatArray = npt.NDArray[np.float64]
 Mode = Literal["feedforward", "feedback", "combined"]
@@ -41,8 +42,6 @@ Mode = Literal["feedforward", "feedback", "combined"]
 #: seed rates (section 3.3.2 experiments and section 4.4.1): feedback at 5.8 kHz, feedforward 500 Hz–1 kHz
 FEEDBACK_RATE_HZ = 5800.0
 FEEDFORWARD_RATE_HZ = 1000.0
-#: maximum application velocity ω_D of section 3.4.1 [rad/s]
-DESIGN_SPEED_RAD_S = 700.0
 _OMEGA_FLOOR_RAD_S = 1e-6
 
 
