@@ -15,6 +15,7 @@ from regenlab_schema import ControllerParams
 from .. import control
 from ..errors import ParameterError
 from ..reference_gait import ReferenceStride
+from .kernel import KernelInputs
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -72,13 +73,7 @@ _PER_SET = ("initial_knee_angle_rad", "initial_knee_velocity_rad_s", "walking_sp
 class Batch:
     """Inputs broadcast to (n_sets, n_steps) and (n_sets,), with one parameter set per row."""
 
-    t_s: FloatArray
-    thigh_angle_rad: FloatArray
-    thigh_velocity_rad_s: FloatArray
-    knee_accel_x_m_s2: FloatArray
-    knee_accel_y_m_s2: FloatArray
-    initial_knee_angle_rad: FloatArray
-    initial_knee_velocity_rad_s: FloatArray
+    signals: KernelInputs
     walking_speed_m_s: FloatArray
     params: object  # control.ControllerParamArrays
 
@@ -104,7 +99,7 @@ def batch(inputs: SwingInputs, params: ControllerParams | Sequence[ControllerPar
     dt = t[:, 1] - t[:, 0]
     if np.any(dt <= 0) or not _uniform(t, dt):
         raise ParameterError("t_s", "time must be a strictly increasing uniform grid in every row")
-    return Batch(*arrays, *scalars, params=stacked)
+    return Batch(KernelInputs(*arrays, *scalars[:2]), scalars[2], params=stacked)
 
 
 @numba.njit(cache=True)

@@ -30,7 +30,7 @@ def _law_rows(config: control.ControllerConfiguration, b: Batch, actuator: EctLo
     if config.swing_flexion == "baseline":
         flexion = control.baseline_flexion_damping_knee(w, p)
     else:
-        flexion = control.optimized_swing_flexion_damping_motor(b.initial_knee_angle_rad, w, p, actuator.drive)
+        flexion = control.optimized_swing_flexion_damping_motor(b.signals.initial_knee_angle_rad, w, p, actuator.drive)
     return kp.law_rows(p, w, flexion)
 
 
@@ -53,13 +53,12 @@ def simulate_swing(
     config = control.configuration(configuration)
     b = batch(inputs, params)
     actuator = EctLowGearDrive(device.drive, drive_model)
-    shape = b.t_s.shape
+    shape = b.signals.t_s.shape
     out = kernel.outputs_for(shape)
     circuit = None if drive_model is None else knee_drive.circuit_array(drive_model)
     records, codes = (None, None) if drive_model is None else knee_drive.sample_arrays(shape)
     kernel.swing_kernel(
-        kernel.KernelInputs(b.t_s, b.thigh_angle_rad, b.thigh_velocity_rad_s, b.knee_accel_x_m_s2, b.knee_accel_y_m_s2,
-                            b.initial_knee_angle_rad, b.initial_knee_velocity_rad_s),
+        b.signals,
         _law_rows(config, b, actuator),
         kernel.LawSwitches(config.swing_flexion == "optimized", config.swing_extension == "optimized"),
         actuator.kernel_constants(coulomb_velocity_scale_rad_s),
@@ -77,16 +76,17 @@ def _result(label: str, b: Batch, out: kernel.KernelOutputs, actuator: EctLowGea
     reached_peak = extended.any(axis=1)
     peak_index = np.where(reached_peak, np.argmax(extended, axis=1), shape[1] - 1)
     rows = np.arange(shape[0])
-    t_peak = b.t_s[rows, peak_index]
+    t = b.signals.t_s
+    t_peak = t[rows, peak_index]
     impact = out.impact_velocity_rad_s
     reached_stop = ~np.isnan(impact)
     supply_power = None if records is None else records[knee_drive.SUPPLY_POWER]
-    energies = phase_energies(b.t_s, knee, knee_vel, current, t_peak, actuator, supply_power)
+    energies = phase_energies(t, knee, knee_vel, current, t_peak, actuator, supply_power)
     pwm = None if codes is None else knee_drive.swing_record(actuator.pwm, records, codes, energies[:, 3], energies[:, 2])
     return SwingResult(
         configuration=label,
-        t_s=b.t_s,
-        thigh_angle_rad=b.thigh_angle_rad,
+        t_s=t,
+        thigh_angle_rad=b.signals.thigh_angle_rad,
         knee_angle_rad=knee,
         knee_velocity_rad_s=knee_vel,
         shank_angle_rad=samples[kernel.SHANK],
