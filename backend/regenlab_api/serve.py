@@ -32,6 +32,10 @@ from .services import Services
 
 log = logging.getLogger("regenlab.serve")
 GRACEFUL_SHUTDOWN_S = 10
+# uvicorn pings each HTTP worker and kills one that has not answered within this; a worker
+# importing the app on a loaded machine can take longer than uvicorn's 5 s default, and was
+# then killed and restarted over and over before it ever served.
+WORKER_HEALTHCHECK_TIMEOUT_S = 60.0
 MAX_DEFAULT_WORKERS = 4
 _PR_SET_PDEATHSIG = 1
 
@@ -57,6 +61,7 @@ def serve(host: str, port: int, settings: Settings | None = None, *, workers: in
     app_factory = functools.partial(worker_app, settings, waker.address, os.getpid())
     config = uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers or default_workers(),
                             log_level="info", access_log=access_log, timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
+                            timeout_worker_healthcheck=WORKER_HEALTHCHECK_TIMEOUT_S,
                             server_header=False)  # no "server: uvicorn" banner
     # A port in use ends this here, before any job is claimed; from here SIGINT/SIGTERM are queued
     # for the supervisor, so a stop during the cluster's start-up still hands the jobs back.

@@ -31,13 +31,43 @@ def _scalar(function: Callable[..., float]) -> Callable[..., float]:
     return numba.njit(cache=True, inline="always")(function)
 
 
-def elementwise(function: Callable[..., float], n_args: int) -> np.ufunc:
+def elementwise(function: Callable[..., float], n_args: int) -> Callable[..., np.ndarray]:
     """The compiled scalar `function` of `n_args` float64 arguments as a numpy ufunc (broadcasting,
     float64 out): how the numpy API calls the one implementation of each of (5.1)-(5.9)."""
-    signature = f"float64({', '.join(['float64'] * n_args)})"
-    # numba's DUFunc wraps the compiled ufunc in Python-level dispatch (~4 µs a call); with its one
-    # signature compiled, the plain numpy ufunc underneath is all the numpy API needs.
-    return numba.vectorize([signature], cache=True)(function.py_func).ufunc
+    return _LazyUfunc(function, n_args)
+
+
+class _LazyUfunc:
+    """A ufunc built on its first call: building one costs ~0.1 s per process even from numba's
+    cache, which an API process that never evaluates it should not pay at import."""
+
+    def __init__(self, function: Callable[..., float], n_args: int) -> None:
+        self._function, self._n_args = function, n_args
+        self._ufunc: np.ufunc | None = None
+        _NUMPY_API.append(self)
+
+    def build(self) -> np.ufunc:
+        if self._ufunc is None:
+            signature = f"float64({', '.join(['float64'] * self._n_args)})"
+            # the plain numpy ufunc under numba's DUFunc skips its Python-level dispatch (~4 µs a call)
+            self._ufunc = numba.vectorize([signature], cache=True)(self._function.py_func).ufunc
+        return self._ufunc
+
+    def __call__(self, *args: object) -> np.ndarray:
+        return (self._ufunc or self.build())(*args)
+
+
+_NUMPY_API: list[_LazyUfunc] = []
+
+
+def build_numpy_api() -> int:
+    """Build every ufunc of the numpy API now (a worker process does so at start, so its first job
+    does not wait for them); the number built.  Covers (5.1)-(5.9) as far as imported."""
+    from . import control, drive, leg, simulate  # noqa: F401  (their ufuncs register on import)
+
+    for ufunc in _NUMPY_API:
+        ufunc.build()
+    return len(_NUMPY_API)
 
 
 class DriveConstants(NamedTuple):

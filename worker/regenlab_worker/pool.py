@@ -29,6 +29,7 @@ from distributed import Event, Nanny, get_worker
 from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.security import Security
 
+from regenlab_core import knee_physics
 from regenlab_schema.jobs import JobProgress, JobSpec
 
 from . import kinds
@@ -56,6 +57,7 @@ class StoragePlugin(WorkerPlugin):
 
     def setup(self, worker: Any) -> None:
         self.store = TrialStore(self.data_dir)
+        knee_physics.build_numpy_api()  # compiled once per worker, before its first job
 
 
 class PoolContext:
