@@ -80,8 +80,8 @@ def test_drive_designer_shows_the_apis_numbers(browser, live_server: LiveServer,
         assert _value(page, "omega-max") == surface["surface"]["max_speed_rad_s"]
         assert _value(page, "output-short-circuit-damping") == \
             surface["torque_velocity"]["output_bridge_short_circuit_damping_nms_rad"]
-        assert _value(page, "b-crit") == emulation["b_crit_nms_per_rad"]
-        assert _value(page, "b-max") == emulation["b_max_nms_per_rad"]
+        assert _value(page, "b-crit") == emulation["b_crit_nms_rad"]
+        assert _value(page, "b-max") == emulation["b_max_nms_rad"]
         assert _value(page, "emulation-passive-peak_velocity_final_rad_s") == \
             emulation["passive"]["summary"]["peak_velocity_final_rad_s"]
         assert _value(page, "metric-linearity") == metrics["design"]["linearity_score"]

@@ -26,14 +26,14 @@ N_DRAWS = 400
 
 def _random_params(rng: np.random.Generator) -> ControllerParams:
     return ControllerParams(
-        flexion_gamma0_nms_per_rad=rng.uniform(-1.0, 0.5),
-        flexion_gamma1_nms_per_rad_per_m_s=rng.uniform(0.0, 2.0),
-        extension_delta_m_nms_per_rad_per_m_s=rng.uniform(0.0, 3.0),
+        flexion_gamma0_nms_rad=rng.uniform(-1.0, 0.5),
+        flexion_gamma1_nms_rad_per_m_s=rng.uniform(0.0, 2.0),
+        extension_delta_m_nms_rad_per_m_s=rng.uniform(0.0, 3.0),
         extension_delta0_rad=rng.uniform(0.0, 0.8),
         extension_delta1_rad_per_m_s=rng.uniform(-0.6, 0.2),
         baseline_extension_onset_knee_angle_rad=rng.uniform(0.1, 1.0),
         baseline_extension_time_constant_s=rng.uniform(0.005, 0.2),
-        baseline_extension_terminal_damping_nms_per_rad=rng.uniform(0.0, 4.0),
+        baseline_extension_terminal_damping_nms_rad=rng.uniform(0.0, 4.0),
     )
 
 
@@ -45,7 +45,7 @@ def _random_drive(rng: np.random.Generator) -> DriveParams:
         transmission_alpha1_per_rad=rng.uniform(0.0, 30.0),
         transmission_alpha2_per_rad2=rng.uniform(-15.0, 0.0),
         coulomb_friction_nm=rng.uniform(0.0, 0.5),
-        viscous_friction_nms_per_rad=rng.uniform(0.0, 0.05),
+        viscous_friction_nms_rad=rng.uniform(0.0, 0.05),
         friction_current_sensitivity_nm_per_a=rng.uniform(0.0, 0.2),
     )
 
@@ -102,7 +102,7 @@ def test_numpy_api_broadcasts_the_scalar_functions() -> None:
     torque = drive_model.joint_torque(knee, velocity, current, drive)
     for j in range(50):
         scalar = kp.joint_torque(n[j], velocity[j], current[j], drive.torque_constant_nm_per_a,
-                                 drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+                                 drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
                                  drive.friction_current_sensitivity_nm_per_a, 0.0)
         assert torque[j] == scalar
     leg = LegParams()
@@ -159,7 +159,7 @@ def test_partials_give_the_costate_equations_5_27_and_5_28() -> None:
     ml = device.leg.shank_foot_mass_kg * device.leg.com_distance_m
     g = leg_model.STANDARD_GRAVITY_M_S2
     a1, a2, k, b = (drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
-                    drive.torque_constant_nm_per_a, drive.viscous_friction_nms_per_rad)
+                    drive.torque_constant_nm_per_a, drive.viscous_friction_nms_rad)
     for _ in range(N_DRAWS):
         shank, shank_vel, i = rng.uniform(-1.2, 0.6), rng.uniform(-8, 8), rng.uniform(-6, 6)
         thigh, thigh_vel, ax, ay = rng.uniform(-0.5, 0.6), rng.uniform(-3, 3), rng.uniform(-8, 8), rng.uniform(-8, 8)

@@ -107,7 +107,7 @@ def saturate_knee_damping(knee_damping_nms_rad: npt.ArrayLike, knee_angle_rad: n
 
 def baseline_flexion_damping_knee(walking_speed_m_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Baseline stance and swing flexion knee damping b = γ0 + γ1·w, dissertation (5.7)."""
-    return _baseline_flexion(walking_speed_m_s, params.flexion_gamma0_nms_per_rad, params.flexion_gamma1_nms_per_rad_per_m_s)
+    return _baseline_flexion(walking_speed_m_s, params.flexion_gamma0_nms_rad, params.flexion_gamma1_nms_rad_per_m_s)
 
 
 def normalized_axial_force(axial_force_n: npt.ArrayLike, params: Params) -> FloatArray:
@@ -171,11 +171,11 @@ def optimized_swing_extension_damping_knee(
     A linear ramp from 0 at θ_on to δ_M·w at full extension.  An onset at or below full
     extension (θ_on <= 0) commands no damping."""
     onset = extension_onset_angle_rad(peak_knee_angle_rad, walking_speed_m_s, params)
-    return _optimized_extension(knee_angle_rad, onset, walking_speed_m_s, params.extension_delta_m_nms_per_rad_per_m_s)
+    return _optimized_extension(knee_angle_rad, onset, walking_speed_m_s, params.extension_delta_m_nms_rad_per_m_s)
 
 
 def baseline_swing_extension_damping_knee(time_since_onset_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Baseline extension (section 5.3.4.3): motor off until the knee passes the onset angle, then a fast
     first-order rise b = b_end·(1 − exp(−t/τ)), t the time since onset (negative or NaN: off)."""
-    return _baseline_extension(time_since_onset_s, params.baseline_extension_terminal_damping_nms_per_rad,
+    return _baseline_extension(time_since_onset_s, params.baseline_extension_terminal_damping_nms_rad,
                                params.baseline_extension_time_constant_s)

@@ -46,7 +46,7 @@ def motor_torque_at_knee(knee_angle_rad: ArrayLike, motor_current_a: ArrayLike, 
 
 def friction_torque(knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike, drive: DriveParams) -> FloatArray:
     """Friction terms of (5.1): −b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K.  [rad/s], [A] -> [N·m]"""
-    return _friction_torque(knee_velocity_rad_s, motor_current_a, drive.viscous_friction_nms_per_rad,
+    return _friction_torque(knee_velocity_rad_s, motor_current_a, drive.viscous_friction_nms_rad,
                             drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 
@@ -58,7 +58,7 @@ def joint_torque(
     knee_angle_rad [rad], knee_velocity_rad_s [rad/s], motor_current_a [A] -> [N·m]
     """
     return _joint_torque(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s, motor_current_a,
-                         drive.torque_constant_nm_per_a, drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+                         drive.torque_constant_nm_per_a, drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
                          drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 

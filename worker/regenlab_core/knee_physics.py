@@ -101,7 +101,7 @@ def drive_constants(drive: DriveParams, sign_velocity_scale_rad_s: float) -> Dri
         drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
         drive.torque_constant_nm_per_a, drive.winding_resistance_ohm,
         drive.winding_short_circuit_damping_nms_rad,
-        drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a,
+        drive.viscous_friction_nms_rad, drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a,
         sign_velocity_scale_rad_s,
     )
 
@@ -130,11 +130,11 @@ def law_rows(params: object, walking_speed_m_s: np.ndarray, flexion_damping_nms_
     rows = np.empty(np.shape(walking_speed_m_s), dtype=LAW_DTYPE)
     rows["walking_speed_m_s"] = walking_speed_m_s
     rows["flexion_damping_nms_rad"] = flexion_damping_nms_rad
-    rows["extension_delta_m_nms_rad_per_m_s"] = params.extension_delta_m_nms_per_rad_per_m_s  # type: ignore[attr-defined]
+    rows["extension_delta_m_nms_rad_per_m_s"] = params.extension_delta_m_nms_rad_per_m_s  # type: ignore[attr-defined]
     rows["extension_delta0_rad"] = params.extension_delta0_rad  # type: ignore[attr-defined]
     rows["extension_delta1_rad_per_m_s"] = params.extension_delta1_rad_per_m_s  # type: ignore[attr-defined]
     rows["baseline_onset_knee_angle_rad"] = params.baseline_extension_onset_knee_angle_rad  # type: ignore[attr-defined]
-    rows["baseline_terminal_damping_nms_rad"] = params.baseline_extension_terminal_damping_nms_per_rad  # type: ignore[attr-defined]
+    rows["baseline_terminal_damping_nms_rad"] = params.baseline_extension_terminal_damping_nms_rad  # type: ignore[attr-defined]
     rows["baseline_time_constant_s"] = params.baseline_extension_time_constant_s  # type: ignore[attr-defined]
     return rows
 

@@ -67,19 +67,19 @@ class DampingSurface:
     """Fig 3.4 (a): |z(u, ω)| [N·m·s/rad] at the motor shaft, (3.15), grids [speed, duty].
 
     The regime boundary line runs from ω = 0 to ω_MAX (3.16) (where its duty reaches 0):
-    `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_per_rad`.
+    `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_rad`.
     Above the line the current is continuous.  `regime` holds `averaged.Regime` codes,
     `regime_names` their names.
     """
 
     duty: FloatArray
     omega_rad_s: FloatArray
-    damping_nms_per_rad: FloatArray
+    damping_nms_rad: FloatArray
     avg_current_a: FloatArray
     regime: npt.NDArray[np.int8]
     boundary_omega_rad_s: FloatArray
     boundary_duty: FloatArray
-    boundary_damping_nms_per_rad: FloatArray
+    boundary_damping_nms_rad: FloatArray
     max_speed_rad_s: float
     bridge_short_circuit_damping_nms_rad: float
     regime_names: tuple[str, ...]
@@ -105,12 +105,12 @@ def damping_surface(params: PwmDriveParams, *, omega_max_rad_s: float | None = N
     return DampingSurface(
         duty=duty,
         omega_rad_s=speeds,
-        damping_nms_per_rad=grid.damping_nms_per_rad,
+        damping_nms_rad=grid.damping_nms_rad,
         avg_current_a=grid.avg_current_a,
         regime=grid.regime,
         boundary_omega_rad_s=line_speeds,
         boundary_duty=line_duty,
-        boundary_damping_nms_per_rad=damping(line_duty, line_speeds, params),
+        boundary_damping_nms_rad=damping(line_duty, line_speeds, params),
         max_speed_rad_s=limit,
         bridge_short_circuit_damping_nms_rad=bridge_short_circuit_damping_nms_rad(params),
         regime_names=tuple(REGIME_NAMES[code] for code in sorted(REGIME_NAMES)),
@@ -213,7 +213,7 @@ def supply_power_map(params: PwmDriveParams, *, omega_max_rad_s: float | None = 
         omega_rad_s=speeds,
         # at standstill nothing moves: the averaged model's limit speed would leave ~1e-20 W
         supply_power_w=np.where(grid.omega_rad_s > 0.0, grid.regenerated_power_w, 0.0),
-        mechanical_power_w=grid.damping_nms_per_rad * grid.omega_rad_s**2,
+        mechanical_power_w=grid.damping_nms_rad * grid.omega_rad_s**2,
         ideal_power_w=ideal_supply_power_w(params, speeds),
         best_duty=best[:, 0],
         best_power_w=best[:, 1],
