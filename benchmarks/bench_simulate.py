@@ -46,7 +46,7 @@ def _workload(seed: int = 7) -> tuple[SwingInputs, list[ControllerParams]]:
     cache = {w: SwingInputs.from_reference(reference_stride(float(w))) for w in np.unique(speeds)}
     swings = SwingInputs.stack([cache[w] for w in speeds], n_steps=N_STEPS)
     params = [
-        ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g, extension_delta_m_nms_per_rad_per_m_s=d)
+        ControllerParams(flexion_gamma1_nms_rad_per_m_s=g, extension_delta_m_nms_rad_per_m_s=d)
         for g, d in zip(rng.uniform(0.8, 1.0, N_STRIDES), rng.uniform(0.6, 1.2, N_STRIDES))
     ]
     return swings, params

@@ -26,7 +26,7 @@ from regenlab_schema.metadata import labelled
 from regenlab_schema.quantities import (
     Bounds,
     CurrentA,
-    DampingNmsPerRad,
+    DampingNmsRad,
     DutyCycle,
     FilterTimeConstantS,
     FrictionTorqueNm,
@@ -36,7 +36,7 @@ from regenlab_schema.quantities import (
     MotorSpeedRadS,
     ProportionalGainPerA,
     TorqueAmplitudeNm,
-    ViscousFrictionNmsPerRad,
+    ViscousFrictionNmsRad,
 )
 
 from .core_models import record_model
@@ -86,12 +86,12 @@ def _table_3_2() -> PwmDriveParams:
 class RigIn(_In):
     """The damping-emulation rig at the gearhead output (Table 4.1)."""
 
-    model_config = _shown(inertia_kg_m2=("rig inertia", "I_0"), damping_nms_per_rad=("rig viscous damping", "B_0"),
+    model_config = _shown(inertia_kg_m2=("rig inertia", "I_0"), damping_nms_rad=("rig viscous damping", "B_0"),
                           coulomb_friction_nm=("rig Coulomb friction", "τ_0"))
 
     inertia_kg_m2: InertiaKgM2 = Field(_RIG.inertia_kg_m2, description="I_0, moment of inertia [kg·m²]")
-    damping_nms_per_rad: ViscousFrictionNmsPerRad = Field(
-        _RIG.damping_nms_per_rad, description="B_0, intrinsic viscous damping [N·m·s/rad]")
+    damping_nms_rad: ViscousFrictionNmsRad = Field(
+        _RIG.damping_nms_rad, description="B_0, intrinsic viscous damping [N·m·s/rad]")
     coulomb_friction_nm: FrictionTorqueNm = Field(_RIG.coulomb_friction_nm, description="τ_0, Coulomb friction [N·m]")
 
 
@@ -117,15 +117,15 @@ class ScenarioIn(_In):
 
     model_config = _shown(
         torque_amplitude_nm=("torque amplitude", "a"), frequency_hz=("forcing frequency", "f"),
-        damping_nms_per_rad=("damping before the step", "B"), damping_after_nms_per_rad=("damping after the step", "B"),
+        damping_nms_rad=("damping before the step", "B"), damping_after_nms_rad=("damping after the step", "B"),
         step_time_s=("step time", "t_step"), duration_s=("duration", "T"))
 
     torque_amplitude_nm: TorqueAmplitudeNm = Field(_SCENARIO.torque_amplitude_nm,
                                                    description="a, external torque amplitude [N·m]")
     frequency_hz: ForcingFrequencyHz = Field(_SCENARIO.frequency_hz, description="f, forcing frequency [Hz]")
-    damping_nms_per_rad: DampingNmsPerRad = Field(_SCENARIO.damping_nms_per_rad,
+    damping_nms_rad: DampingNmsRad = Field(_SCENARIO.damping_nms_rad,
                                                   description="B before the step [N·m·s/rad]")
-    damping_after_nms_per_rad: DampingNmsPerRad = Field(_SCENARIO.damping_after_nms_per_rad,
+    damping_after_nms_rad: DampingNmsRad = Field(_SCENARIO.damping_after_nms_rad,
                                                         description="B after the step [N·m·s/rad]")
     step_time_s: EmulationTimeS | None = Field(_SCENARIO.step_time_s,
                                                description="Time of the B step [s]; null: no step")
@@ -180,7 +180,7 @@ class SurfaceIn(_In):
 
 
 DampingSurfaceOut = record_model(surfaces.DampingSurface, name="DampingSurfaceOut",
-                                 grids=("damping_nms_per_rad", "avg_current_a", "regime"))
+                                 grids=("damping_nms_rad", "avg_current_a", "regime"))
 TorqueVelocityOut = record_model(surfaces.TorqueVelocityRegion, name="TorqueVelocityOut",
                                  grids=("contour_torque_nm", "contour_current_a"))
 
@@ -254,8 +254,8 @@ RootLocusOut = record_model(emulation_linear.RootLocus, name="RootLocusOut", exc
 
 class EmulationOut(_Out):
     controller: ControllerIn = Field(description="The gains used")
-    b_max_nms_per_rad: float = Field(description="B_MAX = (k·n)²/R at the output, section 4.6")
-    b_crit_nms_per_rad: float | None = Field(
+    b_max_nms_rad: float = Field(description="B_MAX = (k·n)²/R at the output, section 4.6")
+    b_crit_nms_rad: float | None = Field(
         description="Stability limit of conventional emulation (4.10); null: stable up to 10·B_MAX")
     decimation: int = Field(description="Every how many simulated samples one is returned")
     conventional: EmulationRunOut

@@ -13,8 +13,8 @@ from .quantities import (
     AnglePerSpeedRadPerMS,
     AngleOffsetRad,
     AxialForceN,
-    DampingNmsPerRad,
-    DampingOffsetNmsPerRad,
+    DampingNmsRad,
+    DampingOffsetNmsRad,
     DampingPerSpeed,
     KneeFlexionRad,
     MptFractionOffset,
@@ -31,14 +31,14 @@ class ControllerParams(BaseModel):
         axial_force_f0_n=("toe-off load threshold", "F0"), axial_force_f1_n=("full stance-flexion load", "F1"),
         stance_beta0=("stance MPT fraction offset", "β0"),
         stance_beta1_s_per_m=("stance MPT fraction speed gain", "β1"),
-        flexion_gamma0_nms_per_rad=("flexion damping offset", "γ0"),
-        flexion_gamma1_nms_per_rad_per_m_s=("flexion damping speed gain", "γ1"),
-        extension_delta_m_nms_per_rad_per_m_s=("terminal extension damping per speed", "δ_M"),
+        flexion_gamma0_nms_rad=("flexion damping offset", "γ0"),
+        flexion_gamma1_nms_rad_per_m_s=("flexion damping speed gain", "γ1"),
+        extension_delta_m_nms_rad_per_m_s=("terminal extension damping per speed", "δ_M"),
         extension_delta0_rad=("extension onset offset", "δ0"),
         extension_delta1_rad_per_m_s=("extension onset speed gain", "δ1"),
         baseline_extension_onset_knee_angle_rad=("baseline extension onset angle", "θ_on"),
         baseline_extension_time_constant_s=("baseline extension time constant", "T_ext"),
-        baseline_extension_terminal_damping_nms_per_rad=("baseline extension terminal damping", "b_ext")),
+        baseline_extension_terminal_damping_nms_rad=("baseline extension terminal damping", "b_ext")),
         json_schema_serialization_defaults_required=True)
 
     axial_force_f0_n: AxialForceN = Field(20.0, description="F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)")
@@ -49,13 +49,13 @@ class ControllerParams(BaseModel):
     stance_beta1_s_per_m: MptFractionPerSpeedSPerM = Field(
         1.0, description="β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]"
     )
-    flexion_gamma0_nms_per_rad: DampingOffsetNmsPerRad = Field(
+    flexion_gamma0_nms_rad: DampingOffsetNmsRad = Field(
         -0.6, description="γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]"
     )
-    flexion_gamma1_nms_per_rad_per_m_s: DampingPerSpeed = Field(
+    flexion_gamma1_nms_rad_per_m_s: DampingPerSpeed = Field(
         0.9, description="γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]"
     )
-    extension_delta_m_nms_per_rad_per_m_s: TerminalDampingPerSpeed = Field(
+    extension_delta_m_nms_rad_per_m_s: TerminalDampingPerSpeed = Field(
         1.0, description="δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]"
     )
     extension_delta0_rad: AngleOffsetRad = Field(
@@ -72,7 +72,7 @@ class ControllerParams(BaseModel):
     baseline_extension_time_constant_s: TimeConstantS = Field(
         0.04, description="Baseline swing extension: time constant of the first-order rise of damping [s]"
     )
-    baseline_extension_terminal_damping_nms_per_rad: DampingNmsPerRad = Field(
+    baseline_extension_terminal_damping_nms_rad: DampingNmsRad = Field(
         1.6,
         description="Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); "
         "the drive's short-circuit limit (k·n)²/R caps it)",

@@ -25,7 +25,7 @@ from .quantities import (
     TransmissionAlpha0,
     TransmissionAlpha1PerRad,
     TransmissionAlpha2PerRad2,
-    ViscousFrictionNmsPerRad,
+    ViscousFrictionNmsRad,
     WindingResistanceOhm,
     bounds_of,
 )
@@ -46,7 +46,7 @@ class DriveParams(_Frozen):
         transmission_alpha0=("transmission ratio at extension", "α0"),
         transmission_alpha1_per_rad=("transmission ratio slope", "α1"),
         transmission_alpha2_per_rad2=("transmission ratio curvature", "α2"),
-        coulomb_friction_nm=("Coulomb friction", "τ_C"), viscous_friction_nms_per_rad=("viscous friction", "b"),
+        coulomb_friction_nm=("Coulomb friction", "τ_C"), viscous_friction_nms_rad=("viscous friction", "b"),
         friction_current_sensitivity_nm_per_a=("friction per motor current", "β"),
         embedded_power_w=("embedded-system power", "P_ES")))
 
@@ -66,7 +66,7 @@ class DriveParams(_Frozen):
         -31.91, description="Transmission parabola α2 [1/rad²] (5.2)"
     )
     coulomb_friction_nm: FrictionTorqueNm = Field(0.033, description="Coulomb friction torque τ_C [N·m] (Table 5.2)")
-    viscous_friction_nms_per_rad: ViscousFrictionNmsPerRad = Field(
+    viscous_friction_nms_rad: ViscousFrictionNmsRad = Field(
         0.0022, description="Viscous friction b [N·m·s/rad] (Table 5.2)"
     )
     friction_current_sensitivity_nm_per_a: FrictionCurrentSensitivityNmPerA = Field(

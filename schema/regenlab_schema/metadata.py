@@ -31,9 +31,9 @@ Schema = dict[str, Any]
 
 #: Unit of each name suffix (the last one or more `_`-separated words of a field name).
 SUFFIX_UNITS: dict[str, str] = {
-    "nms_per_rad_per_m_s": "(N·m·s/rad)/(m/s)",
+    "nms_rad_per_m_s": "(N·m·s/rad)/(m/s)",
     "rad_per_m_s": "rad/(m/s)",
-    "nms_per_rad": "N·m·s/rad",
+    "nms_rad": "N·m·s/rad",
     "a_s_per_rad": "A·s/rad",
     "nm_per_a": "N·m/A",
     "m_per_rad": "m/rad",

@@ -61,12 +61,12 @@ class PwmDriveParams(BaseModel):
         return 1.0 / self.pwm_frequency_hz
 
     @property
-    def short_circuit_damping_nms_per_rad(self) -> float:
+    def short_circuit_damping_nms_rad(self) -> float:
         """b_E = k²/R_W at the motor shaft [N·m·s/rad] (section 3.2.1), ignoring R_ON."""
         return self.torque_constant_nm_per_a**2 / self.winding_resistance_ohm
 
     @property
-    def output_short_circuit_damping_nms_per_rad(self) -> float:
+    def output_short_circuit_damping_nms_rad(self) -> float:
         """B_MAX = (k·n)²/R at the gear output [N·m·s/rad] (section 4.6, from (4.16) at u = 1)."""
         return (self.torque_constant_nm_per_a * self.gear_ratio) ** 2 / self.winding_resistance_ohm
 

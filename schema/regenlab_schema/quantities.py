@@ -91,7 +91,7 @@ TransmissionAlpha0 = Bounds(-1000.0, 1000.0, "1").annotated()  #: α0 of n(θ) =
 TransmissionAlpha1PerRad = Bounds(-1000.0, 1000.0, "1/rad").annotated()  #: α1
 TransmissionAlpha2PerRad2 = Bounds(-1000.0, 1000.0, "1/rad²").annotated()  #: α2
 FrictionTorqueNm = Bounds(0.0, 10.0, "N·m").annotated()  #: Coulomb τ_C, τ_0
-ViscousFrictionNmsPerRad = Bounds(0.0, 10.0, "N·m·s/rad").annotated()  #: b, B_0
+ViscousFrictionNmsRad = Bounds(0.0, 10.0, "N·m·s/rad").annotated()  #: b, B_0
 FrictionCurrentSensitivityNmPerA = Bounds(0.0, 10.0, "N·m/A").annotated()  #: β
 
 # --- leg (5.4) and patient --------------------------------------------------------------
@@ -107,10 +107,10 @@ LegLengthM = Bounds(0.1, 5.0, "m/rad").annotated()  #: the walking-speed scale o
 AxialForceN = Bounds(0.0, 10_000.0, "N").annotated()  #: F0, F1; about 2.5 body weights of 400 kg
 MptFractionOffset = Bounds(-10.0, 10.0, "1").annotated()  #: β0 of (5.5)
 MptFractionPerSpeedSPerM = Bounds(-10.0, 10.0, "s/m").annotated()  #: β1 of (5.5)
-DampingOffsetNmsPerRad = Bounds(-100.0, 100.0, "N·m·s/rad").annotated()  #: γ0 of (5.7), signed
+DampingOffsetNmsRad = Bounds(-100.0, 100.0, "N·m·s/rad").annotated()  #: γ0 of (5.7), signed
 DampingPerSpeed = Bounds(-100.0, 100.0, "(N·m·s/rad)/(m/s)").annotated()  #: γ1 of (5.7), signed
 TerminalDampingPerSpeed = Bounds(0.0, 100.0, "(N·m·s/rad)/(m/s)").annotated()  #: δ_M of (5.9)
-DampingNmsPerRad = Bounds(0.0, 100.0, "N·m·s/rad").annotated()  #: a commanded damping B ≥ 0
+DampingNmsRad = Bounds(0.0, 100.0, "N·m·s/rad").annotated()  #: a commanded damping B ≥ 0
 AngleOffsetRad = Bounds(-math.pi, math.pi, "rad").annotated()  #: δ0 of (5.9)
 AnglePerSpeedRadPerMS = Bounds(-math.pi, math.pi, "rad/(m/s)").annotated()  #: δ1 of (5.9)
 KneeFlexionRad = Bounds(0.0, math.pi, "rad", low_open=True).annotated()  #: a knee angle threshold, flexed

@@ -112,7 +112,7 @@ export interface DriveParams {
   /** Coulomb friction torque τ_C [N·m] (Table 5.2) (range: [0, 10]) */
   coulomb_friction_nm?: number;
   /** Viscous friction b [N·m·s/rad] (Table 5.2) (range: [0, 10]) */
-  viscous_friction_nms_per_rad?: number;
+  viscous_friction_nms_rad?: number;
   /** Friction sensitivity to motor current β [N·m/A] (Table 5.2) (range: [0, 10]) */
   friction_current_sensitivity_nm_per_a?: number;
   /** Embedded system and sensors, continuous [W] (section 5.4.4) (range: [0, 100]) */

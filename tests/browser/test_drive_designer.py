@@ -76,12 +76,12 @@ def test_drive_designer_shows_the_apis_numbers(browser, live_server: LiveServer,
         surface = _api(context, live_server, "surface", {"drive": table_4_1}).json()
         emulation = _api(context, live_server, "emulation", _emulation_body(presets, table_4_1)).json()
         metrics = _api(context, live_server, "metrics", {"drive": table_4_1, "omega_design_rad_s": 700}).json()
-        assert _value(page, "short-circuit-damping") == surface["surface"]["short_circuit_damping_nms_per_rad"]
+        assert _value(page, "short-circuit-damping") == surface["surface"]["short_circuit_damping_nms_rad"]
         assert _value(page, "omega-max") == surface["surface"]["max_speed_rad_s"]
         assert _value(page, "output-short-circuit-damping") == \
-            surface["torque_velocity"]["output_short_circuit_damping_nms_per_rad"]
-        assert _value(page, "b-crit") == emulation["b_crit_nms_per_rad"]
-        assert _value(page, "b-max") == emulation["b_max_nms_per_rad"]
+            surface["torque_velocity"]["output_short_circuit_damping_nms_rad"]
+        assert _value(page, "b-crit") == emulation["b_crit_nms_rad"]
+        assert _value(page, "b-max") == emulation["b_max_nms_rad"]
         assert _value(page, "emulation-passive-peak_velocity_final_rad_s") == \
             emulation["passive"]["summary"]["peak_velocity_final_rad_s"]
         assert _value(page, "metric-linearity") == metrics["design"]["linearity_score"]

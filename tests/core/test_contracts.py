@@ -82,7 +82,7 @@ def test_a_parameter_sets_numbers_carry_their_range_beside_label_and_unit(model:
 @pytest.mark.parametrize(("name", "unit"), [
     ("torque_constant_nm_per_a", "N·m/A"), ("winding_resistance_ohm", "Ω"), ("inductance_h", "H"),
     ("pwm_frequency_hz", "Hz"), ("omega_rad_s", "rad/s"), ("extension_delta1_rad_per_m_s", "rad/(m/s)"),
-    ("flexion_gamma1_nms_per_rad_per_m_s", "(N·m·s/rad)/(m/s)"), ("stance_beta1_s_per_m", "s/m"),
+    ("flexion_gamma1_nms_rad_per_m_s", "(N·m·s/rad)/(m/s)"), ("stance_beta1_s_per_m", "s/m"),
     ("integral_gain_per_a_s", "1/(A·s)"), ("inertia_kg_m2", "kg·m²"), ("transmission_alpha2_per_rad2", "1/rad²"),
     ("axial_force_f0_n", "N"), ("t_s", "s"), ("gear_ratio", "1"), ("n", "1"), ("n_current", "1"),
 ])

@@ -19,8 +19,8 @@ K, R = D.torque_constant_nm_per_a, D.winding_resistance_ohm
 
 def test_table_5_3_defaults() -> None:
     assert (P.axial_force_f0_n, P.axial_force_f1_n, P.stance_beta0, P.stance_beta1_s_per_m) == (20.0, 400.0, 0.0, 1.0)
-    assert (P.flexion_gamma0_nms_per_rad, P.flexion_gamma1_nms_per_rad_per_m_s) == (-0.6, 0.9)
-    assert P.extension_delta_m_nms_per_rad_per_m_s == 1.0
+    assert (P.flexion_gamma0_nms_rad, P.flexion_gamma1_nms_rad_per_m_s) == (-0.6, 0.9)
+    assert P.extension_delta_m_nms_rad_per_m_s == 1.0
     assert math.degrees(P.extension_delta0_rad) == pytest.approx(30.0)
     assert math.degrees(P.extension_delta1_rad_per_m_s) == pytest.approx(-20.0)
     with pytest.raises(ValueError):
@@ -68,12 +68,12 @@ def test_optimized_swing_extension_is_a_linear_ramp_to_delta_m_w() -> None:
 
 
 def test_baseline_extension_is_a_first_order_rise_starting_later_and_ending_higher() -> None:
-    tau, b_end = P.baseline_extension_time_constant_s, P.baseline_extension_terminal_damping_nms_per_rad
+    tau, b_end = P.baseline_extension_time_constant_s, P.baseline_extension_terminal_damping_nms_rad
     b = control.baseline_swing_extension_damping_knee(np.array([-0.1, np.nan, 0.0, tau, 50 * tau]), P)
     np.testing.assert_allclose(b, [0.0, 0.0, 0.0, b_end * (1 - math.exp(-1)), b_end], rtol=1e-12)
     for w in (0.8, 1.0, 1.2):
         assert P.baseline_extension_onset_knee_angle_rad < control.extension_onset_angle_rad(math.radians(60.0), w, P)
-        assert b_end > P.extension_delta_m_nms_per_rad_per_m_s * w
+        assert b_end > P.extension_delta_m_nms_rad_per_m_s * w
 
 
 def test_short_circuit_damping_at_the_knee_and_saturation() -> None:
@@ -106,7 +106,7 @@ def test_configurations() -> None:
 
 
 def test_parameter_arrays_broadcast_like_single_sets() -> None:
-    sets = [ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g) for g in (0.8, 0.9, 1.0)]
+    sets = [ControllerParams(flexion_gamma1_nms_rad_per_m_s=g) for g in (0.8, 0.9, 1.0)]
     arrays = control.stack_params(sets)
     np.testing.assert_allclose(
         control.baseline_flexion_damping_knee(1.0, arrays), [control.baseline_flexion_damping_knee(1.0, s) for s in sets]

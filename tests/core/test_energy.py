@@ -40,7 +40,7 @@ def _random_signals(seed: int, n: int = 4000) -> tuple[np.ndarray, np.ndarray, n
 def test_power_identities_hold_sample_by_sample(seed: int) -> None:
     theta, velocity, current = _random_signals(seed)
     p = power_signals(theta, velocity, current, DRIVE)
-    friction = -DRIVE.viscous_friction_nms_per_rad * velocity**2 - (
+    friction = -DRIVE.viscous_friction_nms_rad * velocity**2 - (
         DRIVE.coulomb_friction_nm + DRIVE.friction_current_sensitivity_nm_per_a * np.abs(current)
     ) * np.abs(velocity)
     scale = np.abs(p.motor_w) + np.abs(friction) + 1.0
@@ -77,7 +77,7 @@ def test_a_quarter_wave_is_integrated_to_its_closed_form() -> None:
     e_electrical = e_motor + d.winding_resistance_ohm * c_amp**2 * math.pi / (4 * omega)
     e_joint = (
         e_motor
-        - d.viscous_friction_nms_per_rad * amp**2 * math.pi / (4 * omega)
+        - d.viscous_friction_nms_rad * amp**2 * math.pi / (4 * omega)
         - d.coulomb_friction_nm * amp / omega
         - d.friction_current_sensitivity_nm_per_a * abs(c_amp) * amp / (2 * omega)
     )

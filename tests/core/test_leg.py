@@ -39,13 +39,13 @@ def test_small_angle_frequency_is_that_of_a_physical_pendulum() -> None:
 
 
 def _free_pendulum_swing() -> tuple[object, DeviceProfile]:
-    frictionless = DriveParams(coulomb_friction_nm=0.0, viscous_friction_nms_per_rad=0.0, friction_current_sensitivity_nm_per_a=0.0)
+    frictionless = DriveParams(coulomb_friction_nm=0.0, viscous_friction_nms_rad=0.0, friction_current_sensitivity_nm_per_a=0.0)
     device = DeviceProfile(drive=frictionless)
     no_damping = ControllerParams(
-        flexion_gamma0_nms_per_rad=0.0,
-        flexion_gamma1_nms_per_rad_per_m_s=0.0,
-        extension_delta_m_nms_per_rad_per_m_s=0.0,
-        baseline_extension_terminal_damping_nms_per_rad=0.0,
+        flexion_gamma0_nms_rad=0.0,
+        flexion_gamma1_nms_rad_per_m_s=0.0,
+        extension_delta_m_nms_rad_per_m_s=0.0,
+        baseline_extension_terminal_damping_nms_rad=0.0,
     )
     n = 1201
     t = np.linspace(0.0, 1.2, n)

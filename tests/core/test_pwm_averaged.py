@@ -16,7 +16,7 @@ from regenlab_core.pwm.averaged import (
     max_speed_rad_s,
     operating_points,
     regime_boundary_duty,
-    short_circuit_damping_nms_per_rad,
+    short_circuit_damping_nms_rad,
 )
 from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
 
@@ -35,7 +35,7 @@ def test_open_leads_give_no_damping_below_max_speed_and_some_above(params: PwmDr
     limit = max_speed_rad_s(params)
     below = np.linspace(0.0, 0.999 * limit, 200)
     points = operating_points(0.0, below, params)
-    assert np.all(points.damping_nms_per_rad == 0.0)
+    assert np.all(points.damping_nms_rad == 0.0)
     assert np.all(points.regime == Regime.OPEN)
     above = np.linspace(1.01 * limit, 2 * limit, 50)
     # above ω_MAX the diodes conduct with the leads open: j = (kω − v_E − 2v_D)/(R_W + 2R_D + R_E)
@@ -49,13 +49,13 @@ def test_full_duty_is_the_short_circuit_damping_at_every_speed(params: PwmDriveP
     speeds = np.geomspace(1.0, 3 * max_speed_rad_s(params), 100)
     expected = params.torque_constant_nm_per_a**2 / (params.winding_resistance_ohm + 2 * params.switch_on_resistance_ohm)
     np.testing.assert_allclose(damping(1.0, speeds, params), expected, rtol=1e-12)
-    assert short_circuit_damping_nms_per_rad(params) == pytest.approx(expected, rel=1e-15)
+    assert short_circuit_damping_nms_rad(params) == pytest.approx(expected, rel=1e-15)
 
 
 def test_table_4_1_output_short_circuit_damping_is_the_seeds_1_93() -> None:
     params = PWM_DRIVE_PRESETS["table4.1"]
     b_max = (params.torque_constant_nm_per_a * params.gear_ratio) ** 2 / params.winding_resistance_ohm
-    assert params.output_short_circuit_damping_nms_per_rad == pytest.approx(b_max, rel=1e-15)
+    assert params.output_short_circuit_damping_nms_rad == pytest.approx(b_max, rel=1e-15)
     assert round(b_max, 2) == 1.93
 
 
@@ -77,7 +77,7 @@ def test_damping_is_continuous_across_the_regime_boundary(params: PwmDriveParams
     after = operating_points(np.minimum(boundary + 1e-7, 1.0), speeds, params)
     assert np.all(before.regime == Regime.DISCONTINUOUS)
     assert np.all(after.regime == Regime.CONTINUOUS)
-    np.testing.assert_allclose(after.damping_nms_per_rad, before.damping_nms_per_rad, rtol=1e-4)
+    np.testing.assert_allclose(after.damping_nms_rad, before.damping_nms_rad, rtol=1e-4)
 
 
 def test_boundary_duty_falls_with_speed_and_vanishes_at_max_speed() -> None:
@@ -109,7 +109,7 @@ def test_magnitudes_do_not_depend_on_direction(params: PwmDriveParams) -> None:
     duty = np.linspace(0, 1, 11)
     forward = operating_points(duty, 800.0, params)
     backward = operating_points(duty, -800.0, params)
-    np.testing.assert_array_equal(forward.damping_nms_per_rad, backward.damping_nms_per_rad)
+    np.testing.assert_array_equal(forward.damping_nms_rad, backward.damping_nms_rad)
     np.testing.assert_array_equal(forward.regenerated_power_w, backward.regenerated_power_w)
 
 
@@ -168,7 +168,7 @@ def test_regenerated_power_never_exceeds_absorbed_mechanical_power(params: PwmDr
     duty = np.linspace(0, 1, 101)[:, None]
     speeds = np.linspace(1.0, 2 * max_speed_rad_s(params), 80)[None, :]
     points = operating_points(duty, speeds, params)
-    mechanical_w = points.damping_nms_per_rad * points.omega_rad_s**2
+    mechanical_w = points.damping_nms_rad * points.omega_rad_s**2
     assert np.all(points.regenerated_power_w >= 0)
     assert np.all(points.regenerated_power_w <= mechanical_w * (1 + 1e-12))
 

@@ -41,7 +41,7 @@ NO_DELAY = replace(HIGH, reference_delay_s=0.0, duty_delay_s=0.0)
 K = DRIVE.torque_constant_nm_per_a * DRIVE.gear_ratio
 B_MAX = K**2 / DRIVE.winding_resistance_ohm
 FIG_4_5 = EmulationScenario()  # 5 Hz, B 0.1 -> 1.5 at t = 1 s
-FIG_4_4 = EmulationScenario(damping_nms_per_rad=1.4, step_time_s=None, duration_s=1.0)
+FIG_4_4 = EmulationScenario(damping_nms_rad=1.4, step_time_s=None, duration_s=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -70,13 +70,13 @@ def fig44_passive() -> EmulationRun:
 def test_short_circuit_limit_is_kn_squared_over_r_and_the_seeds_1_93() -> None:
     assert output_torque_constant_nm_per_a(DRIVE) == pytest.approx(0.014 * 72.1, rel=1e-15)
     assert short_circuit_damping_limit(DRIVE) == pytest.approx(B_MAX, rel=1e-12)
-    schema_value = DRIVE.output_short_circuit_damping_nms_per_rad
+    schema_value = DRIVE.output_short_circuit_damping_nms_rad
     assert short_circuit_damping_limit(DRIVE) == pytest.approx(schema_value, rel=1e-12)
     assert round(short_circuit_damping_limit(DRIVE), 2) == 1.93  # section 4.6
 
 
 def test_rig_defaults_are_table_4_1() -> None:
-    assert (RIG.inertia_kg_m2, RIG.damping_nms_per_rad, RIG.coulomb_friction_nm, RIG.lever_arm_m) == (
+    assert (RIG.inertia_kg_m2, RIG.damping_nms_rad, RIG.coulomb_friction_nm, RIG.lever_arm_m) == (
         0.002,
         0.013,
         0.0173,
@@ -88,14 +88,14 @@ def test_rig_defaults_are_table_4_1() -> None:
     ("build", "name"),
     [
         (lambda: DampingRig(inertia_kg_m2=0.0), "inertia_kg_m2"),
-        (lambda: DampingRig(damping_nms_per_rad=-1.0), "damping_nms_per_rad"),
+        (lambda: DampingRig(damping_nms_rad=-1.0), "damping_nms_rad"),
         (lambda: EmulationController(velocity_filter_time_constant_s=0.0), "velocity_filter_time_constant_s"),
         (lambda: EmulationController(integral_gain_per_a_s=-1.0), "integral_gain_per_a_s"),
         (lambda: EmulationController(reference_delay_s=math.nan), "reference_delay_s"),
         (lambda: EmulationScenario(step_time_s=5.0, duration_s=2.0), "step_time_s"),
         (lambda: EmulationScenario(frequency_hz=0.0), "frequency_hz"),
-        (lambda: conventional_state_matrix(-0.1, DRIVE, RIG, HIGH), "damping_nms_per_rad"),
-        (lambda: stability_limit(DRIVE, RIG, HIGH, [1.0, 0.5]), "damping_grid_nms_per_rad"),
+        (lambda: conventional_state_matrix(-0.1, DRIVE, RIG, HIGH), "damping_nms_rad"),
+        (lambda: stability_limit(DRIVE, RIG, HIGH, [1.0, 0.5]), "damping_grid_nms_rad"),
     ],
 )
 def test_bad_parameters_raise_parameter_error_naming_them(build, name: str) -> None:
@@ -109,7 +109,7 @@ def test_bad_parameters_raise_parameter_error_naming_them(build, name: str) -> N
 
 def _seed_matrix_4_10(damping: float, controller: EmulationController) -> np.ndarray:
     """(4.10) transcribed from the seed with k -> k·n."""
-    i0, b0 = RIG.inertia_kg_m2, RIG.damping_nms_per_rad
+    i0, b0 = RIG.inertia_kg_m2, RIG.damping_nms_rad
     r, ind, v_e = DRIVE.winding_resistance_ohm, DRIVE.inductance_h, DRIVE.supply_voltage_v
     kp, ki = controller.proportional_gain_per_a, controller.integral_gain_per_a_s
     tf = controller.velocity_filter_time_constant_s
@@ -153,14 +153,14 @@ def test_root_locus_is_stable_at_small_damping_and_unstable_above_the_limit() ->
 
 def test_root_locus_to_dict_has_one_row_per_damping() -> None:
     plain = root_locus(np.linspace(0.0, 2.0, 7), DRIVE, RIG, HIGH).to_dict()
-    assert len(plain["damping_nms_per_rad"]) == 7 and len(plain["pole_real_per_s"]) == 7
+    assert len(plain["damping_nms_rad"]) == 7 and len(plain["pole_real_per_s"]) == 7
     assert all(isinstance(value, float) for value in plain["pole_imag_rad_s"][3])
 
 
 def test_lower_gains_raise_the_limit_as_in_section_4_5_2() -> None:
     moderate = stability_limit(DRIVE, RIG, MODERATE)
     assert moderate > stability_limit(DRIVE, RIG, HIGH)
-    assert moderate > FIG_4_4.damping_nms_per_rad  # Fig 4.4's B = 1.4 is stable for conventional control
+    assert moderate > FIG_4_4.damping_nms_rad  # Fig 4.4's B = 1.4 is stable for conventional control
 
 
 def test_continuous_model_alone_stays_stable_up_to_b_max() -> None:
@@ -175,7 +175,7 @@ def test_passive_linear_part_is_stable_with_closed_form_poles(controller: Emulat
         [
             -DRIVE.winding_resistance_ohm / DRIVE.inductance_h,
             -1 / controller.velocity_filter_time_constant_s,
-            -RIG.damping_nms_per_rad / RIG.inertia_kg_m2,
+            -RIG.damping_nms_rad / RIG.inertia_kg_m2,
         ]
     )
     np.testing.assert_allclose(poles.real, expected, rtol=1e-12)
@@ -223,7 +223,7 @@ def test_unsaturated_conventional_diverges_at_the_rate_of_the_unstable_pole() ->
 def _rig_alone_response(time_s: np.ndarray) -> np.ndarray:
     """I_0·q̈ + B_0·q̇ = a·sin ωt from rest, closed form."""
     a, omega = FIG_4_5.torque_amplitude_nm, 2 * math.pi * FIG_4_5.frequency_hz
-    i0, b0 = RIG.inertia_kg_m2, RIG.damping_nms_per_rad
+    i0, b0 = RIG.inertia_kg_m2, RIG.damping_nms_rad
     denominator = b0**2 + (i0 * omega) ** 2
     steady = a * (b0 * np.sin(omega * time_s) - i0 * omega * np.cos(omega * time_s)) / denominator
     return steady + a * i0 * omega / denominator * np.exp(-b0 / i0 * time_s)
@@ -231,12 +231,12 @@ def _rig_alone_response(time_s: np.ndarray) -> np.ndarray:
 
 def test_passive_is_bounded_by_the_motorless_response_for_every_damping_up_to_b_max() -> None:
     constant = replace(FIG_4_5, step_time_s=None, duration_s=1.0)
-    free = simulate_passive(DRIVE, RIG, HIGH, replace(constant, damping_nms_per_rad=0.0))
+    free = simulate_passive(DRIVE, RIG, HIGH, replace(constant, damping_nms_rad=0.0))
     np.testing.assert_array_equal(free.motor_current_a, 0.0)  # B = 0: the leads never close
     free_peak = np.abs(free.velocity_rad_s).max()
     np.testing.assert_allclose(free.velocity_rad_s, _rig_alone_response(free.time_s), rtol=1e-4, atol=1e-5 * free_peak)
     for damping in np.linspace(0.25 * B_MAX, B_MAX, 4):
-        run = simulate_passive(DRIVE, RIG, HIGH, replace(constant, damping_nms_per_rad=float(damping)))
+        run = simulate_passive(DRIVE, RIG, HIGH, replace(constant, damping_nms_rad=float(damping)))
         assert not run.diverged
         assert np.abs(run.velocity_rad_s).max() <= free_peak
         late_peak = np.abs(run.velocity_rad_s[run.time_s > 0.6]).max()
@@ -249,7 +249,7 @@ def test_coulomb_friction_matches_its_describing_function() -> None:
     # τ_0·sgn q̇ acts on the fundamental like a viscous 4τ_0/(πX) at velocity amplitude X.
     scenario = EmulationScenario(
         torque_amplitude_nm=0.05,
-        damping_nms_per_rad=0.0,
+        damping_nms_rad=0.0,
         step_time_s=None,
         duration_s=1.0,
         include_coulomb_friction=True,
@@ -258,7 +258,7 @@ def test_coulomb_friction_matches_its_describing_function() -> None:
     omega = 2 * math.pi * scenario.frequency_hz
 
     def balance(amplitude: float) -> float:
-        damping = RIG.damping_nms_per_rad + 4 * RIG.coulomb_friction_nm / (math.pi * amplitude)
+        damping = RIG.damping_nms_rad + 4 * RIG.coulomb_friction_nm / (math.pi * amplitude)
         return amplitude - scenario.torque_amplitude_nm / math.hypot(damping, RIG.inertia_kg_m2 * omega)
 
     expected = brentq(balance, 1e-3, 10.0)
@@ -309,7 +309,7 @@ def test_fig44_conventional_leaks_energy_in_the_active_quadrants(
 def test_passive_steady_state_current_is_4_16(damping: float) -> None:
     velocity = 2.0
     scenario = EmulationScenario(
-        damping_nms_per_rad=damping, step_time_s=None, duration_s=0.3, imposed_velocity_rad_s=velocity
+        damping_nms_rad=damping, step_time_s=None, duration_s=0.3, imposed_velocity_rad_s=velocity
     )
     run = simulate_passive(DRIVE, RIG, MODERATE, scenario)
     duty, current = run.duty[-1], run.motor_current_a[-1]
@@ -321,7 +321,7 @@ def test_passive_steady_state_current_is_4_16(damping: float) -> None:
 def test_conventional_steady_state_duty_balances_4_1() -> None:
     velocity, damping = 2.0, 1.0
     scenario = EmulationScenario(
-        damping_nms_per_rad=damping, step_time_s=None, duration_s=0.3, imposed_velocity_rad_s=velocity
+        damping_nms_rad=damping, step_time_s=None, duration_s=0.3, imposed_velocity_rad_s=velocity
     )
     run = simulate_conventional(DRIVE, RIG, MODERATE, scenario)
     current = run.motor_current_a[-1]

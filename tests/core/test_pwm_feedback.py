@@ -136,7 +136,7 @@ def test_duty_stays_saturated_within_bounds(name: str) -> None:
     assert np.all((trace.u >= 0.0) & (trace.u <= 1.0))
     assert trace.t_s.size == round(0.2 * FEEDBACK_RATE_HZ)
     # default reference: the Fig 3.10 square wave, starting at its 1 % level
-    assert trace.reference_damping_nms_per_rad[0] == pytest.approx(0.01 * damping(1.0, OMEGA_RAD_S, PWM_DRIVE_PRESETS[name]))
+    assert trace.reference_damping_nms_rad[0] == pytest.approx(0.01 * damping(1.0, OMEGA_RAD_S, PWM_DRIVE_PRESETS[name]))
 
 
 def _saturate_then_reverse(controller: PiCurrentController, u_feedforward: float) -> tuple[list[float], float]:

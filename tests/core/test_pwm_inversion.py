@@ -217,7 +217,7 @@ def test_negative_or_nan_targets_are_rejected() -> None:
     for bad in (-1e-4, float("nan")):
         with pytest.raises(ParameterError) as caught:
             invert_damping(bad, 100.0, params)
-        assert caught.value.parameter == "target_damping_nms_per_rad"
+        assert caught.value.parameter == "target_damping_nms_rad"
     with pytest.raises(ParameterError) as caught:
         invert_damping(1e-4, float("inf"), params)
     assert caught.value.parameter == "omega_rad_s"

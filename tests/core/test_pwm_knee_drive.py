@@ -17,7 +17,7 @@ import pytest
 from regenlab_core import drive as drive_model
 from regenlab_core.energy import power_signals
 from regenlab_core.leg import shank_acceleration
-from regenlab_core.pwm.averaged import max_speed_rad_s, operating_points, short_circuit_damping_nms_per_rad
+from regenlab_core.pwm.averaged import max_speed_rad_s, operating_points, short_circuit_damping_nms_rad
 from regenlab_core.pwm.knee_drive import (
     FEEDFORWARD_MAX_ITERATIONS,
     FEEDFORWARD_REL_TOL,
@@ -139,7 +139,7 @@ def test_supply_energy_is_the_trapezoid_of_3_24_per_phase() -> None:
 def test_realised_damping_meets_the_command_where_achievable(speed: float, configuration: str) -> None:
     r = _run(speed, configuration, NOMINAL)
     record = r.pwm
-    command, realised = record.commanded_motor_damping_nms_per_rad[0], record.motor_damping_nms_per_rad[0]
+    command, realised = record.commanded_motor_damping_nms_rad[0], record.motor_damping_nms_rad[0]
     n = drive_model.transmission_ratio(r.knee_angle_rad[0], DEVICE.drive)
     # z_DES = b/n² of the law's command saturated to 0 ≤ b ≤ (k·n)²/R, as for the ideal damper
     limit = drive_model.short_circuit_damping_knee(r.knee_angle_rad[0], DEVICE.drive)
@@ -167,9 +167,9 @@ def test_commands_beyond_the_short_circuit_are_clipped_at_z_of_full_duty(speed: 
     r = _run(speed, "baseline", NOMINAL)
     record = r.pwm
     z_full = NOMINAL.torque_constant_nm_per_a**2 / (NOMINAL.winding_resistance_ohm + 2 * NOMINAL.switch_on_resistance_ohm)
-    assert z_full == pytest.approx(short_circuit_damping_nms_per_rad(NOMINAL), rel=1e-15)
+    assert z_full == pytest.approx(short_circuit_damping_nms_rad(NOMINAL), rel=1e-15)
     assert z_full < NOMINAL.torque_constant_nm_per_a**2 / NOMINAL.winding_resistance_ohm
-    command = record.commanded_motor_damping_nms_per_rad[0]
+    command = record.commanded_motor_damping_nms_rad[0]
     beyond = command > z_full * (1 + FEEDFORWARD_REL_TOL)
     # Below ω_MAX = (v_E + 2v_D)/k (3.16), z(0, ω) = 0: the upper limit is the only one.
     motor_speed = r.knee_velocity_rad_s * drive_model.transmission_ratio(r.knee_angle_rad, DEVICE.drive)
@@ -179,7 +179,7 @@ def test_commands_beyond_the_short_circuit_are_clipped_at_z_of_full_duty(speed: 
     # whatever the ideal damper had to saturate at (k·n)²/R is beyond the bridge too
     assert np.all(beyond[r.saturated[0] & (r.commanded_damping_nms_rad[0] > 0)])
     assert np.all(record.duty[0, beyond] == 1.0)
-    np.testing.assert_allclose(record.motor_damping_nms_per_rad[0, beyond], z_full, rtol=1e-12)
+    np.testing.assert_allclose(record.motor_damping_nms_rad[0, beyond], z_full, rtol=1e-12)
     # commands the ideal damper realises but the bridge cannot: between k²/(R_W + 2R_ON) and k²/R_W
     assert (beyond & ~r.saturated[0]).any()
 
@@ -200,7 +200,7 @@ def test_rk4_steps_hold_the_sampled_duty_cycle() -> None:
         n = drive_model.transmission_ratio(knee, drive)
         magnitude = operating_points(u, n * knee_vel, NOMINAL).avg_current_a
         current = -np.sign(knee_vel) * magnitude
-        tau = n * drive.torque_constant_nm_per_a * current - drive.viscous_friction_nms_per_rad * knee_vel - (
+        tau = n * drive.torque_constant_nm_per_a * current - drive.viscous_friction_nms_rad * knee_vel - (
             drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * abs(current)
         ) * smooth_sign(knee_vel, SMOOTH_COULOMB_VELOCITY_RAD_S)
         return float(shank_acceleration(shank, tau, ax, ay, DEVICE.leg))
@@ -222,7 +222,7 @@ def test_batch_equals_sets_run_one_at_a_time_bit_for_bit() -> None:
     speeds = (0.75, 0.9, 1.05, 1.25, 1.4)
     batch_in = SwingInputs.stack([SwingInputs.from_reference(reference_stride(w)) for w in speeds], n_steps=430)
     gains = zip((0.8, 1.0, 1.2, 0.9, 1.1), (1.2, 0.7, 1.0, 0.5, 0.9))
-    params = [ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g, extension_delta_m_nms_per_rad_per_m_s=d) for g, d in gains]
+    params = [ControllerParams(flexion_gamma1_nms_rad_per_m_s=g, extension_delta_m_nms_rad_per_m_s=d) for g, d in gains]
     fields = ("t_s", "thigh_angle_rad", "thigh_velocity_rad_s", "knee_accel_x_m_s2", "knee_accel_y_m_s2")
     scalars = ("initial_knee_angle_rad", "initial_knee_velocity_rad_s", "walking_speed_m_s")
     for configuration in CONFIGURATIONS:

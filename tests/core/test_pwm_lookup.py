@@ -109,7 +109,7 @@ def test_lookup_reproduces_the_model_within_its_reported_error_on_a_fresh_grid(t
         # the report is a maximum sampled on a 3x grid; a differently placed grid may exceed it slightly
         assert measured.max_abs_current_error_a <= 1.25 * stated.max_abs_current_error_a
         assert measured.rms_current_error_a <= 1.25 * stated.rms_current_error_a
-        assert measured.max_abs_damping_error_nms_per_rad <= 1.25 * stated.max_abs_damping_error_nms_per_rad
+        assert measured.max_abs_damping_error_nms_rad <= 1.25 * stated.max_abs_damping_error_nms_rad
     # the table cells are far more accurate than the plane in the discontinuous regime
     assert report.table.rms_current_error_a < 0.1 * report.plane.rms_current_error_a
 

@@ -189,7 +189,7 @@ def test_bad_arguments_name_the_parameter(call, parameter: str) -> None:
 def test_damping_surface_has_the_fig_3_4_features(preset: str) -> None:
     params = PWM_DRIVE_PRESETS[preset]
     surface = damping_surface(params)
-    z = surface.damping_nms_per_rad
+    z = surface.damping_nms_rad
     assert z.shape == (surface.omega_rad_s.size, surface.duty.size)
     # u = 1: the short-circuit damping at every speed; u = 0: none below ω_MAX (3.16)
     np.testing.assert_allclose(z[:, -1], params.torque_constant_nm_per_a**2 / _shorted_ohm(params), rtol=1e-12)

@@ -120,7 +120,7 @@ def test_batch_equals_sets_run_one_at_a_time() -> None:
     swings = [SwingInputs.from_reference(reference_stride(w)) for w in (0.8, 0.95, 1.1, 1.3)]
     batch_in = SwingInputs.stack(swings, n_steps=450)
     params = [
-        ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g, extension_delta_m_nms_per_rad_per_m_s=d)
+        ControllerParams(flexion_gamma1_nms_rad_per_m_s=g, extension_delta_m_nms_rad_per_m_s=d)
         for g, d in ((0.9, 1.0), (1.1, 0.6), (0.7, 1.3), (0.9, 0.8))
     ]
     for configuration in ("baseline", "optimized_swing"):
@@ -192,7 +192,7 @@ def test_rk4_matches_solve_ivp_at_other_speeds(speed: float) -> None:
 def _mixed_batch() -> tuple[SwingInputs, list[ControllerParams]]:
     swings = [SwingInputs.from_reference(reference_stride(w)) for w in (0.75, 0.9, 1.05, 1.2, 1.35)]
     params = [
-        ControllerParams(flexion_gamma1_nms_per_rad_per_m_s=g, extension_delta_m_nms_per_rad_per_m_s=d)
+        ControllerParams(flexion_gamma1_nms_rad_per_m_s=g, extension_delta_m_nms_rad_per_m_s=d)
         for g, d in ((0.9, 1.0), (1.1, 0.6), (0.7, 1.3), (0.9, 0.8), (1.0, 1.1))
     ]
     return SwingInputs.stack(swings, n_steps=450), params

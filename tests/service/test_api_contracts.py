@@ -141,7 +141,7 @@ def test_drive_requests_hold_to_the_cores_dataclasses(model: type[pydantic.BaseM
     assert model().model_dump() == {name: getattr(defaults, name) for name in expected}
 
 
-SHORT_SCENARIO = {"damping_nms_per_rad": 0.1, "damping_after_nms_per_rad": 1.5, "step_time_s": 0.3, "duration_s": 0.6}
+SHORT_SCENARIO = {"damping_nms_rad": 0.1, "damping_after_nms_rad": 1.5, "step_time_s": 0.3, "duration_s": 0.6}
 
 
 @pytest.mark.parametrize(("build", "model"), [

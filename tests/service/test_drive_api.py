@@ -32,7 +32,7 @@ from service_support import Account
 
 TABLE_4_1 = PWM_DRIVE_PRESETS["table4.1"]
 TABLE_3_2 = PWM_DRIVE_PRESETS["table3.2"]
-SHORT_SCENARIO = {"frequency_hz": 5.0, "damping_nms_per_rad": 0.1, "damping_after_nms_per_rad": 1.5,
+SHORT_SCENARIO = {"frequency_hz": 5.0, "damping_nms_rad": 0.1, "damping_after_nms_rad": 1.5,
                   "step_time_s": 0.3, "duration_s": 0.6}
 SMALL_TABLE = {"current_max_a": 1.5, "n_current": 40, "velocity_max_rad_s": 900.0, "n_velocity": 25}
 
@@ -79,7 +79,7 @@ def test_surface_equals_the_core(client: TestClient, alice: Account) -> None:
                                                       duty_levels=[0.25, 0.5, 0.75])
     assert shown["surface"] == _json(expected_surface.to_dict())
     assert shown["torque_velocity"] == _json(expected_region.to_dict())
-    assert np.asarray(shown["surface"]["damping_nms_per_rad"]).shape == (31, 21)
+    assert np.asarray(shown["surface"]["damping_nms_rad"]).shape == (31, 21)
 
 
 def test_surface_defaults_gzip_and_cache(client: TestClient, alice: Account, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -132,17 +132,17 @@ def test_emulation_equals_the_core(client: TestClient, alice: Account) -> None:
     assert shown["passive"] == _expected_run(simulate_passive(TABLE_4_1, rig, controller, scenario), rig, every)
     locus = root_locus(default_damping_grid(TABLE_4_1, 50), TABLE_4_1, rig, controller)
     assert shown["root_locus"] == _json(locus.to_dict())
-    assert shown["b_crit_nms_per_rad"] == stability_limit(TABLE_4_1, rig, controller)
-    assert shown["b_max_nms_per_rad"] == short_circuit_damping_limit(TABLE_4_1)
-    assert shown["b_max_nms_per_rad"] == TABLE_4_1.output_short_circuit_damping_nms_per_rad
+    assert shown["b_crit_nms_rad"] == stability_limit(TABLE_4_1, rig, controller)
+    assert shown["b_max_nms_rad"] == short_circuit_damping_limit(TABLE_4_1)
+    assert shown["b_max_nms_rad"] == TABLE_4_1.output_short_circuit_damping_nms_rad
     assert shown["controller"] == asdict(controller)
-    assert 1.0 < shown["b_crit_nms_per_rad"] < shown["b_max_nms_per_rad"]  # section 4.3.2: unstable below B_MAX
+    assert 1.0 < shown["b_crit_nms_rad"] < shown["b_max_nms_rad"]  # section 4.3.2: unstable below B_MAX
 
 
 def test_emulation_with_explicit_values(client: TestClient, alice: Account) -> None:
     gains = {"proportional_gain_per_a": 0.01, "integral_gain_per_a_s": 30.0, "velocity_filter_time_constant_s": 4e-3,
              "reference_delay_s": 0.0, "duty_delay_s": 0.0}
-    rig_values = {"inertia_kg_m2": 0.003, "damping_nms_per_rad": 0.02, "coulomb_friction_nm": 0.01}
+    rig_values = {"inertia_kg_m2": 0.003, "damping_nms_rad": 0.02, "coulomb_friction_nm": 0.01}
     scenario_values = {**SHORT_SCENARIO, "step_time_s": None, "include_coulomb_friction": True}
     shown = _post(client, alice, "emulation", {"drive": _drive(TABLE_4_1, supply_voltage_v=20.0), "rig": rig_values,
                                                "controller": gains, "scenario": scenario_values, "locus_points": 20})
@@ -152,7 +152,7 @@ def test_emulation_with_explicit_values(client: TestClient, alice: Account) -> N
     assert shown["passive"] == _expected_run(simulate_passive(drive, rig, controller, scenario), rig, 2)
     assert shown["conventional"]["summary"] == _expected_run(
         simulate_conventional(drive, rig, controller, scenario), rig, 2)["summary"]
-    assert shown["b_crit_nms_per_rad"] == stability_limit(drive, rig, controller)
+    assert shown["b_crit_nms_rad"] == stability_limit(drive, rig, controller)
 
 
 def test_lookup_table_json_download(client: TestClient, alice: Account) -> None:

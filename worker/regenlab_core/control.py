@@ -96,7 +96,7 @@ def saturate_knee_damping(knee_damping_nms_rad: npt.ArrayLike, knee_angle_rad: n
 def baseline_flexion_damping_knee(walking_speed_m_s: npt.ArrayLike, params: Params) -> FloatArray:
     """Baseline stance and swing flexion knee damping b = γ0 + γ1·w, dissertation (5.7)."""
     w = np.asarray(walking_speed_m_s, dtype=np.float64)
-    return params.flexion_gamma0_nms_per_rad + params.flexion_gamma1_nms_per_rad_per_m_s * w
+    return params.flexion_gamma0_nms_rad + params.flexion_gamma1_nms_rad_per_m_s * w
 
 
 def normalized_axial_force(axial_force_n: npt.ArrayLike, params: Params) -> FloatArray:
@@ -169,7 +169,7 @@ def optimized_swing_extension_damping_knee(
     onset = extension_onset_angle_rad(peak_knee_angle_rad, w, params)
     safe = np.where(onset > 0.0, onset, 1.0)
     ramp = np.where(onset > 0.0, np.maximum((onset - np.asarray(knee_angle_rad)) / safe, 0.0), 0.0)
-    return params.extension_delta_m_nms_per_rad_per_m_s * w * ramp
+    return params.extension_delta_m_nms_rad_per_m_s * w * ramp
 
 
 def baseline_swing_extension_damping_knee(time_since_onset_s: npt.ArrayLike, params: Params) -> FloatArray:
@@ -177,4 +177,4 @@ def baseline_swing_extension_damping_knee(time_since_onset_s: npt.ArrayLike, par
     first-order rise b = b_end·(1 − exp(−t/τ)), t the time since onset (negative or NaN: off)."""
     t = np.nan_to_num(np.asarray(time_since_onset_s, dtype=np.float64), nan=-1.0)
     rise = -np.expm1(-np.maximum(t, 0.0) / params.baseline_extension_time_constant_s)
-    return params.baseline_extension_terminal_damping_nms_per_rad * rise
+    return params.baseline_extension_terminal_damping_nms_rad * rise

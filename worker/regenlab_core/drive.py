@@ -33,7 +33,7 @@ def friction_torque(knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike, 
     """Friction terms of (5.1): −b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K.  [rad/s], [A] -> [N·m]"""
     velocity = np.asarray(knee_velocity_rad_s, dtype=np.float64)
     coulomb = drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * np.abs(motor_current_a)
-    return -drive.viscous_friction_nms_per_rad * velocity - coulomb * np.sign(velocity)
+    return -drive.viscous_friction_nms_rad * velocity - coulomb * np.sign(velocity)
 
 
 def joint_torque(

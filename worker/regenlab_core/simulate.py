@@ -178,7 +178,7 @@ def knee_torque_damped(
     n = drive_model.transmission_ratio(knee_angle_rad, drive) if transmission is None else transmission
     nk = n * drive.torque_constant_nm_per_a
     coulomb = drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * np.abs(b * v / nk)
-    return -(b + drive.viscous_friction_nms_per_rad) * v - coulomb * smooth_sign(v, coulomb_velocity_scale_rad_s)
+    return -(b + drive.viscous_friction_nms_rad) * v - coulomb * smooth_sign(v, coulomb_velocity_scale_rad_s)
 
 
 @dataclass(frozen=True)
@@ -443,8 +443,8 @@ def _law_table(config: control.ControllerConfiguration, batch: _Batch, drive: Dr
     else:
         flex = control.optimized_swing_flexion_damping_motor(batch.knee0, w, p, drive)  # (5.8), at the motor
     return np.column_stack([
-        flex, p.extension_delta1_rad_per_m_s * w, p.extension_delta0_rad, p.extension_delta_m_nms_per_rad_per_m_s * w,
-        p.baseline_extension_onset_knee_angle_rad, p.baseline_extension_terminal_damping_nms_per_rad,
+        flex, p.extension_delta1_rad_per_m_s * w, p.extension_delta0_rad, p.extension_delta_m_nms_rad_per_m_s * w,
+        p.baseline_extension_onset_knee_angle_rad, p.baseline_extension_terminal_damping_nms_rad,
         p.baseline_extension_time_constant_s,
     ])
 
@@ -453,7 +453,7 @@ def _model_array(drive: DriveParams, leg: LegParams, coulomb_velocity_scale_rad_
     """The kernel's `m` (see `_drive`)."""
     return np.array([
         drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
-        drive_model.short_circuit_damping_motor(drive), drive.viscous_friction_nms_per_rad, drive.coulomb_friction_nm,
+        drive_model.short_circuit_damping_motor(drive), drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
         drive.friction_current_sensitivity_nm_per_a, drive.torque_constant_nm_per_a, 1.0 / leg.inertia_about_knee_kg_m2,
         leg.shank_foot_mass_kg * leg.com_distance_m / leg.inertia_about_knee_kg_m2, STANDARD_GRAVITY_M_S2,
         coulomb_velocity_scale_rad_s,

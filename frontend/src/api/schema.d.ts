@@ -654,7 +654,7 @@ export interface components {
          * @description Fig 3.4 (a): |z(u, ω)| [N·m·s/rad] at the motor shaft, (3.15), grids [speed, duty].
          *
          *     The regime boundary line runs from ω = 0 to ω_MAX (3.16) (where its duty reaches 0):
-         *     `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_per_rad`.
+         *     `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_rad`.
          *     Above the line the current is continuous.  `regime` holds `averaged.Regime` codes,
          *     `regime_names` their names.
          */
@@ -663,8 +663,8 @@ export interface components {
             duty: number[];
             /** Omega Rad S */
             omega_rad_s: number[];
-            /** Damping Nms Per Rad */
-            damping_nms_per_rad: number[][];
+            /** Damping Nms Rad */
+            damping_nms_rad: number[][];
             /** Avg Current A */
             avg_current_a: number[][];
             /** Regime */
@@ -673,12 +673,12 @@ export interface components {
             boundary_omega_rad_s: number[];
             /** Boundary Duty */
             boundary_duty: number[];
-            /** Boundary Damping Nms Per Rad */
-            boundary_damping_nms_per_rad: number[];
+            /** Boundary Damping Nms Rad */
+            boundary_damping_nms_rad: number[];
             /** Max Speed Rad S */
             max_speed_rad_s: number;
-            /** Short Circuit Damping Nms Per Rad */
-            short_circuit_damping_nms_per_rad: number;
+            /** Short Circuit Damping Nms Rad */
+            short_circuit_damping_nms_rad: number;
             /** Regime Names */
             regime_names: string[];
         };
@@ -780,11 +780,11 @@ export interface components {
              */
             coulomb_friction_nm?: number;
             /**
-             * Viscous Friction Nms Per Rad
+             * Viscous Friction Nms Rad
              * @description Viscous friction b [N·m·s/rad] (Table 5.2)
              * @default 0.0022
              */
-            viscous_friction_nms_per_rad?: number;
+            viscous_friction_nms_rad?: number;
             /**
              * Friction Current Sensitivity Nm Per A
              * @description Friction sensitivity to motor current β [N·m/A] (Table 5.2)
@@ -861,15 +861,15 @@ export interface components {
             /** @description The gains used */
             controller: components["schemas"]["ControllerIn-Output"];
             /**
-             * B Max Nms Per Rad
+             * B Max Nms Rad
              * @description B_MAX = (k·n)²/R at the output, section 4.6
              */
-            b_max_nms_per_rad: number;
+            b_max_nms_rad: number;
             /**
-             * B Crit Nms Per Rad
+             * B Crit Nms Rad
              * @description Stability limit of conventional emulation (4.10); null: stable up to 10·B_MAX
              */
-            b_crit_nms_per_rad: number | null;
+            b_crit_nms_rad: number | null;
             /**
              * Decimation
              * @description Every how many simulated samples one is returned
@@ -946,7 +946,7 @@ export interface components {
          *     bridge [1], motor_power_w τ_M·q̇ (positive into the mechanism) [W], motor_energy_j its
          *     integral [J], active_energy_j the integral of its positive part [J], resistive_energy_j
          *     ∫R·i² [J], supply_energy_j ∫v_M·i (positive = the supply delivers) [J], magnetic_energy_j
-         *     ½·L·i_M² [J], damping_nms_per_rad the commanded B [N·m·s/rad].  Energy balance of (4.1):
+         *     ½·L·i_M² [J], damping_nms_rad the commanded B [N·m·s/rad].  Energy balance of (4.1):
          *     supply = magnetic + resistive + motor.  diverged_at_s is the time |q̇| crossed the divergence
          *     limit (None if it never did).
          */
@@ -979,8 +979,8 @@ export interface components {
             supply_energy_j: number[];
             /** Magnetic Energy J */
             magnetic_energy_j: number[];
-            /** Damping Nms Per Rad */
-            damping_nms_per_rad: number[];
+            /** Damping Nms Rad */
+            damping_nms_rad: number[];
             /** Diverged At S */
             diverged_at_s: number | null;
             /** Diverged */
@@ -1444,10 +1444,10 @@ export interface components {
             max_abs_current_error_a: number;
             /** Rms Current Error A */
             rms_current_error_a: number;
-            /** Max Abs Damping Error Nms Per Rad */
-            max_abs_damping_error_nms_per_rad: number;
-            /** Rms Damping Error Nms Per Rad */
-            rms_damping_error_nms_per_rad: number;
+            /** Max Abs Damping Error Nms Rad */
+            max_abs_damping_error_nms_rad: number;
+            /** Rms Damping Error Nms Rad */
+            rms_damping_error_nms_rad: number;
             /** Max Damping Error Fraction Of Max */
             max_damping_error_fraction_of_max: number;
         };
@@ -1463,11 +1463,11 @@ export interface components {
              */
             inertia_kg_m2?: number;
             /**
-             * Damping Nms Per Rad
+             * Damping Nms Rad
              * @description B_0, intrinsic viscous damping [N·m·s/rad]
              * @default 0.013
              */
-            damping_nms_per_rad?: number;
+            damping_nms_rad?: number;
             /**
              * Coulomb Friction Nm
              * @description τ_0, Coulomb friction [N·m]
@@ -1487,11 +1487,11 @@ export interface components {
              */
             inertia_kg_m2: number;
             /**
-             * Damping Nms Per Rad
+             * Damping Nms Rad
              * @description B_0, intrinsic viscous damping [N·m·s/rad]
              * @default 0.013
              */
-            damping_nms_per_rad: number;
+            damping_nms_rad: number;
             /**
              * Coulomb Friction Nm
              * @description τ_0, Coulomb friction [N·m]
@@ -1503,14 +1503,14 @@ export interface components {
          * RootLocusOut
          * @description Poles of (4.10) over a sweep of B (Fig 4.3).
          *
-         *     damping_nms_per_rad (m,) [N·m·s/rad]; poles (m, n) [1/s], each row sorted by real part;
+         *     damping_nms_rad (m,) [N·m·s/rad]; poles (m, n) [1/s], each row sorted by real part;
          *     max_real_part_per_s (m,) [1/s], positive where the loop is unstable.
          *
          *     The complex poles are sent as their real and imaginary parts, pole_real_per_s and pole_imag_rad_s.
          */
         RootLocusOut: {
-            /** Damping Nms Per Rad */
-            damping_nms_per_rad: number[];
+            /** Damping Nms Rad */
+            damping_nms_rad: number[];
             /** Max Real Part Per S */
             max_real_part_per_s: number[];
             /** Pole Real Per S */
@@ -1536,17 +1536,17 @@ export interface components {
              */
             frequency_hz?: number;
             /**
-             * Damping Nms Per Rad
+             * Damping Nms Rad
              * @description B before the step [N·m·s/rad]
              * @default 0.1
              */
-            damping_nms_per_rad?: number;
+            damping_nms_rad?: number;
             /**
-             * Damping After Nms Per Rad
+             * Damping After Nms Rad
              * @description B after the step [N·m·s/rad]
              * @default 1.5
              */
-            damping_after_nms_per_rad?: number;
+            damping_after_nms_rad?: number;
             /**
              * Step Time S
              * @description Time of the B step [s]; null: no step
@@ -1584,17 +1584,17 @@ export interface components {
              */
             frequency_hz: number;
             /**
-             * Damping Nms Per Rad
+             * Damping Nms Rad
              * @description B before the step [N·m·s/rad]
              * @default 0.1
              */
-            damping_nms_per_rad: number;
+            damping_nms_rad: number;
             /**
-             * Damping After Nms Per Rad
+             * Damping After Nms Rad
              * @description B after the step [N·m·s/rad]
              * @default 1.5
              */
-            damping_after_nms_per_rad: number;
+            damping_after_nms_rad: number;
             /**
              * Step Time S
              * @description Time of the B step [s]; null: no step
@@ -1939,8 +1939,8 @@ export interface components {
             contour_current_a: number[][];
             /** Output Max Speed Rad S */
             output_max_speed_rad_s: number;
-            /** Output Short Circuit Damping Nms Per Rad */
-            output_short_circuit_damping_nms_per_rad: number;
+            /** Output Short Circuit Damping Nms Rad */
+            output_short_circuit_damping_nms_rad: number;
         };
         /** TrialDetailOut */
         TrialDetailOut: {
@@ -2106,23 +2106,23 @@ export interface components {
              */
             stance_beta1_s_per_m?: number;
             /**
-             * Flexion Gamma0 Nms Per Rad
+             * Flexion Gamma0 Nms Rad
              * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
              * @default -0.6
              */
-            flexion_gamma0_nms_per_rad?: number;
+            flexion_gamma0_nms_rad?: number;
             /**
-             * Flexion Gamma1 Nms Per Rad Per M S
+             * Flexion Gamma1 Nms Rad Per M S
              * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
              * @default 0.9
              */
-            flexion_gamma1_nms_per_rad_per_m_s?: number;
+            flexion_gamma1_nms_rad_per_m_s?: number;
             /**
-             * Extension Delta M Nms Per Rad Per M S
+             * Extension Delta M Nms Rad Per M S
              * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
              * @default 1
              */
-            extension_delta_m_nms_per_rad_per_m_s?: number;
+            extension_delta_m_nms_rad_per_m_s?: number;
             /**
              * Extension Delta0 Rad
              * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
@@ -2148,11 +2148,11 @@ export interface components {
              */
             baseline_extension_time_constant_s?: number;
             /**
-             * Baseline Extension Terminal Damping Nms Per Rad
+             * Baseline Extension Terminal Damping Nms Rad
              * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)
              * @default 1.6
              */
-            baseline_extension_terminal_damping_nms_per_rad?: number;
+            baseline_extension_terminal_damping_nms_rad?: number;
         };
     };
     responses: never;

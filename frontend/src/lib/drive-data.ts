@@ -73,7 +73,7 @@ export interface LocusPoints {
 /** Every pole of the root locus, split by whether its B lies below the stability limit. */
 export function locusPoints(locus: RootLocus, bCrit: number | null): LocusPoints {
   const out: LocusPoints = { stable: [], unstable: [] };
-  locus.damping_nms_per_rad.forEach((damping, k) => {
+  locus.damping_nms_rad.forEach((damping, k) => {
     const real = locus.pole_real_per_s[k] ?? [];
     const imag = locus.pole_imag_rad_s[k] ?? [];
     const target = bCrit !== null && damping >= bCrit ? out.unstable : out.stable;

@@ -146,7 +146,7 @@ describe("drive plot data", () => {
     expect(regimeLabelPositions(surface)).toEqual({ discontinuous: { x: 0.3, y: 300 }, continuous: { x: 0.8, y: 300 } });
   });
   it("splits the root locus at B_crit", () => {
-    const locus = { damping_nms_per_rad: [0, 1, 2], pole_real_per_s: [[-1, -2], [0.5, -2], [1, -3]],
+    const locus = { damping_nms_rad: [0, 1, 2], pole_real_per_s: [[-1, -2], [0.5, -2], [1, -3]],
       pole_imag_rad_s: [[0, 0], [3, 0], [4, 0]], max_real_part_per_s: [-1, 0.5, 1] };
     const points = locusPoints(locus, 1);
     expect(points.stable).toEqual([{ x: -1, y: 0 }, { x: -2, y: 0 }]);

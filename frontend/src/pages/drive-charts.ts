@@ -80,9 +80,9 @@ export function dampingCurves(parent: HTMLElement, surface: DampingSurface, z: S
   const datasets: Line[] = rows.map((row, k) => {
     const omega = surface.omega_rad_s[row] ?? 0;
     return line(`ω = ${sig(omega, 4)} rad/s (${sig(omega / surface.max_speed_rad_s, 2)}·ω_MAX)`,
-      xy(surface.duty, surface.damping_nms_per_rad[row] ?? [], z.factor), colorFor(k));
+      xy(surface.duty, surface.damping_nms_rad[row] ?? [], z.factor), colorFor(k));
   });
-  datasets.push(line("regime boundary t_N = t_R (3.10)", xy(surface.boundary_duty, surface.boundary_damping_nms_per_rad, z.factor),
+  datasets.push(line("regime boundary t_N = t_R (3.10)", xy(surface.boundary_duty, surface.boundary_damping_nms_rad, z.factor),
     "#111", { borderDash: [6, 4], borderWidth: 2 }));
   return chartIn(parent, "drive-damping-curves", {
     type: "line",
@@ -209,12 +209,12 @@ const activeQuadrants: Plugin<"line"> = {
   },
 };
 
-export function powerPlaneChart(parent: HTMLElement, result: EmulationResult, dampings_nms_per_rad: readonly number[]): Chart {
+export function powerPlaneChart(parent: HTMLElement, result: EmulationResult, dampings_nms_rad: readonly number[]): Chart {
   const conventional = result.conventional.trace;
   const passive = result.passive.trace;
   const speeds = [...conventional.velocity_rad_s, ...passive.velocity_rad_s].map(Math.abs).filter(Number.isFinite);
   const top = Math.max(1e-9, ...speeds);
-  const ideal = [...new Set(dampings_nms_per_rad)].map((b) =>
+  const ideal = [...new Set(dampings_nms_rad)].map((b) =>
     line(`ideal damper B = ${sig(b, 3)} N·m·s/rad`, [{ x: -top, y: b * top }, { x: top, y: -b * top }], "#111",
       { borderDash: [5, 4], borderWidth: 1 }));
   const loop = (label: string, trace: typeof passive, color: string): Line =>
@@ -232,7 +232,7 @@ export function powerPlaneChart(parent: HTMLElement, result: EmulationResult, da
 
 export function velocityChart(parent: HTMLElement, result: EmulationResult): Chart {
   const trace = result.passive.trace;
-  const damping = line("commanded B", xy(trace.time_s, trace.damping_nms_per_rad), "#111",
+  const damping = line("commanded B", xy(trace.time_s, trace.damping_nms_rad), "#111",
     { stepped: true, yAxisID: "damping", borderDash: [2, 2], borderWidth: 1.5 });
   return chartIn(parent, "drive-emulation-velocity", {
     type: "line",
@@ -262,7 +262,7 @@ export function dutyChart(parent: HTMLElement, result: EmulationResult): Chart {
 // --- Fig 4.3: root locus and stability margin -------------------------------------------
 
 export function rootLocusChart(parent: HTMLElement, result: EmulationResult): Chart {
-  const { stable, unstable } = locusPoints(result.root_locus, result.b_crit_nms_per_rad);
+  const { stable, unstable } = locusPoints(result.root_locus, result.b_crit_nms_rad);
   const passive = result.passive_pole_real_per_s.map((x) => ({ x, y: 0 }));
   const scatter = (label: string, data: Point[], color: string, style: "circle" | "triangle" = "circle") =>
     ({ label, data, borderColor: color, backgroundColor: withAlpha(color, 0.6), pointRadius: 2.5, pointStyle: style, parsing: false as const });
@@ -277,7 +277,7 @@ export function rootLocusChart(parent: HTMLElement, result: EmulationResult): Ch
     },
     options: {
       plugins: {
-        title: { display: true, text: `Root locus over B = 0 … ${sig(result.root_locus.damping_nms_per_rad.at(-1) ?? 0, 3)} N·m·s/rad (Fig 4.3)` },
+        title: { display: true, text: `Root locus over B = 0 … ${sig(result.root_locus.damping_nms_rad.at(-1) ?? 0, 3)} N·m·s/rad (Fig 4.3)` },
         legend: { labels: { usePointStyle: true } },
       },
       scales: { x: { type: "linear", ...axis("real part [1/s]") }, y: { type: "linear", ...axis("imaginary part [1/s]") } },
@@ -291,12 +291,12 @@ export function stabilityChart(parent: HTMLElement, result: EmulationResult): Ch
   const [low, high] = [Math.min(0, ...values), Math.max(0, ...values)];
   const span = Math.max(high - low, 1e-9);
   const datasets: Line[] = [
-    line("largest real part of the (4.10) poles", xy(locus.damping_nms_per_rad, locus.max_real_part_per_s), CONVENTIONAL_COLOR, { borderWidth: 2 }),
-    marker(`B_MAX = ${sig(result.b_max_nms_per_rad, 3)} N·m·s/rad (short circuit)`, result.b_max_nms_per_rad, low - 0.05 * span, high + 0.05 * span),
+    line("largest real part of the (4.10) poles", xy(locus.damping_nms_rad, locus.max_real_part_per_s), CONVENTIONAL_COLOR, { borderWidth: 2 }),
+    marker(`B_MAX = ${sig(result.b_max_nms_rad, 3)} N·m·s/rad (short circuit)`, result.b_max_nms_rad, low - 0.05 * span, high + 0.05 * span),
   ];
-  if (result.b_crit_nms_per_rad !== null) {
-    datasets.push(line(`B_crit = ${sig(result.b_crit_nms_per_rad, 3)} N·m·s/rad`,
-      vline(result.b_crit_nms_per_rad, low - 0.05 * span, high + 0.05 * span), CONVENTIONAL_COLOR, { borderDash: [2, 3], borderWidth: 1.5 }));
+  if (result.b_crit_nms_rad !== null) {
+    datasets.push(line(`B_crit = ${sig(result.b_crit_nms_rad, 3)} N·m·s/rad`,
+      vline(result.b_crit_nms_rad, low - 0.05 * span, high + 0.05 * span), CONVENTIONAL_COLOR, { borderDash: [2, 3], borderWidth: 1.5 }));
   }
   return chartIn(parent, "drive-stability", {
     type: "line",

@@ -131,13 +131,13 @@ export class EmulationSection {
   }
 
   render(result: EmulationResult, request: EmulationRequest): void {
-    this.bMax.set(result.b_max_nms_per_rad);
-    this.bCrit.set(result.b_crit_nms_per_rad);
-    const commanded = [request.scenario?.damping_nms_per_rad ?? 0, request.scenario?.damping_after_nms_per_rad ?? 0];
-    const beyond = commanded.filter((b) => b > result.b_max_nms_per_rad);
+    this.bMax.set(result.b_max_nms_rad);
+    this.bCrit.set(result.b_crit_nms_rad);
+    const commanded = [request.scenario?.damping_nms_rad ?? 0, request.scenario?.damping_after_nms_rad ?? 0];
+    const beyond = commanded.filter((b) => b > result.b_max_nms_rad);
     this.note.textContent = [
-      result.b_crit_nms_per_rad === null ? "The conventional loop is stable up to 10·B_MAX with these gains." : "",
-      result.b_crit_nms_per_rad === 0 ? "With these gains the conventional loop is unstable already at B = 0." : "",
+      result.b_crit_nms_rad === null ? "The conventional loop is stable up to 10·B_MAX with these gains." : "",
+      result.b_crit_nms_rad === 0 ? "With these gains the conventional loop is unstable already at B = 0." : "",
       beyond.length ? `B = ${beyond.map((b) => sig(b, 3)).join(", ")} N·m·s/rad exceeds B_MAX: passive switching saturates at short circuit there.` : "",
       result.conventional.trace.diverged ? `The conventional run diverged at t = ${sig(result.conventional.trace.diverged_at_s, 3)} s.` : "",
     ].filter(Boolean).join(" ");

@@ -43,9 +43,9 @@ export class SurfaceSections {
     const { surface, torque_velocity: region } = result;
     this.omegaMax.set(surface.max_speed_rad_s);
     this.outputOmegaMax.set(region.output_max_speed_rad_s);
-    this.shortCircuit.set(surface.short_circuit_damping_nms_per_rad);
-    this.outputShortCircuit.set(region.output_short_circuit_damping_nms_per_rad);
-    const z = siScale(extent(surface.damping_nms_per_rad)[1]);
+    this.shortCircuit.set(surface.short_circuit_damping_nms_rad);
+    this.outputShortCircuit.set(region.output_short_circuit_damping_nms_rad);
+    const z = siScale(extent(surface.damping_nms_rad)[1]);
     const grid = el("div", { class: "chart-grid" });
     this.damping.replace(grid);
     const labels = regimeLabelPositions(surface);
@@ -57,7 +57,7 @@ export class SurfaceSections {
       zTitle: `damping |z| [${z.prefix}N·m·s/rad]`,
       x: surface.duty,
       y: surface.omega_rad_s,
-      z: surface.damping_nms_per_rad.map((row) => row.map((value) => value * z.factor)),
+      z: surface.damping_nms_rad.map((row) => row.map((value) => value * z.factor)),
       lines: [
         { x: surface.boundary_duty, y: surface.boundary_omega_rad_s, color: "#fff", label: "regime boundary t_N = t_R" },
         ...(surface.max_speed_rad_s <= top

@@ -18,8 +18,8 @@ const REPORT_COLUMNS: readonly [keyof ErrorReport["table"], string, number][] = 
   ["points", "test points", 1],
   ["max_abs_current_error_a", "max |Δi| [A]", 1],
   ["rms_current_error_a", "rms Δi [A]", 1],
-  ["max_abs_damping_error_nms_per_rad", "max |Δz| [N·m·s/rad]", 1],
-  ["rms_damping_error_nms_per_rad", "rms Δz [N·m·s/rad]", 1],
+  ["max_abs_damping_error_nms_rad", "max |Δz| [N·m·s/rad]", 1],
+  ["rms_damping_error_nms_rad", "rms Δz [N·m·s/rad]", 1],
   ["max_damping_error_fraction_of_max", "max |Δz| / z(1, ω) [%]", 100],
 ];
 

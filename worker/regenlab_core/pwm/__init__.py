@@ -25,7 +25,7 @@ from .averaged import damping as damping
 from .averaged import max_speed_rad_s as max_speed_rad_s
 from .averaged import operating_points as operating_points
 from .averaged import regime_boundary_duty as regime_boundary_duty
-from .averaged import short_circuit_damping_nms_per_rad as short_circuit_damping_nms_per_rad
+from .averaged import short_circuit_damping_nms_rad as short_circuit_damping_nms_rad
 from .inversion import FeedforwardInverter as FeedforwardInverter
 from .inversion import InversionResult as InversionResult
 from .inversion import invert_damping as invert_damping

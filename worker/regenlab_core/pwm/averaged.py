@@ -157,14 +157,14 @@ def _evaluate_arrays(
 class OperatingPoints:
     """The averaged model over arrays of duty cycle and speed (all arrays share one shape).
 
-    `damping_nms_per_rad` is |z| of (3.15) at the motor shaft, `avg_current_a` |i_AVG|,
+    `damping_nms_rad` is |z| of (3.15) at the motor shaft, `avg_current_a` |i_AVG|,
     `regenerated_power_w` the power into the supply (3.24), `regime` the `Regime` codes.
     """
 
     duty: FloatArray
     omega_rad_s: FloatArray
     avg_current_a: FloatArray
-    damping_nms_per_rad: FloatArray
+    damping_nms_rad: FloatArray
     regenerated_power_w: FloatArray
     regime: npt.NDArray[np.int8]
 
@@ -200,7 +200,7 @@ def operating_points(u: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDr
         duty=flat_u.reshape(shape),
         omega_rad_s=flat_w.reshape(shape),
         avg_current_a=current.reshape(shape),
-        damping_nms_per_rad=damping.reshape(shape),
+        damping_nms_rad=damping.reshape(shape),
         regenerated_power_w=power.reshape(shape),
         regime=regime.reshape(shape),
     )
@@ -208,7 +208,7 @@ def operating_points(u: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDr
 
 def damping(u: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDriveParams) -> FloatArray:
     """|z(u, ω)| = k·|i_AVG(u, ω)|/|ω| at the motor shaft [N·m·s/rad], (3.15)."""
-    return operating_points(u, omega_rad_s, params).damping_nms_per_rad
+    return operating_points(u, omega_rad_s, params).damping_nms_rad
 
 
 def max_speed_rad_s(params: PwmDriveParams) -> float:
@@ -216,7 +216,7 @@ def max_speed_rad_s(params: PwmDriveParams) -> float:
     return (params.supply_voltage_v + 2 * params.diode_forward_voltage_v) / params.torque_constant_nm_per_a
 
 
-def short_circuit_damping_nms_per_rad(params: PwmDriveParams) -> float:
+def short_circuit_damping_nms_rad(params: PwmDriveParams) -> float:
     """z(1, ω) = k²/(R_W + 2R_ON) [N·m·s/rad]: leads shorted every period (line B of Fig 3.2,
     section 3.2.1; with R_ON = 0 it is b_E = k²/R_W)."""
     circuit = SwitchingCircuit.from_params(params)

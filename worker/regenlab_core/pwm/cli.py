@@ -68,7 +68,7 @@ def cmd_damping(args: argparse.Namespace) -> int:
     point = operating_points(duty, speed, params)
     regime = REGIME_NAMES[Regime(int(point.regime))]
     payload = {
-        "damping_nms_rad": float(point.damping_nms_per_rad),
+        "damping_nms_rad": float(point.damping_nms_rad),
         "regime": regime,
         "avg_current_a": float(point.avg_current_a),
         "regenerated_power_w": float(point.regenerated_power_w),
@@ -99,8 +99,8 @@ def _report_lines(report: ErrorReport) -> str:
     for label, region in (("table", report.table), ("plane", report.plane)):
         lines.append(
             f"  {label}: {region.points} points, current max {region.max_abs_current_error_a:.4g} A "
-            f"rms {region.rms_current_error_a:.4g} A, damping max {region.max_abs_damping_error_nms_per_rad:.4g} "
-            f"rms {region.rms_damping_error_nms_per_rad:.4g} N·m·s/rad "
+            f"rms {region.rms_current_error_a:.4g} A, damping max {region.max_abs_damping_error_nms_rad:.4g} "
+            f"rms {region.rms_damping_error_nms_rad:.4g} N·m·s/rad "
             f"(max {100 * region.max_damping_error_fraction_of_max:.3g} % of z(1, ω))")
     return "\n".join(lines)
 

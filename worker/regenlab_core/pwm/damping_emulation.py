@@ -66,7 +66,7 @@ class DampingRig:
     #: I_0, moment of inertia at the gearhead output [kg·m²] (Table 4.1).
     inertia_kg_m2: float = 0.002
     #: B_0, intrinsic viscous damping at the output [N·m·s/rad] (Table 4.1).
-    damping_nms_per_rad: float = 0.013
+    damping_nms_rad: float = 0.013
     #: τ_0, Coulomb friction at the output [N·m] (Table 4.1, used in (4.14)); (4.7) omits it.
     coulomb_friction_nm: float = 0.0173
     #: l, lever arm length from the output shaft to the handle [m] (Table 4.1).
@@ -74,7 +74,7 @@ class DampingRig:
 
     def __post_init__(self) -> None:
         _require("inertia_kg_m2", self.inertia_kg_m2, 0.0, 100.0, low_open=True)
-        _require("damping_nms_per_rad", self.damping_nms_per_rad, 0.0, 1000.0)
+        _require("damping_nms_rad", self.damping_nms_rad, 0.0, 1000.0)
         _require("coulomb_friction_nm", self.coulomb_friction_nm, 0.0, 1000.0)
         _require("lever_arm_m", self.lever_arm_m, 0.0, 10.0, low_open=True)
 
@@ -144,16 +144,16 @@ def short_circuit_damping_limit(drive: PwmDriveParams) -> float:
 
 
 def ideal_damper_velocity_amplitude(
-    damping_nms_per_rad: float, rig: DampingRig, torque_amplitude_nm: float, frequency_hz: float
+    damping_nms_rad: float, rig: DampingRig, torque_amplitude_nm: float, frequency_hz: float
 ) -> float:
     """Steady-state velocity amplitude of the ideal emulation (4.9) under τ_E = a·sin(2πft).
 
     |q̇| = a / √((B_0 + B)² + (I_0·2πf)²)  [rad/s]; B = 0 gives the rig without motor torque.
     """
-    _require("damping_nms_per_rad", damping_nms_per_rad, 0.0)
+    _require("damping_nms_rad", damping_nms_rad, 0.0)
     _require("frequency_hz", frequency_hz, 0.0, low_open=True)
     omega = 2.0 * math.pi * frequency_hz
-    total_damping = rig.damping_nms_per_rad + damping_nms_per_rad
+    total_damping = rig.damping_nms_rad + damping_nms_rad
     return abs(torque_amplitude_nm) / math.hypot(total_damping, rig.inertia_kg_m2 * omega)
 
 
@@ -161,8 +161,8 @@ def ideal_damper_velocity_amplitude(
 class EmulationScenario:
     """External torque and damping schedule of one run (section 4.3.3).
 
-    τ_E = a·sin(2πft) [N·m]; B = `damping_nms_per_rad` until `step_time_s`, then
-    `damping_after_nms_per_rad` (no step when `step_time_s` is None).  The default is the
+    τ_E = a·sin(2πft) [N·m]; B = `damping_nms_rad` until `step_time_s`, then
+    `damping_after_nms_rad` (no step when `step_time_s` is None).  The default is the
     Fig 4.5 case: 5 Hz, B stepping 0.1 → 1.5 N·m·s/rad at t = 1 s; a = 0.5 N·m is 5 N at the
     0.1 m lever arm (Table 4.1).  `imposed_velocity_rad_s` replaces (4.7) by a constant
     imposed velocity (τ_E is then ignored).  A run stops and is marked diverged when
@@ -174,8 +174,8 @@ class EmulationScenario:
 
     torque_amplitude_nm: float = 0.5
     frequency_hz: float = 5.0
-    damping_nms_per_rad: float = 0.1
-    damping_after_nms_per_rad: float = 1.5
+    damping_nms_rad: float = 0.1
+    damping_after_nms_rad: float = 1.5
     step_time_s: float | None = 1.0
     duration_s: float = 2.0
     imposed_velocity_rad_s: float | None = None
@@ -187,8 +187,8 @@ class EmulationScenario:
     def __post_init__(self) -> None:
         _require("torque_amplitude_nm", self.torque_amplitude_nm, 0.0, 1.0e3)
         _require("frequency_hz", self.frequency_hz, 0.0, 1.0e4, low_open=True)
-        _require("damping_nms_per_rad", self.damping_nms_per_rad, 0.0, 1.0e3)
-        _require("damping_after_nms_per_rad", self.damping_after_nms_per_rad, 0.0, 1.0e3)
+        _require("damping_nms_rad", self.damping_nms_rad, 0.0, 1.0e3)
+        _require("damping_after_nms_rad", self.damping_after_nms_rad, 0.0, 1.0e3)
         _require("duration_s", self.duration_s, 0.0, 1.0e3, low_open=True)
         if self.step_time_s is not None:
             _require("step_time_s", self.step_time_s, 0.0, self.duration_s, low_open=True)
@@ -202,8 +202,8 @@ class EmulationScenario:
         """Commanded B(t) [N·m·s/rad] on a time array [s]."""
         t = np.asarray(time_s, dtype=np.float64)
         if self.step_time_s is None:
-            return np.full_like(t, self.damping_nms_per_rad)
-        return np.where(t < self.step_time_s, self.damping_nms_per_rad, self.damping_after_nms_per_rad)
+            return np.full_like(t, self.damping_nms_rad)
+        return np.where(t < self.step_time_s, self.damping_nms_rad, self.damping_after_nms_rad)
 
     def external_torque(self, time_s: FloatArray) -> FloatArray:
         """τ_E(t) = a·sin(2πft) [N·m]."""
@@ -221,7 +221,7 @@ class EmulationRun:
     bridge [1], motor_power_w τ_M·q̇ (positive into the mechanism) [W], motor_energy_j its
     integral [J], active_energy_j the integral of its positive part [J], resistive_energy_j
     ∫R·i² [J], supply_energy_j ∫v_M·i (positive = the supply delivers) [J], magnetic_energy_j
-    ½·L·i_M² [J], damping_nms_per_rad the commanded B [N·m·s/rad].  Energy balance of (4.1):
+    ½·L·i_M² [J], damping_nms_rad the commanded B [N·m·s/rad].  Energy balance of (4.1):
     supply = magnetic + resistive + motor.  diverged_at_s is the time |q̇| crossed the divergence
     limit (None if it never did).
     """
@@ -241,7 +241,7 @@ class EmulationRun:
     resistive_energy_j: FloatArray
     supply_energy_j: FloatArray
     magnetic_energy_j: FloatArray
-    damping_nms_per_rad: FloatArray
+    damping_nms_rad: FloatArray
     diverged_at_s: float | None
 
     @property
@@ -273,5 +273,5 @@ _ARRAY_FIELDS = (
     "resistive_energy_j",
     "supply_energy_j",
     "magnetic_energy_j",
-    "damping_nms_per_rad",
+    "damping_nms_rad",
 )

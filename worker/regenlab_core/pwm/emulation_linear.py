@@ -50,7 +50,7 @@ def conventional_state_names(controller: EmulationController) -> tuple[str, ...]
 
 
 def _conventional_matrix(
-    damping_nms_per_rad: float, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
+    damping_nms_rad: float, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
 ) -> FloatArray:
     """A(B) for one B, written row by row from (4.1)–(4.4), (4.7), (4.8) and the Padé delays.
 
@@ -62,12 +62,12 @@ def _conventional_matrix(
     gain_k = output_torque_constant_nm_per_a(drive)
     ref_delay, duty_delay = controller.reference_delay_s, controller.duty_delay_s
     delayed_velocity = 2.0 * unit[_REFERENCE_STATE] - filtered if ref_delay > 0 else filtered
-    error = -damping_nms_per_rad / gain_k * delayed_velocity - current  # (4.2), i_REF = -B q̂ / K
+    error = -damping_nms_rad / gain_k * delayed_velocity - current  # (4.2), i_REF = -B q̂ / K
     command = controller.proportional_gain_per_a * error + controller.integral_gain_per_a_s * integral  # (4.4)
     applied_duty = 2.0 * unit[_DUTY_STATE] - command if duty_delay > 0 else command
     voltage = drive.supply_voltage_v * applied_duty  # v_M = u v_E
     rows = [
-        (-rig.damping_nms_per_rad * velocity + gain_k * current) / rig.inertia_kg_m2,  # (4.7)
+        (-rig.damping_nms_rad * velocity + gain_k * current) / rig.inertia_kg_m2,  # (4.7)
         (velocity - filtered) / controller.velocity_filter_time_constant_s,  # first-order filter T_F
         error,  # (4.3)
         (voltage - drive.winding_resistance_ohm * current - gain_k * velocity) / drive.inductance_h,  # (4.1)
@@ -80,16 +80,16 @@ def _conventional_matrix(
 
 
 def conventional_state_matrix(
-    damping_nms_per_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
+    damping_nms_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
 ) -> FloatArray:
     """State matrix A(B) of conventional damping emulation, dissertation (4.10), at the output.
 
-    damping_nms_per_rad [N·m·s/rad], scalar or array of shape (m,)  ->  (n, n) or (m, n, n),
+    damping_nms_rad [N·m·s/rad], scalar or array of shape (m,)  ->  (n, n) or (m, n, n),
     n = 4 without delays (exactly (4.10) with k → k·n), up to 6 with the Padé delay states.
     """
-    damping = np.asarray(damping_nms_per_rad, dtype=np.float64)
+    damping = np.asarray(damping_nms_rad, dtype=np.float64)
     if np.any(~np.isfinite(damping)) or np.any(damping < 0):
-        raise ParameterError("damping_nms_per_rad", "must be finite and in [0, inf)")
+        raise ParameterError("damping_nms_rad", "must be finite and in [0, inf)")
     base = _conventional_matrix(0.0, drive, rig, controller)
     slope = _conventional_matrix(1.0, drive, rig, controller) - base
     return base + damping[..., None, None] * slope
@@ -103,10 +103,10 @@ def conventional_input_matrix(rig: DampingRig, controller: EmulationController) 
 
 
 def conventional_eigenvalues(
-    damping_nms_per_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
+    damping_nms_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
 ) -> ComplexArray:
     """Closed-loop poles of (4.10) at each B [1/s], shape (n,) or (m, n), sorted by real part."""
-    poles = np.linalg.eigvals(conventional_state_matrix(damping_nms_per_rad, drive, rig, controller))
+    poles = np.linalg.eigvals(conventional_state_matrix(damping_nms_rad, drive, rig, controller))
     return np.take_along_axis(poles, np.argsort(poles.real, axis=-1), axis=-1).astype(np.complex128)
 
 
@@ -114,18 +114,18 @@ def conventional_eigenvalues(
 class RootLocus:
     """Poles of (4.10) over a sweep of B (Fig 4.3).
 
-    damping_nms_per_rad (m,) [N·m·s/rad]; poles (m, n) [1/s], each row sorted by real part;
+    damping_nms_rad (m,) [N·m·s/rad]; poles (m, n) [1/s], each row sorted by real part;
     max_real_part_per_s (m,) [1/s], positive where the loop is unstable.
     """
 
-    damping_nms_per_rad: FloatArray
+    damping_nms_rad: FloatArray
     poles: ComplexArray
     max_real_part_per_s: FloatArray
 
     def to_dict(self) -> dict[str, list[float] | list[list[float]]]:
         """Plain lists for plotting: B, pole real and imaginary parts, max real part."""
         return {
-            "damping_nms_per_rad": self.damping_nms_per_rad.tolist(),
+            "damping_nms_rad": self.damping_nms_rad.tolist(),
             "pole_real_per_s": self.poles.real.tolist(),
             "pole_imag_rad_s": self.poles.imag.tolist(),
             "max_real_part_per_s": self.max_real_part_per_s.tolist(),
@@ -133,10 +133,10 @@ class RootLocus:
 
 
 def root_locus(
-    damping_nms_per_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
+    damping_nms_rad: npt.ArrayLike, drive: PwmDriveParams, rig: DampingRig, controller: EmulationController
 ) -> RootLocus:
     """Root locus of conventional damping emulation (4.10) over an array of B, Fig 4.3."""
-    damping = np.atleast_1d(np.asarray(damping_nms_per_rad, dtype=np.float64))
+    damping = np.atleast_1d(np.asarray(damping_nms_rad, dtype=np.float64))
     poles = conventional_eigenvalues(damping, drive, rig, controller)
     return RootLocus(damping, poles, poles.real.max(axis=-1))
 
@@ -150,7 +150,7 @@ def stability_limit(
     drive: PwmDriveParams,
     rig: DampingRig,
     controller: EmulationController,
-    damping_grid_nms_per_rad: npt.ArrayLike | None = None,
+    damping_grid_nms_rad: npt.ArrayLike | None = None,
 ) -> float:
     """B_crit of conventional damping emulation (4.10), section 4.3.2 / Fig 4.3 [N·m·s/rad].
 
@@ -158,12 +158,12 @@ def stability_limit(
     brackets the crossing, refined with brentq on max Re λ(B).  Returns ``inf`` when the loop
     is stable over the whole grid and the first grid value when it is already unstable there.
     """
-    if damping_grid_nms_per_rad is None:
+    if damping_grid_nms_rad is None:
         grid = default_damping_grid(drive)
     else:
-        grid = np.asarray(damping_grid_nms_per_rad, dtype=np.float64)
+        grid = np.asarray(damping_grid_nms_rad, dtype=np.float64)
     if grid.ndim != 1 or grid.size < 2 or np.any(np.diff(grid) <= 0):
-        raise ParameterError("damping_grid_nms_per_rad", "must be a strictly increasing 1-D array of at least 2 values")
+        raise ParameterError("damping_grid_nms_rad", "must be a strictly increasing 1-D array of at least 2 values")
     locus = root_locus(grid, drive, rig, controller)
     unstable = np.flatnonzero(locus.max_real_part_per_s > 0)
     if unstable.size == 0:
@@ -187,7 +187,7 @@ def passive_linear_matrix(drive: PwmDriveParams, rig: DampingRig, controller: Em
     filter_rate = 1.0 / controller.velocity_filter_time_constant_s
     return np.array(
         [
-            [-rig.damping_nms_per_rad / rig.inertia_kg_m2, 0.0, gain_k / rig.inertia_kg_m2],
+            [-rig.damping_nms_rad / rig.inertia_kg_m2, 0.0, gain_k / rig.inertia_kg_m2],
             [filter_rate, -filter_rate, 0.0],
             [0.0, 0.0, -drive.winding_resistance_ohm / drive.inductance_h],
         ]

@@ -87,7 +87,7 @@ class _Plant:
             inductance=drive.inductance_h,
             supply=drive.supply_voltage_v,
             inertia=rig.inertia_kg_m2,
-            rig_damping=rig.damping_nms_per_rad,
+            rig_damping=rig.damping_nms_rad,
             coulomb=rig.coulomb_friction_nm if scenario.include_coulomb_friction else 0.0,
             filter_rate=1.0 / controller.velocity_filter_time_constant_s,
             kp=controller.proportional_gain_per_a,
@@ -172,10 +172,10 @@ def _initial_state(scenario: EmulationScenario) -> FloatArray:
 def _segments(scenario: EmulationScenario) -> list[tuple[float, float, float]]:
     """(start, end, B) pieces of constant commanded damping."""
     if scenario.step_time_s is None or scenario.step_time_s >= scenario.duration_s:
-        return [(0.0, scenario.duration_s, scenario.damping_nms_per_rad)]
+        return [(0.0, scenario.duration_s, scenario.damping_nms_rad)]
     return [
-        (0.0, scenario.step_time_s, scenario.damping_nms_per_rad),
-        (scenario.step_time_s, scenario.duration_s, scenario.damping_after_nms_per_rad),
+        (0.0, scenario.step_time_s, scenario.damping_nms_rad),
+        (scenario.step_time_s, scenario.duration_s, scenario.damping_after_nms_rad),
     ]
 
 
@@ -288,7 +288,7 @@ def _run(
         resistive_energy_j=states[:, _WR],
         supply_energy_j=states[:, _WS],
         magnetic_energy_j=0.5 * drive.inductance_h * current**2,
-        damping_nms_per_rad=damping,
+        damping_nms_rad=damping,
         diverged_at_s=diverged_at,
     )
 

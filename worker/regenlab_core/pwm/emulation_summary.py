@@ -61,7 +61,7 @@ def summarize_run(run: EmulationRun, rig: DampingRig) -> EmulationSummary:
         step_s = None
     before = None if step_s is None else _peak(run, step_s - period, step_s)
     end = float(run.time_s[-1])
-    final_damping = float(run.damping_nms_per_rad[-1])
+    final_damping = float(run.damping_nms_rad[-1])
 
     def ideal(damping: float) -> float:
         return ideal_damper_velocity_amplitude(damping, rig, scenario.torque_amplitude_nm, scenario.frequency_hz)
@@ -71,7 +71,7 @@ def summarize_run(run: EmulationRun, rig: DampingRig) -> EmulationSummary:
         scheme=run.scheme,
         peak_velocity_before_step_rad_s=before,
         peak_velocity_final_rad_s=_peak(run, end - period, end),
-        ideal_peak_velocity_before_step_rad_s=None if step_s is None else ideal(scenario.damping_nms_per_rad),
+        ideal_peak_velocity_before_step_rad_s=None if step_s is None else ideal(scenario.damping_nms_rad),
         ideal_peak_velocity_final_rad_s=ideal(final_damping),
         diverged=run.diverged,
         diverged_at_s=run.diverged_at_s,

@@ -46,10 +46,10 @@ DESIGN_SPEED_RAD_S = 700.0
 _OMEGA_FLOOR_RAD_S = 1e-6
 
 
-def desired_current_a(target_damping_nms_per_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike,
+def desired_current_a(target_damping_nms_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike,
                       torque_constant_nm_per_a: float) -> FloatArray:
     """The current setpoint i_DES = |z_DES·ω/k| [A] of (3.20)."""
-    return np.abs(np.asarray(target_damping_nms_per_rad, dtype=np.float64)
+    return np.abs(np.asarray(target_damping_nms_rad, dtype=np.float64)
                   * np.asarray(omega_rad_s, dtype=np.float64) / torque_constant_nm_per_a)
 
 
@@ -129,15 +129,15 @@ def square_wave_damping(t_s: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: 
 class TrackingTrace:
     """Time series of a tracking run, one entry per feedback period, for plotting.
 
-    `damping_nms_per_rad` is k·|i|/ω of the plant's current `current_a`; `u` the applied
+    `damping_nms_rad` is k·|i|/ω of the plant's current `current_a`; `u` the applied
     duty, `u_feedforward` the held u_FF (0 when unused), `desired_current_a` i_DES (3.20).
     """
 
     mode: str
     t_s: FloatArray
     omega_rad_s: FloatArray
-    reference_damping_nms_per_rad: FloatArray
-    damping_nms_per_rad: FloatArray
+    reference_damping_nms_rad: FloatArray
+    damping_nms_rad: FloatArray
     current_a: FloatArray
     desired_current_a: FloatArray
     u: FloatArray
@@ -239,7 +239,7 @@ class EdgeMetrics:
 def edge_metrics(trace: TrackingTrace, band: float = 0.02) -> list[EdgeMetrics]:
     """Rise time, settling time (±`band` relative) and steady-state error of the damping for
     every reference step after the first plateau."""
-    reference, response, t_s = trace.reference_damping_nms_per_rad, trace.damping_nms_per_rad, trace.t_s
+    reference, response, t_s = trace.reference_damping_nms_rad, trace.damping_nms_rad, trace.t_s
     edges = np.flatnonzero(np.diff(reference) != 0.0) + 1
     ends = np.append(edges[1:], reference.size)
     out = []

@@ -71,7 +71,7 @@ def damping_slope_kernel(u: float, omega_rad_s: float, k: float, inductance_h: f
 
 
 @numba.njit(cache=True)
-def invert_kernel(target_damping_nms_per_rad: float, omega_rad_s: float, k: float, inductance_h: float,
+def invert_kernel(target_damping_nms_rad: float, omega_rad_s: float, k: float, inductance_h: float,
                   r_p: float, r_r: float, clamp_v: float, period_s: float, u_start: float,
                   rel_tol: float, max_iterations: int) -> tuple[float, int, bool]:
     """(u, iterations, achievable): Newton–Raphson (3.17)–(3.19) on |z(u, ω)| (magnitudes, ω ≥ 0).
@@ -86,7 +86,7 @@ def invert_kernel(target_damping_nms_per_rad: float, omega_rad_s: float, k: floa
     z(1, ω)·(1 + rel_tol).  A target ≤ 0 returns u = 0, achievable only below ω_MAX (3.16).
     """
     speed = max(abs(omega_rad_s), _OMEGA_FLOOR_RAD_S)
-    target = target_damping_nms_per_rad
+    target = target_damping_nms_rad
     if not target > 0.0:  # also catches NaN
         z_open = _damping_at(0.0, speed, k, inductance_h, r_p, r_r, clamp_v, period_s)
         return 0.0, 0, z_open <= 0.0
@@ -193,14 +193,14 @@ def _checked_targets(target: npt.ArrayLike, omega: npt.ArrayLike) -> tuple[Float
     damping = np.asarray(target, dtype=np.float64)
     speed = np.asarray(omega, dtype=np.float64)
     if not np.all(np.isfinite(damping)) or np.any(damping < 0.0):
-        raise ParameterError("target_damping_nms_per_rad", "desired damping magnitude must be finite and ≥ 0")
+        raise ParameterError("target_damping_nms_rad", "desired damping magnitude must be finite and ≥ 0")
     if not np.all(np.isfinite(speed)):
         raise ParameterError("omega_rad_s", "motor speed must be finite")
     return np.broadcast_arrays(damping, speed)
 
 
 def invert_damping(
-    target_damping_nms_per_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDriveParams, *,
+    target_damping_nms_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDriveParams, *,
     u_start: float = 0.5, rel_tol: float = 1e-3, max_iterations: int = 5, chained: bool = False,
 ) -> InversionResult:
     """Feedforward duty cycles u_FF with |z(u_FF, ω)| ≈ z_DES, Newton–Raphson (3.17)–(3.19).
@@ -211,7 +211,7 @@ def invert_damping(
     the seed's: 0.1 % relative tolerance, M = 5, u_0 = 0.5.
     """
     _checked_settings(rel_tol, max_iterations, u_start)
-    damping, speed = _checked_targets(target_damping_nms_per_rad, omega_rad_s)
+    damping, speed = _checked_targets(target_damping_nms_rad, omega_rad_s)
     shape = damping.shape
     flat_z = np.ascontiguousarray(damping).ravel()
     flat_w = np.ascontiguousarray(speed).ravel()
@@ -226,7 +226,7 @@ def invert_damping(
 
 
 def reference_inverse(
-    target_damping_nms_per_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDriveParams, *,
+    target_damping_nms_rad: npt.ArrayLike, omega_rad_s: npt.ArrayLike, params: PwmDriveParams, *,
     tol: float = 1e-12,
 ) -> FloatArray:
     """The exact inverse u* of (3.15) by bisection on the monotonic z(u, ω), to `tol` in u.
@@ -236,7 +236,7 @@ def reference_inverse(
     """
     if not 0.0 < tol < 1.0:
         raise ParameterError("tol", "bisection tolerance must be within (0, 1)")
-    damping, speed = _checked_targets(target_damping_nms_per_rad, omega_rad_s)
+    damping, speed = _checked_targets(target_damping_nms_rad, omega_rad_s)
     flat_z = np.ascontiguousarray(damping).ravel()
     flat_w = np.ascontiguousarray(speed).ravel()
     out = np.empty(flat_z.size)
@@ -262,11 +262,11 @@ class FeedforwardInverter:
         self.iterations = 0
         self.achievable = True
 
-    def update(self, target_damping_nms_per_rad: float, omega_rad_s: float) -> float:
+    def update(self, target_damping_nms_rad: float, omega_rad_s: float) -> float:
         """u_FF for desired damping magnitude [N·m·s/rad] at motor speed [rad/s], (3.17)–(3.19)."""
         k, inductance, r_p, r_r, clamp_v, _supply_v, period = self._circuit
         self.u, self.iterations, self.achievable = invert_kernel(
-            target_damping_nms_per_rad, omega_rad_s, k, inductance, r_p, r_r, clamp_v, period,
+            target_damping_nms_rad, omega_rad_s, k, inductance, r_p, r_r, clamp_v, period,
             self.u, self.rel_tol, self.max_iterations)
         return self.u
 

@@ -108,7 +108,7 @@ def held_current(u: float, motor_velocity_rad_s: float, c: FloatArray) -> float:
 
 @numba.njit(cache=True, inline="always")
 def feedforward_sample(
-    motor_damping_nms_per_rad: float, motor_velocity_rad_s: float, u_previous: float, c: FloatArray,
+    motor_damping_nms_rad: float, motor_velocity_rad_s: float, u_previous: float, c: FloatArray,
     records: FloatArray, codes: npt.NDArray[np.int8], i: int, j: int,
 ) -> tuple[float, float, float]:  # pragma: no cover - compiled
     """One controller sample: u = Newton-Raphson inverse (3.17)-(3.19) of z_DES at |ω_M| warm-started
@@ -121,11 +121,11 @@ def feedforward_sample(
     seed's start-up guess u0 = 0.5 (section 3.3.2.1) instead."""
     u_start = u_previous if u_previous > 0.0 else 0.5
     u, iterations, achievable = invert_kernel(
-        motor_damping_nms_per_rad, motor_velocity_rad_s, c[_K], c[_L], c[_R_P], c[_R_R], c[_CLAMP], c[_T],
+        motor_damping_nms_rad, motor_velocity_rad_s, c[_K], c[_L], c[_R_P], c[_R_R], c[_CLAMP], c[_T],
         u_start, c[_TOL], int(c[_MAX_IT]))
     magnitude, z, power, regime = _operating_point(u, motor_velocity_rad_s, c)
     records[DUTY, i, j], records[AVG_CURRENT, i, j] = u, magnitude
-    records[COMMANDED_DAMPING, i, j], records[DAMPING, i, j], records[SUPPLY_POWER, i, j] = motor_damping_nms_per_rad, z, power
+    records[COMMANDED_DAMPING, i, j], records[DAMPING, i, j], records[SUPPLY_POWER, i, j] = motor_damping_nms_rad, z, power
     codes[REGIME, i, j], codes[ITERATIONS, i, j], codes[ACHIEVABLE, i, j] = regime, iterations, achievable
     return u, _opposing(magnitude, motor_velocity_rad_s), z
 
@@ -144,8 +144,8 @@ class SupplyEnergy:
 class PwmSwingRecord:
     """What the PWM drive did at each sample (n_sets, n_steps) and per set (n_sets,).
 
-    `commanded_motor_damping_nms_per_rad` is z_DES = b/n² of the saturated knee command,
-    `motor_damping_nms_per_rad` the realised |z(u, |ω_M|)| (3.15), `supply_power_w` P of (3.24)
+    `commanded_motor_damping_nms_rad` is z_DES = b/n² of the saturated knee command,
+    `motor_damping_nms_rad` the realised |z(u, |ω_M|)| (3.15), `supply_power_w` P of (3.24)
     (≥ 0, into the supply), `regime` the `averaged.Regime` codes, `achievable` the inversion's
     verdict (False beyond the passive limits z(0, ω) ≤ z ≤ z(1, ω)), `n_unachievable` its count.
     """
@@ -153,8 +153,8 @@ class PwmSwingRecord:
     drive: PwmDriveParams
     duty: FloatArray
     avg_current_a: FloatArray
-    commanded_motor_damping_nms_per_rad: FloatArray
-    motor_damping_nms_per_rad: FloatArray
+    commanded_motor_damping_nms_rad: FloatArray
+    motor_damping_nms_rad: FloatArray
     supply_power_w: FloatArray
     regime: npt.NDArray[np.int8]
     feedforward_iterations: npt.NDArray[np.int8]
@@ -183,8 +183,8 @@ def swing_record(
         drive=params,
         duty=records[DUTY],
         avg_current_a=records[AVG_CURRENT],
-        commanded_motor_damping_nms_per_rad=records[COMMANDED_DAMPING],
-        motor_damping_nms_per_rad=records[DAMPING],
+        commanded_motor_damping_nms_rad=records[COMMANDED_DAMPING],
+        motor_damping_nms_rad=records[DAMPING],
         supply_power_w=records[SUPPLY_POWER],
         regime=codes[REGIME],
         feedforward_iterations=codes[ITERATIONS],

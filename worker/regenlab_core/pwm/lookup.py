@@ -180,8 +180,8 @@ class RegionError:
     points: int
     max_abs_current_error_a: float
     rms_current_error_a: float
-    max_abs_damping_error_nms_per_rad: float
-    rms_damping_error_nms_per_rad: float
+    max_abs_damping_error_nms_rad: float
+    rms_damping_error_nms_rad: float
     max_damping_error_fraction_of_max: float  #: |Δz| / z(1, ω)
 
 
@@ -244,8 +244,8 @@ def _region_error(current_error: FloatArray, damping_error: FloatArray, damping_
         points=int(current_error.size),
         max_abs_current_error_a=float(np.max(np.abs(current_error))),
         rms_current_error_a=float(np.sqrt(np.mean(current_error**2))),
-        max_abs_damping_error_nms_per_rad=float(np.max(np.abs(damping_error))),
-        rms_damping_error_nms_per_rad=float(np.sqrt(np.mean(damping_error**2))),
+        max_abs_damping_error_nms_rad=float(np.max(np.abs(damping_error))),
+        rms_damping_error_nms_rad=float(np.sqrt(np.mean(damping_error**2))),
         max_damping_error_fraction_of_max=float(np.max(np.abs(damping_error) / damping_max)),
     )
 

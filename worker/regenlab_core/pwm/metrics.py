@@ -103,7 +103,7 @@ def ideal_supply_power_w(params: PwmDriveParams, omega_rad_s: npt.ArrayLike) -> 
     """P_E(IDEAL) = b_E·ω²/4 [W], b_E = k²/R_W: maximum power transfer into the electrical
     domain at z_MPT = −b_E/2 (section 3.4.1, from (3.3)); magnitude."""
     speed = np.asarray(omega_rad_s, dtype=np.float64)
-    return params.short_circuit_damping_nms_per_rad * speed**2 / 4.0
+    return params.short_circuit_damping_nms_rad * speed**2 / 4.0
 
 
 def range_score(params: PwmDriveParams, omega_design_rad_s: float = DESIGN_SPEED_RAD_S) -> float:

@@ -30,7 +30,7 @@ from .averaged import (
     max_speed_rad_s,
     operating_points,
     regime_boundary_duty,
-    short_circuit_damping_nms_per_rad,
+    short_circuit_damping_nms_rad,
 )
 from .metrics import best_supply_power, ideal_supply_power_w
 
@@ -67,21 +67,21 @@ class DampingSurface:
     """Fig 3.4 (a): |z(u, ω)| [N·m·s/rad] at the motor shaft, (3.15), grids [speed, duty].
 
     The regime boundary line runs from ω = 0 to ω_MAX (3.16) (where its duty reaches 0):
-    `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_per_rad`.
+    `boundary_omega_rad_s`, `boundary_duty` and the damping on it, `boundary_damping_nms_rad`.
     Above the line the current is continuous.  `regime` holds `averaged.Regime` codes,
     `regime_names` their names.
     """
 
     duty: FloatArray
     omega_rad_s: FloatArray
-    damping_nms_per_rad: FloatArray
+    damping_nms_rad: FloatArray
     avg_current_a: FloatArray
     regime: npt.NDArray[np.int8]
     boundary_omega_rad_s: FloatArray
     boundary_duty: FloatArray
-    boundary_damping_nms_per_rad: FloatArray
+    boundary_damping_nms_rad: FloatArray
     max_speed_rad_s: float
-    short_circuit_damping_nms_per_rad: float
+    short_circuit_damping_nms_rad: float
     regime_names: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
@@ -105,14 +105,14 @@ def damping_surface(params: PwmDriveParams, *, omega_max_rad_s: float | None = N
     return DampingSurface(
         duty=duty,
         omega_rad_s=speeds,
-        damping_nms_per_rad=grid.damping_nms_per_rad,
+        damping_nms_rad=grid.damping_nms_rad,
         avg_current_a=grid.avg_current_a,
         regime=grid.regime,
         boundary_omega_rad_s=line_speeds,
         boundary_duty=line_duty,
-        boundary_damping_nms_per_rad=damping(line_duty, line_speeds, params),
+        boundary_damping_nms_rad=damping(line_duty, line_speeds, params),
         max_speed_rad_s=limit,
-        short_circuit_damping_nms_per_rad=short_circuit_damping_nms_per_rad(params),
+        short_circuit_damping_nms_rad=short_circuit_damping_nms_rad(params),
         regime_names=tuple(REGIME_NAMES[code] for code in sorted(REGIME_NAMES)),
     )
 
@@ -139,7 +139,7 @@ class TorqueVelocityRegion:
     contour_torque_nm: FloatArray
     contour_current_a: FloatArray
     output_max_speed_rad_s: float
-    output_short_circuit_damping_nms_per_rad: float
+    output_short_circuit_damping_nms_rad: float
 
     def to_dict(self) -> dict[str, Any]:
         """Lists and numbers for JSON."""
@@ -175,7 +175,7 @@ def torque_velocity_region(params: PwmDriveParams, *, output_speed_max_rad_s: fl
         contour_torque_nm=torque[2:],
         contour_current_a=current[2:],
         output_max_speed_rad_s=max_speed_rad_s(params) / n,
-        output_short_circuit_damping_nms_per_rad=n * n * short_circuit_damping_nms_per_rad(params),
+        output_short_circuit_damping_nms_rad=n * n * short_circuit_damping_nms_rad(params),
     )
 
 
@@ -213,7 +213,7 @@ def supply_power_map(params: PwmDriveParams, *, omega_max_rad_s: float | None = 
         omega_rad_s=speeds,
         # at standstill nothing moves: the averaged model's limit speed would leave ~1e-20 W
         supply_power_w=np.where(grid.omega_rad_s > 0.0, grid.regenerated_power_w, 0.0),
-        mechanical_power_w=grid.damping_nms_per_rad * grid.omega_rad_s**2,
+        mechanical_power_w=grid.damping_nms_rad * grid.omega_rad_s**2,
         ideal_power_w=ideal_supply_power_w(params, speeds),
         best_duty=best[:, 0],
         best_power_w=best[:, 1],

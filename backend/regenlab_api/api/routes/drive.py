@@ -76,7 +76,7 @@ DRIVE_DESCRIPTIONS = {
 EMULATION_CASES = (
     EmulationCaseOut(id="fig4.4", controller_preset="moderate",
                      description="Fig 4.4: constant B = 1.4 N·m·s/rad at 5 Hz, moderate gains",
-                     scenario=ScenarioIn(damping_nms_per_rad=1.4, damping_after_nms_per_rad=1.4, step_time_s=None)),
+                     scenario=ScenarioIn(damping_nms_rad=1.4, damping_after_nms_rad=1.4, step_time_s=None)),
     EmulationCaseOut(id="fig4.5", controller_preset="high",
                      description="Fig 4.5: B steps 0.1 → 1.5 N·m·s/rad at t = 1 s, 5 Hz, gains too high",
                      scenario=ScenarioIn()),
@@ -243,8 +243,8 @@ def emulation_data(body: EmulationIn) -> dict[str, Any]:
     passive_poles = passive_linear_eigenvalues(drive, rig, controller)
     return {
         "controller": asdict(controller),
-        "b_max_nms_per_rad": short_circuit_damping_limit(drive),
-        "b_crit_nms_per_rad": _finite_or_none(b_crit),
+        "b_max_nms_rad": short_circuit_damping_limit(drive),
+        "b_crit_nms_rad": _finite_or_none(b_crit),
         "decimation": every,
         "conventional": {"trace": conventional.to_dict(every=every), "summary": _summary(conventional, rig)},
         "passive": {"trace": passive.to_dict(every=every), "summary": _summary(passive, rig)},
