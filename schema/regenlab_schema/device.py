@@ -7,9 +7,11 @@ Defaults are the dissertation's Table 5.2 (ECT drive in low gear) and its partic
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from .layouts import NMS_RAD, OLD_NMS_RAD, Renames, upgraded
 from .metadata import labelled
 from .quantities import (
     BodyMassKg,
@@ -30,7 +32,12 @@ from .quantities import (
     bounds_of,
 )
 
-DEVICE_SCHEMA_VERSION = 1
+DEVICE_SCHEMA_VERSION = 2
+#: Fields renamed since each older layout of the profile (see `layouts`): version 1 spelled
+#: N·m·s/rad `_nms_per_rad`.
+DEVICE_RENAMES_SINCE: dict[int, Renames] = {
+    1: {("drive", f"viscous_friction_{OLD_NMS_RAD}"): f"viscous_friction_{NMS_RAD}"},
+}
 SWING_RANGE_RAD = math.pi / 2  #: the low-gear knee range over which (5.2) must stay a gear ratio [rad]
 
 
@@ -141,11 +148,10 @@ class DeviceProfile(_Frozen):
         "(section 5.5), i.e. an effective leg length [m]",
     )
 
-    @model_validator(mode="after")
-    def _known_version(self) -> "DeviceProfile":
-        if self.schema_version != DEVICE_SCHEMA_VERSION:
-            raise ValueError(
-                f"unknown device profile schema_version {self.schema_version}; this RegenLab reads version "
-                f"{DEVICE_SCHEMA_VERSION}"
-            )
-        return self
+    @model_validator(mode="before")
+    @classmethod
+    def _current_layout(cls, data: Any) -> Any:
+        """A profile of an older layout version (a file, a log's record, a cache entry) with its
+        fields renamed to this one's; an unknown version is an error naming the versions read."""
+        return upgraded(data, what="device profile", current=DEVICE_SCHEMA_VERSION,
+                        renames_since=DEVICE_RENAMES_SINCE)

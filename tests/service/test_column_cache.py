@@ -7,6 +7,7 @@ parse); an entry that is incomplete or damaged is never read, the blob is parsed
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from regenlab_core import TrialSamples
 from regenlab_core.analysis import analyze
 from regenlab_core.logio import read_trial
 from regenlab_schema import DeviceProfile
+from regenlab_schema.layouts import OLD_NMS_RAD
 
 from service_support import Account, TrialLog, upload
 
@@ -151,6 +153,24 @@ def test_an_incomplete_or_damaged_entry_is_never_read(
         manifest = directory / column_cache.MANIFEST
         manifest.write_text(manifest.read_text().replace('"format": 1', '"format": 0'))
     assert _cache(services).samples(_sha256(trial_log), device=None, source="walk.mcap") is None
+    assert _run_job(services, body["job_id"]) == "succeeded"
+    assert _stored(services, body["trial_id"]) == _fresh(trial_log)
+
+
+def test_an_entry_whose_profile_has_layout_version_1_is_still_read(
+        client: TestClient, services: Services, alice: Account, trial_log: TrialLog, no_parsing: None) -> None:
+    """An entry written before the profile's version 2 holds its device.json in layout 1: the job
+    still uses the entry, with the same profile, and gets what a fresh parse gets."""
+    body = upload(client, alice, trial_log.content).json()
+    sha256 = _sha256(trial_log)
+    own = read_trial(trial_log.path).device
+    layout_1 = own.model_dump(mode="json") | {"schema_version": 1}
+    layout_1["drive"] = {name.replace("_nms_rad", f"_{OLD_NMS_RAD}"): value
+                         for name, value in layout_1["drive"].items()}
+    device_json = _cache(services).directory(sha256) / column_cache.DEVICE
+    device_json.write_text(json.dumps(layout_1), encoding="utf-8")
+    assert f"viscous_friction_{OLD_NMS_RAD}" in device_json.read_text()
+    assert _cache(services).log_device(sha256) == own
     assert _run_job(services, body["job_id"]) == "succeeded"
     assert _stored(services, body["trial_id"]) == _fresh(trial_log)
 

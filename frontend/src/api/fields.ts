@@ -56,7 +56,7 @@ export const FIELDS = {
     baseline_extension_terminal_damping_nms_rad: { label: "baseline extension terminal damping", symbol: "b_ext", unit: "N·m·s/rad", type: "number", description: "Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)", minimum: 0.0, maximum: 100.0, default: 1.6 },
   },
   DeviceProfile: {
-    schema_version: { label: "schema version", symbol: "", unit: "1", type: "integer", description: "Version of this profile's layout", default: 1 },
+    schema_version: { label: "schema version", symbol: "", unit: "1", type: "integer", description: "Version of this profile's layout", default: 2 },
     patient_body_mass_kg: { label: "patient body mass", symbol: "m_B", unit: "kg", type: "number", description: "Patient body mass [kg]", minimum: 10.0, maximum: 400.0, default: 85.0 },
     walking_speed_scale_m_per_rad: { label: "walking-speed scale", symbol: "L", unit: "m/rad", type: "number", description: "User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m]", minimum: 0.1, maximum: 5.0, default: 1.0 },
   },

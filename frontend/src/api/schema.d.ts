@@ -718,7 +718,7 @@ export interface components {
             /**
              * Schema Version
              * @description Version of this profile's layout
-             * @default 1
+             * @default 2
              */
             schema_version?: number;
             /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */

@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from regenlab_schema import PwmDriveParams
+from regenlab_schema.layouts import NMS_RAD, OLD_NMS_RAD, Renames, layout_version, renamed
 
 from ..errors import ParameterError
 from .averaged import Regime, SwitchingCircuit, operating_point_kernel, operating_points, regime_boundary_duty
@@ -44,7 +45,13 @@ USE_PLANE = -1
 _OMEGA_FLOOR_RAD_S = 1e-6
 _BISECTION_TOL = 1e-10
 TABLE_FORMAT = "regenlab.pwm_feedforward_table"
-TABLE_FORMAT_VERSION = 1
+TABLE_FORMAT_VERSION = 2
+#: Fields renamed since each older format version of the export (`regenlab_schema.layouts`):
+#: version 1 spelled the report's N·m·s/rad `_nms_per_rad`.
+TABLE_RENAMES_SINCE: dict[int, Renames] = {
+    1: {("report", branch, f"{stat}_damping_error_{OLD_NMS_RAD}"): f"{stat}_damping_error_{NMS_RAD}"
+        for branch in ("table", "plane") for stat in ("max_abs", "rms")},
+}
 
 
 @dataclass(frozen=True)
@@ -336,9 +343,16 @@ def table_to_dict(table: FeedforwardTable) -> dict[str, object]:
 
 
 def table_from_dict(data: dict[str, object]) -> FeedforwardTable:
-    """Inverse of `table_to_dict` (the duties come back at their 1/32767 quantisation)."""
-    if data.get("format") != TABLE_FORMAT or data.get("format_version") != TABLE_FORMAT_VERSION:
-        raise ParameterError("format", f"expected {TABLE_FORMAT} version {TABLE_FORMAT_VERSION}")
+    """Inverse of `table_to_dict` (the duties come back at their 1/32767 quantisation); an export
+    of an older format version is read with its fields renamed to this one's."""
+    version = layout_version(data.get("format_version"))
+    if data.get("format") != TABLE_FORMAT or not (version == TABLE_FORMAT_VERSION or version in TABLE_RENAMES_SINCE):
+        raise ParameterError("format", f"expected {TABLE_FORMAT} version 1–{TABLE_FORMAT_VERSION}")
+    for step in range(version, TABLE_FORMAT_VERSION):
+        try:
+            data = renamed(data, TABLE_RENAMES_SINCE[step], "feedforward table")
+        except ValueError as error:
+            raise ParameterError("report", str(error)) from None
     current_axis, velocity_axis = data["current_axis"], data["velocity_axis"]
     axes = TableAxes(current_max_a=current_axis["max_a"], n_current=current_axis["count"],
                      velocity_max_rad_s=velocity_axis["max_rad_s"], n_velocity=velocity_axis["count"],
