@@ -1,15 +1,25 @@
-"""Migrations build the same schema as the models, on SQLite and PostgreSQL."""
+"""Migrations build the same schema as the models, on SQLite and PostgreSQL, and rewrite the
+rows stored before them."""
 
 from __future__ import annotations
 
+import datetime as dt
+import json
+from typing import Any
+
+import pytest
+from alembic import command
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from sqlalchemy import inspect
+from sqlalchemy import (JSON, Boolean, DateTime, Engine, Enum, Float, Integer, String, column, insert, inspect, select,
+                        table, text)
 
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine
-from regenlab_api.migrate import upgrade_to_head
+from regenlab_api.migrate import alembic_config, upgrade_to_head
 from regenlab_api.models import Base
+from regenlab_schema import ControllerParams, DeviceProfile, DriveParams
+from regenlab_schema.layouts import OLD_NMS_RAD
 
 
 def test_upgrade_to_head_matches_the_models(settings: Settings) -> None:
@@ -28,4 +38,93 @@ def test_sqlite_runs_in_wal_mode(tmp_path) -> None:
     with engine.connect() as connection:
         assert connection.exec_driver_sql("PRAGMA journal_mode").scalar() == "wal"
         assert connection.exec_driver_sql("PRAGMA foreign_keys").scalar() == 1
+    engine.dispose()
+
+
+# Tables as revision 0005 left them (the columns the test writes).
+_DEVICES = table("devices", column("id", String), column("clinic_id", String), column("name", String),
+                 column("profile", JSON), column("created_at", DateTime(timezone=True)))
+_PARAMETER_SETS = table("parameter_sets", column("id", String), column("clinic_id", String), column("name", String),
+                        column("revision", Integer), column("params", JSON),
+                        column("created_at", DateTime(timezone=True)))
+_JOB_STATE = Enum("queued", "running", "succeeded", "failed", "cancelled", name="job_state")
+_JOBS = table("jobs", column("id", String), column("clinic_id", String), column("kind", String),
+              column("state", _JOB_STATE), column("attempts", Integer), column("max_attempts", Integer),
+              column("progress", Float), column("message", String), column("cancel_requested", Boolean),
+              column("created_at", DateTime(timezone=True)), column("params", JSON), column("result", JSON))
+OLD = OLD_NMS_RAD  # the old spelling of N·m·s/rad, built so that no text substitution rewrites it
+
+
+def _rows(engine: Engine) -> dict[str, Any]:
+    with engine.connect() as connection:
+        return {
+            "profiles": dict(connection.execute(select(_DEVICES.c.id, _DEVICES.c.profile)).all()),
+            "params": dict(connection.execute(select(_PARAMETER_SETS.c.id, _PARAMETER_SETS.c.params)).all()),
+            "jobs": {job_id: (params, result) for job_id, params, result in
+                     connection.execute(select(_JOBS.c.id, _JOBS.c.params, _JOBS.c.result)).all()},
+        }
+
+
+def _profile_layout_1(profile: DeviceProfile) -> dict[str, Any]:
+    data = profile.model_dump(mode="json") | {"schema_version": 1}
+    data["drive"] = {name.replace("_nms_rad", f"_{OLD}"): value for name, value in data["drive"].items()}
+    return data
+
+
+@pytest.mark.parametrize("database_url", ["sqlite", "postgresql"], indirect=True)
+def test_stored_json_is_respelled_and_the_downgrade_restores_it(settings: Settings) -> None:
+    """Rows written at revision 0005 in the old spelling: profiles become layout 2 with the same
+    values, parameter sets and jobs lose the old names, and downgrading gives the rows back."""
+    engine = make_engine(settings)
+    config = alembic_config()
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        command.upgrade(config, "0005")
+    refit = DeviceProfile(drive=DriveParams(viscous_friction_nms_rad=0.0047, winding_resistance_ohm=0.35))
+    controller = ControllerParams(flexion_gamma0_nms_rad=-0.4, flexion_gamma1_nms_rad_per_m_s=1.1,
+                                  extension_delta_m_nms_rad_per_m_s=0.8,
+                                  baseline_extension_terminal_damping_nms_rad=1.3)
+    old_controller = {name.replace("_nms_rad", f"_{OLD}"): value
+                      for name, value in controller.model_dump(mode="json").items()}
+    now = dt.datetime.now(dt.UTC)
+    written = {
+        "profiles": {"d1": _profile_layout_1(refit), "d2": {}, "d3": {"schema_version": 1}},
+        "params": {"p1": {"controller": old_controller, "note": f"damping_{OLD} kept in text"}},
+        "jobs": {"j1": ({"barrier_path": "/tmp/gate"}, {"n_strides": 3}),
+                 "j2": ({"sweep": [{f"target_damping_{OLD}": 0.2}]}, {f"b_max_{OLD}": 1.9, "regime": "passive"}),
+                 "j3": (None, None)},
+    }
+    with engine.begin() as connection:
+        connection.execute(text("INSERT INTO clinics (id, name, created_at) VALUES ('c1', 'North', CURRENT_TIMESTAMP)"))
+        for device_id, profile in written["profiles"].items():
+            connection.execute(insert(_DEVICES).values(id=device_id, clinic_id="c1", name=device_id, profile=profile,
+                                                       created_at=now))
+        connection.execute(insert(_PARAMETER_SETS).values(id="p1", clinic_id="c1", name="tuned", revision=1,
+                                                          params=written["params"]["p1"], created_at=now))
+        for job_id, (params, result) in written["jobs"].items():
+            connection.execute(insert(_JOBS).values(
+                id=job_id, clinic_id="c1", kind="analyze_trial", state="succeeded", attempts=1, max_attempts=3,
+                progress=100.0, message="", cancel_requested=False, created_at=now, params=params, result=result))
+    assert _rows(engine) == written
+
+    upgrade_to_head(engine)
+    upgraded = _rows(engine)
+    assert upgraded["profiles"]["d1"] == refit.model_dump(mode="json")
+    assert upgraded["profiles"]["d1"]["schema_version"] == 2 and upgraded["profiles"]["d2"] == {}
+    assert upgraded["profiles"]["d3"] == {"schema_version": 2}
+    assert DeviceProfile.model_validate(upgraded["profiles"]["d1"]).drive.viscous_friction_nms_rad == 0.0047
+    assert ControllerParams.model_validate(upgraded["params"]["p1"]["controller"]) == controller
+    assert upgraded["params"]["p1"]["note"] == f"damping_{OLD} kept in text"  # values are not names
+    assert upgraded["jobs"] == {"j1": ({"barrier_path": "/tmp/gate"}, {"n_strides": 3}),
+                                "j2": ({"sweep": [{"target_damping_nms_rad": 0.2}]},
+                                       {"b_max_nms_rad": 1.9, "regime": "passive"}),
+                                "j3": (None, None)}
+    assert OLD not in json.dumps(upgraded).replace(f"damping_{OLD} kept", "")
+
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        command.downgrade(config, "0005")
+    assert _rows(engine) == written
+    upgrade_to_head(engine)
+    assert _rows(engine) == upgraded
     engine.dispose()
