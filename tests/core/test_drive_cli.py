@@ -61,7 +61,7 @@ def test_invert_round_trips_through_damping(capsys: pytest.CaptureFixture[str]) 
     assert inverse["achievable"] is True and 0.0 <= inverse["u"] <= 1.0
     assert 1 <= inverse["iterations"] <= CLI_MAX_ITERATIONS
     forward = _json(capsys, "drive", "damping", "--u", repr(inverse["u"]), "--omega", "400", "--json")
-    assert forward["damping_nms_rad"] == pytest.approx(target, rel=1e-3)  # the seed's 0.1 %
+    assert forward["damping_nms_rad"] == pytest.approx(target, rel=1e-3)  # the dissertation's 0.1 %
 
 
 def test_invert_unachievable_saturates(capsys: pytest.CaptureFixture[str]) -> None:

@@ -1,5 +1,5 @@
 """The averaged passive-switching model (3.7)–(3.16), (3.24) against its identities and the
-seed's statements about Fig 3.4."""
+dissertation's statements about Fig 3.4."""
 
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ def test_full_duty_is_the_short_circuit_damping_at_every_speed(params: PwmDriveP
     assert short_circuit_damping_nms_rad(params) == pytest.approx(expected, rel=1e-15)
 
 
-def test_table_4_1_output_short_circuit_damping_is_the_seeds_1_93() -> None:
+def test_table_4_1_output_short_circuit_damping_is_the_dissertations_1_93() -> None:
     params = PWM_DRIVE_PRESETS["table4.1"]
     b_max = (params.torque_constant_nm_per_a * params.gear_ratio) ** 2 / params.winding_resistance_ohm
     assert params.output_short_circuit_damping_nms_rad == pytest.approx(b_max, rel=1e-15)
@@ -96,7 +96,7 @@ def test_low_speed_damping_is_concentrated_in_the_last_tenth_of_duty() -> None:
         assert damping(0.88, speed, params) < 0.1 * damping(1.0, speed, params)
 
 
-def test_seeds_fig_3_4_test_points_fall_in_the_stated_regimes() -> None:
+def test_dissertations_fig_3_4_test_points_fall_in_the_stated_regimes() -> None:
     """Fig 3.4 (b): points 1 (1000 rad/s, 70 %) and 2 (1700 rad/s, 50 %) build up current;
     points 3 (500 rad/s, 50 %) and 4 (1000 rad/s, 30 %) return to zero each period."""
     params = PWM_DRIVE_PRESETS["table3.2"]

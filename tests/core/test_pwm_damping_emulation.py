@@ -1,5 +1,5 @@
 """Conventional vs passive damping emulation (dissertation sections 4.2–4.3, Figs 4.3–4.5)
-checked against closed forms, energy identities and the seed's statements."""
+checked against closed forms, energy identities and the dissertation's statements."""
 
 from __future__ import annotations
 
@@ -67,7 +67,7 @@ def fig44_passive() -> EmulationRun:
 # --- parameters -------------------------------------------------------------------------
 
 
-def test_short_circuit_limit_is_kn_squared_over_r_and_the_seeds_1_93() -> None:
+def test_short_circuit_limit_is_kn_squared_over_r_and_the_dissertations_1_93() -> None:
     assert output_torque_constant_nm_per_a(DRIVE) == pytest.approx(0.014 * 72.1, rel=1e-15)
     assert short_circuit_damping_limit(DRIVE) == pytest.approx(B_MAX, rel=1e-12)
     schema_value = DRIVE.output_short_circuit_damping_nms_rad
@@ -107,8 +107,8 @@ def test_bad_parameters_raise_parameter_error_naming_them(build, name: str) -> N
 # --- linear model (4.10), (4.13) ----------------------------------------------------------
 
 
-def _seed_matrix_4_10(damping: float, controller: EmulationController) -> np.ndarray:
-    """(4.10) transcribed from the seed with k -> k·n."""
+def _dissertation_matrix_4_10(damping: float, controller: EmulationController) -> np.ndarray:
+    """(4.10) transcribed from the dissertation with k -> k·n."""
     i0, b0 = RIG.inertia_kg_m2, RIG.damping_nms_rad
     r, ind, v_e = DRIVE.winding_resistance_ohm, DRIVE.inductance_h, DRIVE.supply_voltage_v
     kp, ki = controller.proportional_gain_per_a, controller.integral_gain_per_a_s
@@ -126,7 +126,7 @@ def _seed_matrix_4_10(damping: float, controller: EmulationController) -> np.nda
 @pytest.mark.parametrize("damping", [0.0, 0.1, 1.5, 7.0])
 def test_state_matrix_without_delays_is_4_10(damping: float) -> None:
     matrix = conventional_state_matrix(damping, DRIVE, RIG, NO_DELAY)
-    np.testing.assert_allclose(matrix, _seed_matrix_4_10(damping, NO_DELAY), rtol=1e-14, atol=1e-9)
+    np.testing.assert_allclose(matrix, _dissertation_matrix_4_10(damping, NO_DELAY), rtol=1e-14, atol=1e-9)
     np.testing.assert_array_equal(conventional_input_matrix(RIG, NO_DELAY)[:, 0], [1 / RIG.inertia_kg_m2, 0, 0, 0])
 
 

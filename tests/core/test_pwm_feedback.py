@@ -27,7 +27,7 @@ from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
 
 IDS = list(PWM_DRIVE_PRESETS)
 OMEGA_RAD_S = 3 * 700.0 / 8  # 3ω_D/8, Fig 3.10
-SEED_REL_TOL = 1e-3  # the Newton tolerance of section 3.3.2.1
+DISSERTATION_REL_TOL = 1e-3  # the Newton tolerance of section 3.3.2.1
 PERIOD_S = 2.0  # 1 s plateaus: long enough for the PI to settle in the discontinuous regime
 DURATION_S = 4.0
 T_S = 1.0 / FEEDBACK_RATE_HZ
@@ -75,7 +75,7 @@ def test_square_wave_levels_sit_in_the_two_regimes(name: str) -> None:
 
 def test_feedforward_alone_has_no_steady_error_on_the_nominal_model(runs: dict[str, list[EdgeMetrics]]) -> None:
     for edge in runs["feedforward"]:
-        assert edge.steady_state_rel_error <= SEED_REL_TOL
+        assert edge.steady_state_rel_error <= DISSERTATION_REL_TOL
         # the response needs one feedforward period and a few plant lags λ_P ≪ T_s at most
         assert edge.rise_time_s <= 1.0 / FEEDFORWARD_RATE_HZ + 3 * T_S
 
@@ -85,7 +85,7 @@ def test_feedback_alone_reaches_the_setpoint_but_slowly_in_the_discontinuous_reg
 ) -> None:
     feedback, feedforward = runs["feedback"], runs["feedforward"]
     for edge in feedback:
-        assert edge.steady_state_rel_error <= SEED_REL_TOL
+        assert edge.steady_state_rel_error <= DISSERTATION_REL_TOL
     into_discontinuous = _by_direction(feedback, rising=False)
     into_continuous = _by_direction(feedback, rising=True)
     slowest_continuous = max(edge.settle_time_s for edge in into_continuous)
@@ -98,7 +98,7 @@ def test_combined_is_as_fast_as_feedforward_and_as_accurate_as_feedback(runs: di
     for combined, feedforward, feedback in zip(runs["combined"], runs["feedforward"], runs["feedback"]):
         assert combined.rise_time_s <= feedforward.rise_time_s
         assert combined.rise_time_s < feedback.rise_time_s
-        assert combined.steady_state_rel_error <= max(feedback.steady_state_rel_error, SEED_REL_TOL)
+        assert combined.steady_state_rel_error <= max(feedback.steady_state_rel_error, DISSERTATION_REL_TOL)
         assert combined.settle_time_s <= feedback.settle_time_s
 
 
@@ -110,7 +110,7 @@ def test_feedback_removes_the_feedforward_error_under_model_error(name: str) -> 
     feedforward = edge_metrics(_run(params, "feedforward", plant_params=plant))
     combined = edge_metrics(_run(params, "combined", plant_params=plant))
     assert max(edge.steady_state_rel_error for edge in _by_direction(feedforward, rising=True)) > 0.05
-    assert max(edge.steady_state_rel_error for edge in combined) <= SEED_REL_TOL
+    assert max(edge.steady_state_rel_error for edge in combined) <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize("name", IDS)
@@ -120,14 +120,14 @@ def test_shaped_setpoint_makes_combined_settle_like_feedforward(name: str) -> No
     shaped = edge_metrics(_run(params, "combined", shaped_setpoint=True))
     for fast, both in zip(feedforward, shaped):
         assert both.settle_time_s <= fast.settle_time_s + T_S
-        assert both.steady_state_rel_error <= SEED_REL_TOL
+        assert both.steady_state_rel_error <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize("name", IDS)
 def test_table_feedforward_with_feedback_tracks(name: str) -> None:
     params = PWM_DRIVE_PRESETS[name]
     trace = _run(params, "combined", feedforward="table")
-    assert max(edge.steady_state_rel_error for edge in edge_metrics(trace)) <= SEED_REL_TOL
+    assert max(edge.steady_state_rel_error for edge in edge_metrics(trace)) <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize("name", IDS)

@@ -1,5 +1,5 @@
 """Newton–Raphson feedforward inversion (3.17)–(3.19) against the averaged model (3.15) and
-the seed's statements in section 3.3.2.1 (0.1 % tolerance, M = 5, warm start, saturation)."""
+the dissertation's statements in section 3.3.2.1 (0.1 % tolerance, M = 5, warm start, saturation)."""
 
 from __future__ import annotations
 
@@ -27,8 +27,8 @@ from regenlab_schema import PWM_DRIVE_PRESETS, PwmDriveParams
 
 PRESETS = list(PWM_DRIVE_PRESETS.values())
 IDS = list(PWM_DRIVE_PRESETS)
-SEED_REL_TOL = 1e-3  # "The relative error threshold was chosen as 0.1 %"
-SEED_M = 5  # "and M = 5"
+DISSERTATION_REL_TOL = 1e-3  # "The relative error threshold was chosen as 0.1 %"
+DISSERTATION_M = 5  # "and M = 5"
 OMEGA_D = 700.0  # ω_D of section 3.4.1 [rad/s]
 
 
@@ -42,12 +42,12 @@ def _achievable_grid(params: PwmDriveParams) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
-def test_round_trip_meets_the_seed_tolerance_wherever_achievable(params: PwmDriveParams) -> None:
+def test_round_trip_meets_the_dissertation_tolerance_wherever_achievable(params: PwmDriveParams) -> None:
     targets, speeds = _achievable_grid(params)
     result = invert_damping(targets, speeds, params, max_iterations=30)
     achieved = damping(result.u, speeds, params)
     assert np.all(result.achievable)
-    assert np.max(np.abs(achieved - targets) / targets) <= SEED_REL_TOL
+    assert np.max(np.abs(achieved - targets) / targets) <= DISSERTATION_REL_TOL
     np.testing.assert_allclose(result.final_rel_error, np.abs(achieved - targets) / targets, rtol=1e-9, atol=1e-15)
     assert np.all((result.u >= 0.0) & (result.u <= 1.0))
 
@@ -61,7 +61,7 @@ def test_targets_right_at_the_regime_threshold_converge(params: PwmDriveParams) 
     for start in (0.0, 0.5, 1.0):
         result = invert_damping(targets, speeds, params, u_start=start, max_iterations=30)
         assert np.all(result.achievable)
-        assert np.max(result.final_rel_error) <= SEED_REL_TOL
+        assert np.max(result.final_rel_error) <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
@@ -84,13 +84,13 @@ def test_slope_at_the_threshold_lies_between_the_one_sided_slopes(params: PwmDri
 def test_unachievable_targets_saturate_and_say_so(params: PwmDriveParams) -> None:
     limit = max_speed_rad_s(params)
     below = np.linspace(10.0, 0.99 * limit, 40)
-    too_high = invert_damping(1.5 * damping(1.0, below, params), below, params, max_iterations=SEED_M)
+    too_high = invert_damping(1.5 * damping(1.0, below, params), below, params, max_iterations=DISSERTATION_M)
     assert np.all(too_high.u == 1.0) and not np.any(too_high.achievable)
-    assert np.all(too_high.iterations <= SEED_M)
+    assert np.all(too_high.iterations <= DISSERTATION_M)
     above = np.linspace(1.05 * limit, 2.0 * limit, 40)
-    too_low = invert_damping(0.5 * damping(0.0, above, params), above, params, max_iterations=SEED_M)
+    too_low = invert_damping(0.5 * damping(0.0, above, params), above, params, max_iterations=DISSERTATION_M)
     assert np.all(too_low.u == 0.0) and not np.any(too_low.achievable)
-    assert np.all(too_low.iterations <= SEED_M)
+    assert np.all(too_low.iterations <= DISSERTATION_M)
 
 
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
@@ -105,11 +105,11 @@ def test_zero_target_is_open_leads_below_max_speed_only(params: PwmDriveParams) 
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
 def test_iteration_limit_m_is_respected_from_a_cold_start(params: PwmDriveParams) -> None:
     targets, speeds = _achievable_grid(params)
-    for limit in (1, 2, SEED_M):
+    for limit in (1, 2, DISSERTATION_M):
         result = invert_damping(targets, speeds, params, max_iterations=limit)
         assert np.max(result.iterations) <= limit
         # an unconverged call reports an error above the tolerance, a converged one below
-        converged = result.final_rel_error <= SEED_REL_TOL
+        converged = result.final_rel_error <= DISSERTATION_REL_TOL
         assert np.all(result.iterations[~converged] == limit)
 
 
@@ -122,18 +122,18 @@ def _sinusoid(params: PwmDriveParams, t_s: np.ndarray, omega: np.ndarray) -> np.
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
 @pytest.mark.parametrize("task", ["damping_sine", "speed_sine"])
 def test_warm_start_along_a_slow_reference_needs_one_or_two_iterations(params: PwmDriveParams, task: str) -> None:
-    t_s = np.arange(0.0, 4.0, 1 / 500.0)  # the seed's 500 Hz feedforward
+    t_s = np.arange(0.0, 4.0, 1 / 500.0)  # the dissertation's 500 Hz feedforward
     if task == "damping_sine":
         omega = np.full_like(t_s, OMEGA_D / 2)
         targets = _sinusoid(params, t_s, omega)
     else:  # Fig 3.9 (b): speed between 3ω_D/8 and 7ω_D/8, 50 % EMD
         omega = OMEGA_D * (5 / 8 + 2 / 8 * np.sin(2 * np.pi * 0.5 * t_s))
         targets = 0.5 * damping(1.0, omega, params)
-    result = invert_damping(targets, omega, params, max_iterations=SEED_M, chained=True)
-    assert np.max(result.iterations) <= SEED_M
+    result = invert_damping(targets, omega, params, max_iterations=DISSERTATION_M, chained=True)
+    assert np.max(result.iterations) <= DISSERTATION_M
     assert np.mean(result.iterations[1:] <= 2) >= 0.95
     assert np.all(result.achievable)
-    assert np.max(result.final_rel_error[1:]) <= SEED_REL_TOL
+    assert np.max(result.final_rel_error[1:]) <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize("params", PRESETS, ids=IDS)
@@ -142,7 +142,7 @@ def test_inverter_object_is_the_chained_array_call(params: PwmDriveParams) -> No
     omega = np.full_like(t_s, 300.0)
     targets = _sinusoid(params, t_s, omega)
     inverter = FeedforwardInverter(params)
-    assert inverter.u == 0.5  # seed: "On startup, the initial guess is u0 = 0.5"
+    assert inverter.u == 0.5  # the dissertation: "On startup, the initial guess is u0 = 0.5"
     duties = [inverter.update(float(z), float(w)) for z, w in zip(targets, omega)]
     chained = invert_damping(targets, omega, params, chained=True)
     np.testing.assert_array_equal(duties, chained.u)
@@ -182,7 +182,7 @@ def test_kernel_is_callable_from_numba_code() -> None:
     omega = 400.0
     targets = np.linspace(0.1, 0.9, 50) * damping(1.0, omega, params)
     duties = track(targets, omega)
-    assert np.max(np.abs(damping(duties, omega, params) - targets) / targets) <= SEED_REL_TOL
+    assert np.max(np.abs(damping(duties, omega, params) - targets) / targets) <= DISSERTATION_REL_TOL
 
 
 def test_negative_speeds_give_the_same_duty_as_positive() -> None:
@@ -192,14 +192,14 @@ def test_negative_speeds_give_the_same_duty_as_positive() -> None:
 
 
 def test_low_speed_targets_in_the_discontinuous_regime_are_reached() -> None:
-    # the seed: "more than 90 % of the EMD range is limited to around 10 % of the duty range"
+    # the dissertation: "more than 90 % of the EMD range is limited to around 10 % of the duty range"
     params = PWM_DRIVE_PRESETS["table3.2"]
     omega = 100.0
     targets = np.linspace(0.002, 0.05, 30) * damping(1.0, omega, params)
     result = invert_damping(targets, omega, params, max_iterations=30)
     regimes = operating_points(result.u, omega, params).regime
     assert np.all(regimes == Regime.DISCONTINUOUS)
-    assert np.max(result.final_rel_error) <= SEED_REL_TOL
+    assert np.max(result.final_rel_error) <= DISSERTATION_REL_TOL
 
 
 @pytest.mark.parametrize(

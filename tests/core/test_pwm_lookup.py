@@ -38,7 +38,7 @@ def table(request: pytest.FixtureRequest) -> FeedforwardTable:
     return build_table(PWM_DRIVE_PRESETS[request.param])
 
 
-def test_default_axes_are_the_seeds_resolution() -> None:
+def test_default_axes_are_the_dissertations_resolution() -> None:
     # section 4.4.2: 5 mA between 0 and 2 A, about 9 rad/s between 0 and 1200 rad/s
     axes = TableAxes()
     assert (axes.n_current, axes.n_velocity) == (400, 130)

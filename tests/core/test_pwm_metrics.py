@@ -1,5 +1,5 @@
 """Controllability and generation metrics (3.22)–(3.25) and their Fig 3.5 sweeps against the
-seed's section 3.4.2 statements, and the drive-designer plot data (Fig 3.4, Fig 4.12, (3.24))."""
+dissertation's section 3.4.2 statements, and the drive-designer plot data (Fig 3.4, Fig 4.12, (3.24))."""
 
 from __future__ import annotations
 

@@ -103,7 +103,7 @@ def test_discontinuous_current_returns_to_zero_each_period_without_changing_sign
     f_p, f_r = -k * omega / inductance, clamp / inductance - k * omega / inductance
     t_p = u * period
     peak = lam_p * f_p * (1 - math.exp(-t_p / lam_p))  # i_P(t_P, 0) by (3.8)
-    # i_R(t_N, peak) = 0 in (3.8); the seed's printed (3.10) reads "log 1 − …" where solving (3.8)
+    # i_R(t_N, peak) = 0 in (3.8); the dissertation's printed (3.10) reads "log 1 − …" where solving (3.8)
     # gives 1 + λ_P f_P (e^(−t_P/λ_P) − 1)/(λ_R f_R) = 1 − peak/(λ_R f_R)
     t_n = lam_r * math.log(1 - peak / (lam_r * f_r))
     np.testing.assert_allclose(periods.zero_time_s[first:], t_p + t_n, rtol=1e-7)

@@ -6,7 +6,7 @@ diodes into the supply (behaviour R) until it reaches zero (behaviour N, open le
 current in each behaviour obeys the first-order law (3.7) with the constants of Table 3.1.
 
 Everything here is in magnitudes at the motor shaft: ω ≥ 0 is |motor speed|, the current
-magnitude j = |i| ≥ 0 and the damping |z| = k·j/ω ≥ 0 resists motion (the seed's z ≤ 0).
+magnitude j = |i| ≥ 0 and the damping |z| = k·j/ω ≥ 0 resists motion (the dissertation's z ≤ 0).
 In magnitude form the forcing terms of Table 3.1 are f_P = kω/L and f_R = (kω − v_E − 2v_D)/L.
 The model is symmetric in the direction of motion, so negative speeds give the same
 magnitudes.  The gear ratio n is not applied here; at the output damping scales with n².

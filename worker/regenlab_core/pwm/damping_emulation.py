@@ -8,16 +8,16 @@ This module holds the rig, controller and scenario parameters, the run record an
 closed forms; the linear analysis lives in `emulation_linear` ((4.10), (4.13), Fig 4.3), the
 time simulations in `emulation_sim` (Figs 4.4–4.5) and run figures in `emulation_summary`.
 
-Gearhead.  The seed writes (4.10) without a gear.  The rig of Table 4.1 has a 72.1:1
+Gearhead.  The dissertation writes (4.10) without a gear.  The rig of Table 4.1 has a 72.1:1
 gearhead and its I_0, B_0, τ_0 are given at the gearhead output, so everything here is
 referred to the output: motor torque τ_M = k·n·i_M, back-EMF v_EMF = k·n·q̇, current
 reference i_REF = −B·q̂/(k·n), and the short-circuit limit B_MAX = (k·n)²/R (section 4.6,
-(4.16) at u = 1).  In the formulas of this package K = k·n replaces the seed's k.
+(4.16) at u = 1).  In the formulas of this package K = k·n replaces the dissertation's k.
 
 Digital loops.  The continuous model (4.10) with the Table 4.1 values is stable far beyond
 B_MAX: over k_P ∈ [1e-4, 1] 1/A, k_I ∈ [1, 1e5] 1/(A·s) and T_F ∈ [1, 100] ms it never loses
 stability below B ≈ 8 N·m·s/rad.
-The seed states that the limit "depends on the control gains, the real-time differentiating
+The dissertation states that the limit "depends on the control gains, the real-time differentiating
 filter time constant, the period of the digital control loops" (section 4.3.2), and the rig
 runs its damping loop at 1 kHz and its current loops at 5.8 kHz (section 4.4.1).  The two
 loop delays are therefore controller parameters and enter the models as first-order Padé
@@ -58,7 +58,7 @@ def _require(name: str, value: float, low: float, high: float = math.inf, *, low
 class DampingRig:
     """The mechanism of the damping-emulation rig, referred to the gearhead output (Table 4.1).
 
-    Values come from the seed's least-squares identification with the motor electrically
+    Values come from the dissertation's least-squares identification with the motor electrically
     disconnected but mechanically connected (section 4.4.1), so I_0 and B_0 include the
     reflected motor rotor and gearhead.
     """
@@ -85,7 +85,7 @@ class EmulationController:
 
     The same structure serves both schemes: u = k_P·e + k_I·e_I with ė_I = e, where
     e = i_REF − i_M for complementary switching (4.2)–(4.4) and e = |i_REF| − |i_M| for
-    passive switching (4.6).  The seed gives no gain values; the presets below are chosen
+    passive switching (4.6).  The dissertation gives no gain values; the presets below are chosen
     to reproduce its qualitative findings (see `EMULATION_CONTROLLER_PRESETS`).
 
     The delays model the digital implementation (section 4.4.1) as pure delays, each
@@ -115,7 +115,7 @@ class EmulationController:
         _require("duty_delay_s", self.duty_delay_s, 0.0, 1.0)
 
 
-#: Controller presets (the seed gives no gain values; these reproduce its findings).
+#: Controller presets (the dissertation gives no gain values; these reproduce its findings).
 #: ``high`` (the default): gains raised and shared by both schemes as in Fig 4.5; complementary
 #: switching then loses stability below B_MAX (B_crit ≈ 1.2 N·m·s/rad) while passive switching
 #: only tracks worse.  ``moderate``: lower gains for the Fig 4.4 case (B = 1.4 N·m·s/rad, 5 Hz),

@@ -5,7 +5,7 @@ State of the conventional closed loop, in this order (4.10):
     x = [q̇, q̂, e_I, i_M]                      (rad/s, rad/s, A·s, A)
     ẋ = A(B)·x + b·τ_E,   b = [1/I_0, 0, 0, 0]ᵀ
 
-with K = k·n in place of the seed's k (gearhead, see `damping_emulation`).  When the
+with K = k·n in place of the dissertation's k (gearhead, see `damping_emulation`).  When the
 controller has digital-loop delays, each adds one first-order Padé state after i_M:
 z_ref (delayed q̂ = 2·z_ref − q̂, rad/s) and z_duty (applied duty = 2·z_duty − u, [1]).
 A(B) is affine in B, A(B) = A_0 + B·A_1, which makes the root locus one batched

@@ -38,7 +38,7 @@ from .lookup import FeedforwardTable, build_table, lookup
 FloatArray = npt.NDArray[np.float64]
 Mode = Literal["feedforward", "feedback", "combined"]
 
-#: seed rates (section 3.3.2 experiments and section 4.4.1): feedback at 5.8 kHz, feedforward 500 Hz–1 kHz
+#: the dissertation's rates (section 3.3.2 experiments and section 4.4.1): feedback at 5.8 kHz, feedforward 500 Hz–1 kHz
 FEEDBACK_RATE_HZ = 5800.0
 FEEDFORWARD_RATE_HZ = 1000.0
 #: maximum application velocity ω_D of section 3.4.1 [rad/s]
@@ -71,7 +71,7 @@ class PiGains:
 
 
 def default_pi_gains(params: PwmDriveParams, sample_rate_hz: float = FEEDBACK_RATE_HZ) -> PiGains:
-    """PI gains of (3.21) for a drive (a choice of this module; the seed gives none).
+    """PI gains of (3.21) for a drive (a choice of this module; the dissertation gives none).
 
     In the continuous regime the plant's static gain is about g = (v_E + 2v_D)/(R_W + 2R_ON)
     amperes per unit duty (the plane slope α1 of section 4.4.2); the gains put the integral
@@ -172,7 +172,7 @@ def simulate_tracking(
     of z(1, ω) at 3ω_D/8 = 262.5 rad/s, period 0.5 s).  The controller uses `params`; the
     plant uses `plant_params` (default the same) and the lag λ_P = L/(R_W + 2R_ON).
 
-    `shaped_setpoint=True` is a two-degree-of-freedom variant that is not in the seed: the PI
+    `shaped_setpoint=True` is a two-degree-of-freedom variant that is not in the dissertation: the PI
     compares the current with the i_DES the feedforward last acted on, delayed one period
     and lagged by the nominal λ_P (what an exact feedforward would produce), instead of
     i_DES itself, so a reference step does not wind the integral up while the current is

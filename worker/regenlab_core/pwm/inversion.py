@@ -4,7 +4,7 @@ The damping surface |z(u, ω)| of (3.15) is continuous and increases monotonical
 duty cycle u, but it is piecewise, with a kink at the build-up threshold between the
 discontinuous and continuous regimes (Fig 3.4).  It has no closed-form inverse, so u* with
 z(u*, ω) = z_DES is found by Newton–Raphson on z(u) at fixed ω.  In magnitudes the step
-(3.18) reads u_j = u_{j−1} − e_{j−1}/(∂|z|/∂u); the seed's "+" is the same step for its
+(3.18) reads u_j = u_{j−1} − e_{j−1}/(∂|z|/∂u); the dissertation's "+" is the same step for its
 z ≤ 0, whose slope is negative.
 
 Derivative.  ∂z/∂u is a central difference of half-width h = 1e-6 (in duty cycle), with the
@@ -18,7 +18,7 @@ relative (round-off ≈ ε·z/h), far below the 0.1 % stopping tolerance.
 
 Safeguard.  Every evaluation narrows a bracket [u_lo, u_hi] ⊂ [0, 1] around the root (z is
 monotonic, so the sign of e tells the side).  The Newton step (3.18) is saturated to [0, 1]
-at every iteration, as the seed does; if the saturated step falls outside the bracket
+at every iteration, as the dissertation does; if the saturated step falls outside the bracket
 (possible where the slope changes abruptly at the kink), the bracket's midpoint is taken instead.
 This keeps the method's one-or-two-step convergence near the root while ruling out cycling.
 An unachievable target drives u to the bound (0 or 1) and the iteration stops there.
@@ -208,7 +208,7 @@ def invert_damping(
     Targets [N·m·s/rad] and motor speeds [rad/s] broadcast.  Each element starts from
     `u_start`, or, with `chained=True`, from the previous element's result (the elements are
     then successive control-loop calls, as in section 3.3.2.1's warm start).  Defaults are
-    the seed's: 0.1 % relative tolerance, M = 5, u_0 = 0.5.
+    the dissertation's: 0.1 % relative tolerance, M = 5, u_0 = 0.5.
     """
     _checked_settings(rel_tol, max_iterations, u_start)
     damping, speed = _checked_targets(target_damping_nms_rad, omega_rad_s)

@@ -10,12 +10,12 @@ saturated to [0, 1].  Physically α1 ≈ (v_E + 2v_D)/R > 0, α2 ≈ k/R > 0 and
 
 Table.  Rows are desired current magnitudes i_REF (default 0–2 A, 400 rows: steps of
 2/399 A = 5.01 mA), columns motor speeds (default 0–1200 rad/s, 130 columns: steps of
-1200/129 = 9.30 rad/s), the seed's resolution (section 4.4.2).  A cell holds the duty cycle
+1200/129 = 9.30 rad/s), the dissertation's resolution (section 4.4.2).  A cell holds the duty cycle
 that gives that current in the discontinuous regime (found by bisection on the monotonic
 i_AVG(u) of (3.11) below the build-up threshold of (3.10)), quantised to 1/32767 as the int16
 export stores it, or −1 when the current needs the continuous regime or cannot be reached:
 "use the plane".  Queries outside the axes use the plane too.  (400 × 130 int16 cells take
-104 kB; the seed's 56 kB would hold e.g. 400 × 70.)
+104 kB; the dissertation's 56 kB would hold e.g. 400 × 70.)
 
 Evaluation (`lookup`, and the C function of `to_c_header`, the same steps): bilinear
 interpolation between the four cells around the query when all four hold duties; otherwise

@@ -57,7 +57,7 @@ class Phase(IntEnum):
 
     @property
     def label(self) -> str:
-        """The seed's letter for this behaviour: "P", "R" or "N"."""
+        """The dissertation's letter for this behaviour: "P", "R" or "N"."""
         return "PRN"[self.value]
 
 
