@@ -53,8 +53,9 @@ def _check_samples(samples: TrialSamples) -> None:
 
 
 def analyze(samples: TrialSamples, *, params: GaitParams = GaitParams()) -> TrialAnalysis:
-    """Segment a trial into strides, account each stride's and phase's energy and
-    summarise the unflagged strides by controller and walking speed."""
+    """Segment a trial into strides (the phases of Fig 5.2), account each stride's and phase's
+    energy ((5.1)–(5.3), section 5.4.4) and summarise the unflagged strides by controller and
+    walking speed, as section 5.4 compares them."""
     _check_samples(samples)
     seg = segment_strides(samples, params)
     warnings = list(seg.warnings)

@@ -81,7 +81,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def cmd_generate_trial(args: argparse.Namespace) -> int:
     """`regenlab generate-trial`: a synthetic trial log plus its ground truth beside it."""
     from .logio import McapLayout, write_csv, write_mcap
-    from .synthetic import TrialSpec, generate_trial, truth_path_for
+    from .synthetic import TrialSpec, generate_trial
 
     spec = TrialSpec(
         speeds_m_s=tuple(args.speeds),
@@ -101,7 +101,7 @@ def cmd_generate_trial(args: argparse.Namespace) -> int:
             encoding=args.encoding,
         )
         write_mcap(out, trial.samples, layout)
-    truth = truth_path_for(out)
+    truth = out.with_name(out.stem + ".truth.json")  # trial.mcap -> trial.truth.json
     truth.write_bytes(orjson.dumps(trial.truth_dict(), option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY))
     print(f"wrote {out} ({len(trial.samples)} samples, {len(trial.truth)} full strides) and {truth}")
     return 0

@@ -133,7 +133,8 @@ def _drop_short_runs(state: BoolArray, value: bool, min_len: int, interior_only:
 
 
 def contact_state(t_s: FloatArray, axial_force_n: FloatArray, params: GaitParams) -> tuple[BoolArray, FloatArray]:
-    """Foot contact per sample (hysteresis + debounce) and the median-filtered load [N]."""
+    """Foot contact per sample, the axial load against F0 of (5.6) (Table 5.3) with hysteresis and
+    debounce, and the median-filtered load [N]."""
     dt = float(np.median(np.diff(t_s)))
     window = _window_samples(params.median_window_s, dt) | 1
     force = median_filter(np.asarray(axial_force_n, dtype=np.float64), size=max(window, 3), mode="nearest")
@@ -148,7 +149,8 @@ def contact_state(t_s: FloatArray, axial_force_n: FloatArray, params: GaitParams
 
 
 def detect_events(t_s: FloatArray, axial_force_n: FloatArray, params: GaitParams) -> GaitEvents:
-    """Heel strikes and toe-offs from the axial load crossing F0 (DESIGN: Gait events)."""
+    """Heel strikes and toe-offs from the axial load crossing F0 of (5.6) (Table 5.3), placed as
+    the module docstring describes."""
     state, force = contact_state(t_s, axial_force_n, params)
     rises = np.flatnonzero(~state[:-1] & state[1:]) + 1
     falls = np.flatnonzero(state[:-1] & ~state[1:]) + 1
@@ -255,8 +257,9 @@ def _peaks_and_flags(
 
 
 def segment_strides(samples: TrialSamples, params: GaitParams = GaitParams()) -> StrideSegmentation:
-    """Complete strides (heel strike -> next heel strike) with their phase boundaries and
-    flags; partial strides at both ends of the log are dropped and reported in warnings."""
+    """Complete strides (heel strike -> next heel strike) with the boundaries of the four phases
+    of Fig 5.2 (section 5.3.1) and flags; partial strides at both ends of the log are dropped
+    and reported in warnings."""
     t = samples.t_s
     empty = np.zeros(0, dtype=np.int64)
     if t.shape[0] < 3:

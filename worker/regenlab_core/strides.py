@@ -101,7 +101,8 @@ class CumulativeEnergy:
 
 
 def cumulative_energy(samples: TrialSamples) -> CumulativeEnergy:
-    """Running energies of a trial; a missing clutch current column counts as 0 A."""
+    """Running energies of a trial: joint, motor and electrical from the powers of (5.1)–(5.3),
+    battery and clutches from V·I (section 5.4.4); a missing clutch current column counts as 0 A."""
     t = samples.t_s
     powers = power_signals(
         samples["knee_angle_rad"], samples["knee_velocity_rad_s"], samples["motor_current_a"], samples.device.drive
@@ -153,7 +154,8 @@ def _time_means(values: FloatArray, t: FloatArray, first: IntArray, last: IntArr
 
 
 def controller_labels(samples: TrialSamples, seg: StrideSegmentation) -> list[str]:
-    """Most common `controller` value over each stride's samples ("unknown" if not logged)."""
+    """Most common `controller` value over each stride's samples ("unknown" if not logged): the
+    controller configuration of section 5.4 (Fig 5.7 (b)) that the stride is compared under."""
     column = samples.get("controller")
     if column is None:
         return [UNKNOWN_CONTROLLER] * len(seg)
@@ -179,7 +181,8 @@ def _phase_energies(energy: CumulativeEnergy, t: FloatArray, seg: StrideSegmenta
 
 
 def terminal_swing_index(samples: TrialSamples, seg: StrideSegmentation, params: GaitParams) -> IntArray:
-    """Sample of the knee's impact velocity: the last sample of swing extension, within
+    """Sample of the knee's terminal impact velocity (the extension stop of section 5.3.1, the
+    terminal velocity goal of section 5.3.3): the last sample of swing extension, within
     `impact_window_s` before heel strike, where the knee still extends faster than
     `impact_velocity_floor_rad_s` (the knee may hit the extension stop slightly before the
     load rises); the last swing sample if there is none."""
@@ -214,7 +217,8 @@ def stride_records(
     params: GaitParams = GaitParams(),
     energy: CumulativeEnergy | None = None,
 ) -> tuple[StrideRecord, ...]:
-    """Stride records of every complete stride in `seg` (flagged ones included)."""
+    """Stride records of every complete stride in `seg` (flagged ones included): energies per
+    stride and phase, efficiencies and kinematics as section 5.4 reports them (Figs 5.9–5.13)."""
     if len(seg) == 0:
         return ()
     energy = cumulative_energy(samples) if energy is None else energy

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -132,11 +131,6 @@ class SyntheticTrial:
         }
 
 
-def truth_path_for(log_path: Path) -> Path:
-    """`trial.mcap` -> `trial.truth.json`."""
-    return log_path.with_name(log_path.stem + ".truth.json")
-
-
 @dataclass(frozen=True)
 class _SwingTrace:
     """Simulated swing on the simulator's grid, times from the stride's heel strike."""
@@ -164,7 +158,9 @@ class _Stride:
 def generate_trial(
     spec: TrialSpec, device: DeviceProfile | None = None, params: ControllerParams | None = None
 ) -> SyntheticTrial:
-    """Generate a trial: a partial stride, the planned full strides, and a partial stride."""
+    """Generate a trial: a partial stride, the planned full strides, and a partial stride; swing
+    by (5.4) under the control laws (5.5)–(5.9), clutch and embedded-system currents of section
+    5.4.4, the controller switching as in the protocol of section 5.4.1."""
     device = device or DeviceProfile()
     params = params or ControllerParams()
     rng = np.random.default_rng(spec.seed)

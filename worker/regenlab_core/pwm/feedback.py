@@ -238,7 +238,7 @@ class EdgeMetrics:
 
 def edge_metrics(trace: TrackingTrace, band: float = 0.02) -> list[EdgeMetrics]:
     """Rise time, settling time (±`band` relative) and steady-state error of the damping for
-    every reference step after the first plateau."""
+    every reference step after the first plateau: the square-wave task of section 3.5.2 (Fig 3.10)."""
     reference, response, t_s = trace.reference_damping_nms_rad, trace.damping_nms_rad, trace.t_s
     edges = np.flatnonzero(np.diff(reference) != 0.0) + 1
     ends = np.append(edges[1:], reference.size)

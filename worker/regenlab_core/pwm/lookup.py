@@ -259,7 +259,8 @@ def _region_error(current_error: FloatArray, damping_error: FloatArray, damping_
 
 def query_grid(axes: TableAxes, density: int, offset: float = 0.5) -> tuple[FloatArray, FloatArray]:
     """Query points (i_REF [A], ω [rad/s]) `density` per cell along each axis, shifted by
-    `offset` of a sub-step from the cell values; all inside the axes, ω > 0."""
+    `offset` of a sub-step from the cell values; all inside the axes, ω > 0: where the error
+    report checks the section 4.4.2 feedforward (4.15) against the averaged model."""
     if int(density) != density or density < 1:
         raise ParameterError("density", "test grid density must be an integer ≥ 1")
     if not 0.0 < offset < 1.0:
@@ -343,8 +344,9 @@ def table_to_dict(table: FeedforwardTable) -> dict[str, object]:
 
 
 def table_from_dict(data: dict[str, object]) -> FeedforwardTable:
-    """Inverse of `table_to_dict` (the duties come back at their 1/32767 quantisation); an export
-    of an older format version is read with its fields renamed to this one's."""
+    """The section 4.4.2 feedforward (4.15) from its export: the inverse of `table_to_dict` (the
+    duties come back at their 1/32767 quantisation); an export of an older format version is
+    read with its fields renamed to this one's."""
     version = layout_version(data.get("format_version"))
     if data.get("format") != TABLE_FORMAT or not (version == TABLE_FORMAT_VERSION or version in TABLE_RENAMES_SINCE):
         raise ParameterError("format", f"expected {TABLE_FORMAT} version 1–{TABLE_FORMAT_VERSION}")
