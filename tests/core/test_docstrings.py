@@ -11,19 +11,44 @@ import pytest
 
 import regenlab_core
 
+#: Modules of the core that implement the physics of the dissertation or the crank-slider paper:
+#: every public function names the equation, table, figure or section it implements or serves.
 PHYSICS_MODULES = (
-    "regenlab_core.drive",
-    "regenlab_core.leg",
+    "regenlab_core.analysis",
     "regenlab_core.control",
+    "regenlab_core.drive",
+    "regenlab_core.gait",
+    "regenlab_core.leg",
+    "regenlab_core.strides",
+    "regenlab_core.synthetic",
+    "regenlab_core.pwm",
     "regenlab_core.pwm.averaged",
     "regenlab_core.pwm.damping_emulation",
     "regenlab_core.pwm.emulation_linear",
     "regenlab_core.pwm.emulation_sim",
+    "regenlab_core.pwm.emulation_summary",
+    "regenlab_core.pwm.feedback",
     "regenlab_core.pwm.inversion",
+    "regenlab_core.pwm.lookup",
     "regenlab_core.pwm.metrics",
+    "regenlab_core.pwm.surfaces",
     "regenlab_core.pwm.switching",
 )
-CITATION = re.compile(r"\((?:\d\.\d+|W\d+)\)|Table \d|section \d|transmission \(5\.2\)")
+#: Modules of the core without physics, and why (a package stands for its modules too).
+NOT_PHYSICS = {
+    "regenlab_core._compiled_cache": "where the compiled kernels are cached, keyed by the sources' fingerprint",
+    "regenlab_core.cli": "the command line: arguments in, what other modules compute out",
+    "regenlab_core.errors": "exception types",
+    "regenlab_core.logio": "reading and writing logs (MCAP, CSV) in the log contract",
+    "regenlab_core.model_files": "parameter sets read from JSON files",
+    "regenlab_core.pwm.cli": "the `drive` commands: arguments in, what the pwm modules compute out",
+    "regenlab_core.reference_gait": "Winter's published gait data as a Fourier fit (tools/fit_reference_gait.py), "
+                                    "no equation of either source",
+    "regenlab_core.report": "text tables of analysis and simulation results",
+    "regenlab_core.samples": "the container of a trial's samples",
+    "regenlab_core.summary": "counts, means and spreads of stride records by controller and walking-speed bin",
+}
+CITATION = re.compile(r"\((?:\d\.\d+|W\d+)\)|Table \d|Figs? \d|section \d|transmission \(5\.2\)")
 
 
 def _public_functions(module_name: str):
@@ -36,6 +61,18 @@ def _public_functions(module_name: str):
 
 def _core_modules() -> list[str]:
     return [info.name for info in pkgutil.walk_packages(regenlab_core.__path__, "regenlab_core.")]
+
+
+def _not_physics(module_name: str) -> bool:
+    return any(module_name == name or module_name.startswith(name + ".") for name in NOT_PHYSICS)
+
+
+def test_the_lists_name_core_modules_and_do_not_overlap() -> None:
+    modules = set(_core_modules())
+    assert set(PHYSICS_MODULES) <= modules and set(NOT_PHYSICS) <= modules
+    assert len(set(PHYSICS_MODULES)) == len(PHYSICS_MODULES)
+    assert not [name for name in PHYSICS_MODULES if _not_physics(name)]
+    assert all(reason for reason in NOT_PHYSICS.values())
 
 
 @pytest.mark.parametrize("module_name", _core_modules())
