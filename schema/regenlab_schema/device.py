@@ -34,7 +34,7 @@ from .quantities import (
 
 DEVICE_SCHEMA_VERSION = 2
 #: Fields renamed since each older layout of the profile (see `layouts`): version 1 spelled
-#: N·m·s/rad `_nms_per_rad`.
+#: N·m·s/rad as `OLD_NMS_RAD`.
 DEVICE_RENAMES_SINCE: dict[int, Renames] = {
     1: {("drive", f"viscous_friction_{OLD_NMS_RAD}"): f"viscous_friction_{NMS_RAD}"},
 }

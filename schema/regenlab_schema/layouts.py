@@ -10,7 +10,8 @@ rewritten once instead, by a migration.
 Layout history:
 
 * device profile 1 → 2 and feedforward table 1 → 2: N·m·s/rad is spelled `_nms_rad`, as in
-  the log contract's `commanded_damping_nms_rad`, no longer `_nms_per_rad`.
+  the log contract's `commanded_damping_nms_rad`, no longer with a `per` between N·m·s and
+  rad (`OLD_NMS_RAD`).
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from collections.abc import Mapping
 from typing import Any
 
 #: The old spelling of N·m·s/rad in field names.  Written as two literals so that the text
-#: substitution that made the rename (`s/nms_per_rad/nms_rad/`), if run over this tree again,
-#: leaves the names of the old layouts alone.
+#: substitution that made the rename, if run over this tree again, leaves the names of the old
+#: layouts alone: outside the migrations already written, the tree spells it nowhere else.
 OLD_NMS_RAD = "nms_" "per_rad"
 NMS_RAD = "nms_rad"
 

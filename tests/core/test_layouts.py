@@ -194,3 +194,21 @@ def test_pwm_drive_files_keep_layout_version_1(tmp_path: Path) -> None:
     loaded = load_model_file(PwmDriveParams, path, "motor parameter file")
     assert loaded.model_dump() == written_before
     assert loaded.short_circuit_damping_nms_rad == pytest.approx(0.0105**2 / 0.5, rel=1e-15)
+
+
+REPO = Path(__file__).resolve().parents[2]
+SOURCES = ("README.md", "schema", "worker", "backend", "frontend/src", "tests", "benchmarks", "scripts", "tools", "deploy")
+WRITTEN_MIGRATIONS = REPO / "backend" / "regenlab_api" / "migrations" / "versions"
+
+
+def test_nothing_but_the_migrations_already_written_spells_the_old_unit() -> None:
+    """One spelling per unit: the old one survives only in migrations already written (and as
+    `OLD_NMS_RAD`, for reading old layouts)."""
+    old = [OLD_NMS_RAD, "Nms" + "PerRad", "Nms Per" + " Rad"]
+    files = [path for top in SOURCES for path in ([REPO / top] if (REPO / top).is_file() else
+                                                  (REPO / top).rglob("*"))
+             if path.is_file() and WRITTEN_MIGRATIONS not in path.parents and "__pycache__" not in path.parts]
+    assert len(files) > 200
+    spelled = [str(path.relative_to(REPO)) for path in files
+               if any(word.encode() in path.read_bytes() for word in old)]
+    assert spelled == []

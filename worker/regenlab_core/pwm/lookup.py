@@ -47,7 +47,7 @@ _BISECTION_TOL = 1e-10
 TABLE_FORMAT = "regenlab.pwm_feedforward_table"
 TABLE_FORMAT_VERSION = 2
 #: Fields renamed since each older format version of the export (`regenlab_schema.layouts`):
-#: version 1 spelled the report's N·m·s/rad `_nms_per_rad`.
+#: version 1 spelled the report's N·m·s/rad as `OLD_NMS_RAD`.
 TABLE_RENAMES_SINCE: dict[int, Renames] = {
     1: {("report", branch, f"{stat}_damping_error_{OLD_NMS_RAD}"): f"{stat}_damping_error_{NMS_RAD}"
         for branch in ("table", "plane") for stat in ("max_abs", "rms")},
