@@ -41,7 +41,7 @@ def power_integrals(
 
 
 def integrate_powers(t_s: npt.ArrayLike, powers: "PowerSignals") -> PowerIntegrals:
-    """The trapezoidal rule of `power_integrals` over the last axis, for powers already computed
+    """The trapezoidal rule of `power_integrals` over the last axis for the powers of (5.1)/(5.3) already computed
     (of any `actuator.Actuator`); `t_s` may carry extra leading axes (windows).  -> [J]"""
     t = np.asarray(t_s, dtype=np.float64)
     return PowerIntegrals(
@@ -78,7 +78,7 @@ def power_signals(
 
 
 def cumulative_trapezoid(values: npt.ArrayLike, t_s: npt.ArrayLike) -> FloatArray:
-    """Running trapezoidal integral with c[0] = 0, the rule of `power_integrals`.
+    """Running trapezoidal integral with c[0] = 0, the rule of `power_integrals` (energies of (5.3)).
 
     c[e] − c[s] is the integral over samples s..e, so segments that share boundary samples
     add up to the integral over their union (to float rounding).  Same length as `t_s`.

@@ -109,7 +109,7 @@ def feedforward_sample(
 
     A previous duty of 0 (leads open, e.g. before the (5.9) extension onset) says nothing about
     the next command, and Newton's slope is nearly flat there, so the search restarts from the
-    seed's start-up guess u0 = 0.5 (section 3.3.2.1) instead."""
+    dissertation's start-up guess u0 = 0.5 (section 3.3.2.1) instead."""
     u_start = u_previous if u_previous > 0.0 else 0.5
     u, iterations, achievable = invert_kernel(
         motor_damping_nms_rad, motor_velocity_rad_s, c[_K], c[_L], c[_R_P], c[_R_R], c[_CLAMP], c[_T],
@@ -157,7 +157,8 @@ class PwmSwingRecord:
 
 
 def sample_arrays(shape: tuple[int, int]) -> tuple[FloatArray, npt.NDArray[np.int8]]:
-    """Records and codes for a kernel run with the PWM drive over (n_sets, n_steps) samples."""
+    """Records and codes of the feedforward (3.17)-(3.19) for a kernel run with the PWM drive over
+    (n_sets, n_steps) samples."""
     return np.empty((N_RECORDS, *shape)), np.empty((N_CODES, *shape), dtype=np.int8)
 
 
@@ -165,7 +166,7 @@ def swing_record(
     params: PwmDriveParams, records: FloatArray, codes: npt.NDArray[np.int8], supply_j: FloatArray,
     electrical_j: FloatArray,
 ) -> PwmSwingRecord:
-    """The record of one kernel run; `supply_j` and `electrical_j` are (phase, set) energies [J]
+    """The record of one kernel run; `supply_j` ((3.24)) and `electrical_j` ((5.3)) are (phase, set) energies [J]
     (swing flexion, swing extension) by the trapezoid rule of `energy.power_integrals`."""
     phases = [SupplyEnergy(supply_j[k], supply_j[k] - electrical_j[k]) for k in range(2)]
     total = supply_j[0] + supply_j[1]

@@ -10,12 +10,12 @@ saturated to [0, 1].  Physically α1 ≈ (v_E + 2v_D)/R > 0, α2 ≈ k/R > 0 and
 
 Table.  Rows are desired current magnitudes i_REF (default 0–2 A, 400 rows: steps of
 2/399 A = 5.01 mA), columns motor speeds (default 0–1200 rad/s, 130 columns: steps of
-1200/129 = 9.30 rad/s), the seed's resolution (section 4.4.2).  A cell holds the duty cycle
+1200/129 = 9.30 rad/s), the dissertation's resolution (section 4.4.2).  A cell holds the duty cycle
 that gives that current in the discontinuous regime (found by bisection on the monotonic
 i_AVG(u) of (3.11) below the build-up threshold of (3.10)), quantised to 1/32767 as the int16
 export stores it, or −1 when the current needs the continuous regime or cannot be reached:
 "use the plane".  Queries outside the axes use the plane too.  (400 × 130 int16 cells take
-104 kB; the seed's 56 kB would hold e.g. 400 × 70.)
+104 kB; the dissertation's 56 kB would hold e.g. 400 × 70.)
 
 Evaluation (`lookup`, and the C function of `to_c_header`, the same steps): bilinear
 interpolation between the four cells around the query when all four hold duties; otherwise
@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from regenlab_schema import PwmDriveParams
+from regenlab_schema.layouts import NMS_RAD, OLD_NMS_RAD, Renames, layout_version, renamed
 
 from ..errors import ParameterError
 from .averaged import Regime, SwitchingCircuit, operating_point_kernel, operating_points, regime_boundary_duty
@@ -44,7 +45,13 @@ USE_PLANE = -1
 _OMEGA_FLOOR_RAD_S = 1e-6
 _BISECTION_TOL = 1e-10
 TABLE_FORMAT = "regenlab.pwm_feedforward_table"
-TABLE_FORMAT_VERSION = 1
+TABLE_FORMAT_VERSION = 2
+#: Fields renamed since each older format version of the export (`regenlab_schema.layouts`):
+#: version 1 spelled the report's N·m·s/rad as `OLD_NMS_RAD`.
+TABLE_RENAMES_SINCE: dict[int, Renames] = {
+    1: {("report", branch, f"{stat}_damping_error_{OLD_NMS_RAD}"): f"{stat}_damping_error_{NMS_RAD}"
+        for branch in ("table", "plane") for stat in ("max_abs", "rms")},
+}
 
 
 @dataclass(frozen=True)
@@ -252,7 +259,8 @@ def _region_error(current_error: FloatArray, damping_error: FloatArray, damping_
 
 def query_grid(axes: TableAxes, density: int, offset: float = 0.5) -> tuple[FloatArray, FloatArray]:
     """Query points (i_REF [A], ω [rad/s]) `density` per cell along each axis, shifted by
-    `offset` of a sub-step from the cell values; all inside the axes, ω > 0."""
+    `offset` of a sub-step from the cell values; all inside the axes, ω > 0: where the error
+    report checks the section 4.4.2 feedforward (4.15) against the averaged model."""
     if int(density) != density or density < 1:
         raise ParameterError("density", "test grid density must be an integer ≥ 1")
     if not 0.0 < offset < 1.0:
@@ -336,9 +344,17 @@ def table_to_dict(table: FeedforwardTable) -> dict[str, object]:
 
 
 def table_from_dict(data: dict[str, object]) -> FeedforwardTable:
-    """Inverse of `table_to_dict` (the duties come back at their 1/32767 quantisation)."""
-    if data.get("format") != TABLE_FORMAT or data.get("format_version") != TABLE_FORMAT_VERSION:
-        raise ParameterError("format", f"expected {TABLE_FORMAT} version {TABLE_FORMAT_VERSION}")
+    """The section 4.4.2 feedforward (4.15) from its export: the inverse of `table_to_dict` (the
+    duties come back at their 1/32767 quantisation); an export of an older format version is
+    read with its fields renamed to this one's."""
+    version = layout_version(data.get("format_version"))
+    if data.get("format") != TABLE_FORMAT or not (version == TABLE_FORMAT_VERSION or version in TABLE_RENAMES_SINCE):
+        raise ParameterError("format", f"expected {TABLE_FORMAT} version 1–{TABLE_FORMAT_VERSION}")
+    for step in range(version, TABLE_FORMAT_VERSION):
+        try:
+            data = renamed(data, TABLE_RENAMES_SINCE[step], "feedforward table")
+        except ValueError as error:
+            raise ParameterError("report", str(error)) from None
     current_axis, velocity_axis = data["current_axis"], data["velocity_axis"]
     axes = TableAxes(current_max_a=current_axis["max_a"], n_current=current_axis["count"],
                      velocity_max_rad_s=velocity_axis["max_rad_s"], n_velocity=velocity_axis["count"],

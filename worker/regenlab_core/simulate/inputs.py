@@ -79,7 +79,8 @@ class Batch:
 
 
 def batch(inputs: SwingInputs, params: ControllerParams | Sequence[ControllerParams]) -> Batch:
-    """Broadcast inputs and parameter sets to one batch; ParameterError naming what does not fit."""
+    """Broadcast the exogenous inputs of (5.4) and the parameter sets to one batch; ParameterError
+    naming what does not fit."""
     arrays = [np.atleast_2d(np.asarray(getattr(inputs, name), dtype=np.float64)) for name in SIGNALS]
     scalars = [np.atleast_1d(np.asarray(getattr(inputs, name), dtype=np.float64)) for name in _PER_SET]
     param_list = [params] if isinstance(params, ControllerParams) else list(params)

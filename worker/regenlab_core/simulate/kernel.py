@@ -71,15 +71,15 @@ class LawSwitches(NamedTuple):
 
 
 def outputs_for(shape: tuple[int, int]) -> KernelOutputs:
-    """Empty outputs for (n_sets, n_steps)."""
+    """Empty outputs of the (5.4) integration for (n_sets, n_steps)."""
     return KernelOutputs(np.empty((N_SAMPLE_ROWS, *shape)), np.empty(shape, dtype=np.int8),
                          np.empty(shape, dtype=bool), np.empty(shape[0]))
 
 
 @numba.njit(cache=True, inline="always")
 def rotate(s: float, c: float, d: float) -> tuple[float, float]:
-    """sin and cos of θ + d from those of θ: sin d, cos d by Taylor series for small d (truncation
-    error below 1e-17, under float64 rounding), else by the library."""
+    """sin and cos of θ + d from those of θ, for the RK stages of (5.4): sin d, cos d by Taylor series
+    for small d (truncation error below 1e-17, under float64 rounding), else by the library."""
     if abs(d) > _SMALL_ANGLE_RAD:
         sd, cd = math.sin(d), math.cos(d)
     else:
@@ -163,7 +163,7 @@ def _stage_torque(th: float, om: float, thigh: float, thigh_vel: float, t: float
 def swing_kernel(inputs: KernelInputs, laws: np.ndarray, switches: LawSwitches, d: kp.DriveConstants,
                  leg: kp.LegConstants, out: KernelOutputs, circuit: FloatArray | None, records: FloatArray | None,
                  codes: npt.NDArray[np.int8] | None) -> None:  # pragma: no cover - compiled
-    """RK4 over the grid, one set after another, filling `out`; with a PWM `circuit` also the
+    """RK4 of (5.4) with τ_K of (5.1) over the grid, one set after another, filling `out`; with a PWM `circuit` also the
     feedforward's `records` and `codes` (`knee_drive.feedforward_sample`).  `laws` holds one
     `LAW_DTYPE` row per set."""
     t = inputs.t_s

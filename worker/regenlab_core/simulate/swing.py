@@ -120,7 +120,7 @@ def simulate_swing_reference(
     sample_rate_hz: float = 1000.0,
     drive_model: PwmDriveParams | None = None,
 ) -> SwingResult:
-    """One swing of the reference gait at a walking speed (a batch of one), with the ideal
+    """One swing of (5.4) on the reference gait at a walking speed (a batch of one), with the ideal
     damper or a PWM `drive_model` (see `simulate_swing`)."""
     ref = reference_stride(walking_speed_m_s, sample_rate_hz=sample_rate_hz)
     return simulate_swing(SwingInputs.from_reference(ref), configuration, device or DeviceProfile(), params,
