@@ -193,7 +193,7 @@ def test_pwm_drive_files_keep_layout_version_1(tmp_path: Path) -> None:
     path.write_text(json.dumps(written_before), encoding="utf-8")
     loaded = load_model_file(PwmDriveParams, path, "motor parameter file")
     assert loaded.model_dump() == written_before
-    assert loaded.short_circuit_damping_nms_rad == pytest.approx(0.0105**2 / 0.5, rel=1e-15)
+    assert loaded.winding_short_circuit_damping_nms_rad == pytest.approx(0.0105**2 / 0.5, rel=1e-15)
 
 
 REPO = Path(__file__).resolve().parents[2]
