@@ -7,7 +7,7 @@ Defaults are the dissertation's Table 5.2 (ECT drive in low gear) and its partic
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -38,6 +38,10 @@ DEVICE_SCHEMA_VERSION = 2
 DEVICE_RENAMES_SINCE: dict[int, Renames] = {
     1: {("drive", f"viscous_friction_{OLD_NMS_RAD}"): f"viscous_friction_{NMS_RAD}"},
 }
+#: where τ_C, b and β of (5.1) act: "lead_screw", the shaft below the low-gear stage where Table 5.2's
+#: friction was characterised (reflected to the knee by n(θ)/N_LG), or "knee", applied literally in (5.1)
+FrictionFrame = Literal["lead_screw", "knee"]
+LOW_GEAR_STAGE_RATIO = 5.4  #: motor to lead screw in low gear, section 5.2.1 ("29.2:1 and 5.4:1")
 SWING_RANGE_RAD = math.pi / 2  #: the low-gear knee range over which (5.2) must stay a gear ratio [rad]
 
 
@@ -82,6 +86,7 @@ class DriveParams(MotorParams):
         transmission_alpha2_per_rad2=("transmission ratio curvature", "α2"),
         coulomb_friction_nm=("Coulomb friction", "τ_C"), viscous_friction_nms_rad=("viscous friction", "b"),
         friction_current_sensitivity_nm_per_a=("friction per motor current", "β"),
+        friction_frame=("friction frame", ""), low_gear_stage_ratio=("low-gear stage ratio", "N_LG"),
         embedded_power_w=("embedded-system power", "P_ES")))
 
     transmission_alpha0: TransmissionAlpha0 = Field(
@@ -100,6 +105,12 @@ class DriveParams(MotorParams):
     friction_current_sensitivity_nm_per_a: FrictionCurrentSensitivityNmPerA = Field(
         0.055, description="Friction sensitivity to motor current β [N·m/A] (Table 5.2)"
     )
+    friction_frame: FrictionFrame = Field(
+        "knee", description="Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's "
+        "friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' "
+        "(Table 5.2 applied literally in (5.1))")
+    low_gear_stage_ratio: GearRatio = Field(
+        LOW_GEAR_STAGE_RATIO, description="N_LG, motor to lead screw in low gear [1] (section 5.2.1: 5.4:1)")
     embedded_power_w: EmbeddedPowerW = Field(
         1.2, description="Embedded system and sensors, continuous [W] (section 5.4.4)"
     )
@@ -115,6 +126,14 @@ class DriveParams(MotorParams):
                 f"0–90°; it is {n:.3g} at θ = {math.degrees(theta_rad):.0f}°"
             )
         return self
+
+    @property
+    def friction_reflection(self) -> tuple[float, float]:
+        """(r0, r1) with r(θ) = r0 + r1·n(θ) the ratio that carries τ_C, β|i| from their frame to the
+        knee (b goes by r²): (1, 0) for the knee frame, (0, 1/N_LG) for the lead screw (section 5.2.1)."""
+        if self.friction_frame == "knee":
+            return 1.0, 0.0
+        return 0.0, 1.0 / self.low_gear_stage_ratio
 
     def transmission_extreme(self) -> tuple[float, float]:
         """(θ [rad], n(θ)) of the smallest transmission ratio (5.2) over the 0–90° swing range:

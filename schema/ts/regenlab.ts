@@ -115,6 +115,10 @@ export interface DriveParams {
   viscous_friction_nms_rad?: number;
   /** Friction sensitivity to motor current β [N·m/A] (Table 5.2) (range: [0, 10]) */
   friction_current_sensitivity_nm_per_a?: number;
+  /** Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' (Table 5.2 applied literally in (5.1)) */
+  friction_frame?: string;
+  /** N_LG, motor to lead screw in low gear [1] (section 5.2.1: 5.4:1) (range: [0.01, 10000]) */
+  low_gear_stage_ratio?: number;
   /** Embedded system and sensors, continuous [W] (section 5.4.4) (range: [0, 100]) */
   embedded_power_w?: number;
 }

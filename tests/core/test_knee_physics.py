@@ -47,6 +47,8 @@ def _random_drive(rng: np.random.Generator) -> DriveParams:
         coulomb_friction_nm=rng.uniform(0.0, 0.5),
         viscous_friction_nms_rad=rng.uniform(0.0, 0.05),
         friction_current_sensitivity_nm_per_a=rng.uniform(0.0, 0.2),
+        friction_frame=("knee", "lead_screw")[int(rng.integers(2))],
+        low_gear_stage_ratio=rng.uniform(3.0, 30.0),
     )
 
 
@@ -101,7 +103,8 @@ def test_numpy_api_broadcasts_the_scalar_functions() -> None:
     assert n.shape == (50,) and drive_model.transmission_ratio(0.3, drive).shape == ()
     torque = drive_model.joint_torque(knee, velocity, current, drive)
     for j in range(50):
-        scalar = kp.joint_torque(n[j], velocity[j], current[j], drive.torque_constant_nm_per_a,
+        r = kp.friction_reflection(n[j], *drive.friction_reflection)
+        scalar = kp.joint_torque(n[j], velocity[j], current[j], drive.torque_constant_nm_per_a, r,
                                  drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
                                  drive.friction_current_sensitivity_nm_per_a, 0.0)
         assert torque[j] == scalar
@@ -152,7 +155,7 @@ def test_partials_give_the_costate_equations_5_27_and_5_28() -> None:
     the dissertation's (5.27) and (5.28) (the Dirac δ of sgn being the smoothed sign's slope)."""
     rng = np.random.default_rng(RNG_SEED + 11)
     device = DeviceProfile()
-    drive = device.drive
+    drive = device.drive.model_copy(update={"friction_frame": "knee"})  # the dissertation's (5.27)-(5.28)
     d = kp.drive_constants(drive, SMOOTH_COULOMB_VELOCITY_RAD_S)
     leg = kp.leg_constants(device.leg, leg_model.STANDARD_GRAVITY_M_S2)
     inertia = device.leg.inertia_about_knee_kg_m2

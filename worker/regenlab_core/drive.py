@@ -21,9 +21,10 @@ FloatArray = npt.NDArray[np.float64]
 ArrayLike = npt.ArrayLike
 
 _transmission_ratio = kp.elementwise(kp.transmission_ratio, 4)
-_friction_torque = kp.elementwise(kp.friction_torque, 6)
+_friction_reflection = kp.elementwise(kp.friction_reflection, 3)
+_friction_torque = kp.elementwise(kp.friction_torque, 7)
 _motor_torque = kp.elementwise(kp.motor_torque, 3)
-_joint_torque = kp.elementwise(kp.joint_torque, 8)
+_joint_torque = kp.elementwise(kp.joint_torque, 9)
 _motor_mechanical_power = kp.elementwise(kp.motor_mechanical_power, 4)
 _electrical_power = kp.elementwise(kp.electrical_power, 5)
 _current_for_knee_damping = kp.elementwise(kp.current_for_knee_damping, 4)
@@ -44,10 +45,18 @@ def motor_torque_at_knee(knee_angle_rad: ArrayLike, motor_current_a: ArrayLike, 
     return _motor_torque(transmission_ratio(knee_angle_rad, drive), motor_current_a, drive.torque_constant_nm_per_a)
 
 
-def friction_torque(knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike, drive: DriveParams) -> FloatArray:
-    """Friction terms of (5.1): −b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K.  [rad/s], [A] -> [N·m]"""
-    return _friction_torque(knee_velocity_rad_s, motor_current_a, drive.viscous_friction_nms_rad,
-                            drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a, 0.0)
+def friction_reflection(knee_angle_rad: ArrayLike, drive: DriveParams) -> FloatArray:
+    """r(θ_K): 1 for friction in the knee frame, n(θ_K)/N_LG for the lead screw (section 5.2.1) [-]."""
+    return _friction_reflection(transmission_ratio(knee_angle_rad, drive), *drive.friction_reflection)
+
+
+def friction_torque(knee_angle_rad: ArrayLike, knee_velocity_rad_s: ArrayLike, motor_current_a: ArrayLike,
+                    drive: DriveParams) -> FloatArray:
+    """Friction terms of (5.1) at the knee: −r²·b·θ̇_K − r·(τ_C + β|i|)·sgn θ̇_K, r of
+    `friction_reflection`.  [rad], [rad/s], [A] -> [N·m]"""
+    return _friction_torque(knee_velocity_rad_s, motor_current_a, friction_reflection(knee_angle_rad, drive),
+                            drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
+                            drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 
 def joint_torque(
@@ -57,9 +66,10 @@ def joint_torque(
 
     knee_angle_rad [rad], knee_velocity_rad_s [rad/s], motor_current_a [A] -> [N·m]
     """
-    return _joint_torque(transmission_ratio(knee_angle_rad, drive), knee_velocity_rad_s, motor_current_a,
-                         drive.torque_constant_nm_per_a, drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
-                         drive.friction_current_sensitivity_nm_per_a, 0.0)
+    n = transmission_ratio(knee_angle_rad, drive)
+    return _joint_torque(n, knee_velocity_rad_s, motor_current_a, drive.torque_constant_nm_per_a,
+                         _friction_reflection(n, *drive.friction_reflection), drive.viscous_friction_nms_rad,
+                         drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a, 0.0)
 
 
 def joint_power(

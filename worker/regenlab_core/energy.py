@@ -72,7 +72,7 @@ def power_signals(
     velocity = np.asarray(knee_velocity_rad_s, dtype=np.float64)
     current = np.asarray(motor_current_a, dtype=np.float64)
     p_motor = drive_model.motor_mechanical_power(knee_angle_rad, velocity, current, drive)
-    p_joint = p_motor + drive_model.friction_torque(velocity, current, drive) * velocity
+    p_joint = p_motor + drive_model.friction_torque(knee_angle_rad, velocity, current, drive) * velocity
     p_electrical = p_motor + drive.winding_resistance_ohm * current**2
     return PowerSignals(joint_w=p_joint, motor_w=p_motor, electrical_w=p_electrical)
 

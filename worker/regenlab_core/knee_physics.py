@@ -80,6 +80,8 @@ class DriveConstants(NamedTuple):
     torque_constant_nm_per_a: float
     winding_resistance_ohm: float
     winding_short_circuit_damping_nms_rad: float
+    friction_reflection_r0: float  # r = r0 + r1·n carries the friction of its frame to the knee
+    friction_reflection_r1: float
     viscous_friction_nms_rad: float
     coulomb_friction_nm: float
     friction_current_sensitivity_nm_per_a: float
@@ -100,7 +102,7 @@ def drive_constants(drive: DriveParams, sign_velocity_scale_rad_s: float) -> Dri
     return DriveConstants(
         drive.transmission_alpha0, drive.transmission_alpha1_per_rad, drive.transmission_alpha2_per_rad2,
         drive.torque_constant_nm_per_a, drive.winding_resistance_ohm,
-        drive.winding_short_circuit_damping_nms_rad,
+        drive.winding_short_circuit_damping_nms_rad, *drive.friction_reflection,
         drive.viscous_friction_nms_rad, drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a,
         sign_velocity_scale_rad_s,
     )
@@ -185,11 +187,20 @@ def smooth_sign_slope(velocity: float, scale: float) -> float:
 
 
 @_scalar
-def friction_torque(knee_velocity_rad_s: float, motor_current_a: float, viscous_nms_rad: float, coulomb_nm: float,
-                    current_sensitivity_nm_per_a: float, sign_scale_rad_s: float) -> float:
-    """Friction terms of (5.1): −b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K [N·m]."""
+def friction_reflection(transmission: float, r0: float, r1: float) -> float:
+    """r = r0 + r1·n(θ_K): the ratio from the friction's frame to the knee (section 5.2.1): 1 for
+    Table 5.2 read at the knee, n/N_LG for the lead screw below the low-gear stage [-]."""
+    return r0 + r1 * transmission
+
+
+@_scalar
+def friction_torque(knee_velocity_rad_s: float, motor_current_a: float, reflection: float, viscous_nms_rad: float,
+                    coulomb_nm: float, current_sensitivity_nm_per_a: float, sign_scale_rad_s: float) -> float:
+    """Friction terms of (5.1) carried to the knee: −r²·b·θ̇_K − r·(τ_C + β|i|)·sgn θ̇_K [N·m], with
+    r of `friction_reflection` (the friction of a shaft turning r times faster than the knee)."""
     coulomb = coulomb_nm + current_sensitivity_nm_per_a * abs(motor_current_a)
-    return -viscous_nms_rad * knee_velocity_rad_s - coulomb * smooth_sign(knee_velocity_rad_s, sign_scale_rad_s)
+    return reflection * (-reflection * viscous_nms_rad * knee_velocity_rad_s
+                         - coulomb * smooth_sign(knee_velocity_rad_s, sign_scale_rad_s))
 
 
 @_scalar
@@ -200,21 +211,23 @@ def motor_torque(transmission: float, motor_current_a: float, torque_constant_nm
 
 @_scalar
 def joint_torque(transmission: float, knee_velocity_rad_s: float, motor_current_a: float, torque_constant_nm_per_a: float,
-                 viscous_nms_rad: float, coulomb_nm: float, current_sensitivity_nm_per_a: float,
+                 reflection: float, viscous_nms_rad: float, coulomb_nm: float, current_sensitivity_nm_per_a: float,
                  sign_scale_rad_s: float) -> float:
-    """τ_K = n·k·i − b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K, dissertation (5.1) [N·m]."""
+    """τ_K = n·k·i − b·θ̇_K − (τ_C + β|i|)·sgn θ̇_K, dissertation (5.1) [N·m], friction carried by r."""
     return motor_torque(transmission, motor_current_a, torque_constant_nm_per_a) + friction_torque(
-        knee_velocity_rad_s, motor_current_a, viscous_nms_rad, coulomb_nm, current_sensitivity_nm_per_a, sign_scale_rad_s)
+        knee_velocity_rad_s, motor_current_a, reflection, viscous_nms_rad, coulomb_nm, current_sensitivity_nm_per_a,
+        sign_scale_rad_s)
 
 
 @_scalar
 def damped_joint_torque(knee_velocity_rad_s: float, knee_damping_nms_rad: float, motor_current_a: float,
-                        viscous_nms_rad: float, coulomb_nm: float, current_sensitivity_nm_per_a: float,
+                        reflection: float, viscous_nms_rad: float, coulomb_nm: float, current_sensitivity_nm_per_a: float,
                         sign_scale_rad_s: float) -> float:
     """τ_K of (5.1) when the motor realises a knee damping B (n·k·i = −B·θ̇_K):
     −(B + b)·θ̇_K − (τ_C + β|i|)·sgn θ̇_K [N·m]."""
     return -knee_damping_nms_rad * knee_velocity_rad_s + friction_torque(
-        knee_velocity_rad_s, motor_current_a, viscous_nms_rad, coulomb_nm, current_sensitivity_nm_per_a, sign_scale_rad_s)
+        knee_velocity_rad_s, motor_current_a, reflection, viscous_nms_rad, coulomb_nm, current_sensitivity_nm_per_a,
+        sign_scale_rad_s)
 
 
 @_scalar
@@ -355,17 +368,22 @@ def swing_partials(shank_angle_rad: float, shank_velocity_rad_s: float, motor_cu
     dn = transmission_slope_per_rad(knee, drive.alpha1_per_rad, drive.alpha2_per_rad2)
     k = drive.torque_constant_nm_per_a
     scale = drive.sign_velocity_scale_rad_s
-    tau = joint_torque(n, knee_vel, motor_current_a, k, drive.viscous_friction_nms_rad, drive.coulomb_friction_nm,
+    r = friction_reflection(n, drive.friction_reflection_r0, drive.friction_reflection_r1)
+    b = drive.viscous_friction_nms_rad
+    tau = joint_torque(n, knee_vel, motor_current_a, k, r, b, drive.coulomb_friction_nm,
                        drive.friction_current_sensitivity_nm_per_a, scale)
     s, c = math.sin(shank_angle_rad), math.cos(shank_angle_rad)
     accel = shank_acceleration(tau, s, c, knee_accel_x_m_s2, knee_accel_y_m_s2, leg.inverse_inertia_per_kg_m2,
                                leg.mass_com_distance_kg_m, leg.gravity_m_s2)
     coulomb = drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * abs(motor_current_a)
     sign_i = 1.0 if motor_current_a > 0.0 else (-1.0 if motor_current_a < 0.0 else 0.0)
-    # τ_K's partials: ∂/∂θ_S = −n'·k·i; ∂/∂θ̇_S = b + (τ_C + β|i|)·δ(θ̇_K); ∂/∂i = n·k − β·sgn(i)·sgn(θ̇_K)
-    dtau_dangle = -dn * k * motor_current_a
-    dtau_dvel = drive.viscous_friction_nms_rad + coulomb * smooth_sign_slope(knee_vel, scale)
-    dtau_di = n * k - drive.friction_current_sensitivity_nm_per_a * sign_i * smooth_sign(knee_vel, scale)
+    sign_v = smooth_sign(knee_vel, scale)
+    # τ_K's partials, with θ_K = θ_T − θ_S, dr/dθ_K = r1·n':  ∂/∂θ_S = −n'·k·i + r1·n'·(2·r·b·θ̇_K + C·sgn θ̇_K);
+    # ∂/∂θ̇_S = r²·b + r·C·δ(θ̇_K);  ∂/∂i = n·k − r·β·sgn(i)·sgn(θ̇_K)   (C = τ_C + β|i|)
+    dtau_dangle = -dn * k * motor_current_a + drive.friction_reflection_r1 * dn * (2.0 * r * b * knee_vel
+                                                                                   + coulomb * sign_v)
+    dtau_dvel = r * r * b + r * coulomb * smooth_sign_slope(knee_vel, scale)
+    dtau_di = n * k - r * drive.friction_current_sensitivity_nm_per_a * sign_i * sign_v
     ml = leg.mass_com_distance_kg_m
     dpivot_dangle = -knee_accel_x_m_s2 * s + (knee_accel_y_m_s2 + leg.gravity_m_s2) * c
     inverse_inertia = leg.inverse_inertia_per_kg_m2

@@ -59,6 +59,7 @@ def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dic
         "drive": "ideal" if pwm is None else pwm.drive.name,
         "peak_flexion_rad": first(result.peak_flexion_rad),
         "terminal_knee_velocity_rad_s": first(result.terminal_knee_velocity_rad_s),
+        "terminal_knee_angle_rad": first(result.terminal_knee_angle_rad),
         "n_saturated": int(first(result.n_saturated)),
         "n_unachievable": None if pwm is None else int(first(pwm.n_unachievable)),
         "phases": {

@@ -69,6 +69,8 @@ export const FIELDS = {
     coulomb_friction_nm: { label: "Coulomb friction", symbol: "τ_C", unit: "N·m", type: "number", description: "Coulomb friction torque τ_C [N·m] (Table 5.2)", minimum: 0.0, maximum: 10.0, default: 0.033 },
     viscous_friction_nms_rad: { label: "viscous friction", symbol: "b", unit: "N·m·s/rad", type: "number", description: "Viscous friction b [N·m·s/rad] (Table 5.2)", minimum: 0.0, maximum: 10.0, default: 0.0022 },
     friction_current_sensitivity_nm_per_a: { label: "friction per motor current", symbol: "β", unit: "N·m/A", type: "number", description: "Friction sensitivity to motor current β [N·m/A] (Table 5.2)", minimum: 0.0, maximum: 10.0, default: 0.055 },
+    friction_frame: { label: "friction frame", symbol: "", unit: "1", description: "Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' (Table 5.2 applied literally in (5.1))", default: "knee" },
+    low_gear_stage_ratio: { label: "low-gear stage ratio", symbol: "N_LG", unit: "1", type: "number", description: "N_LG, motor to lead screw in low gear [1] (section 5.2.1: 5.4:1)", minimum: 0.01, maximum: 10000.0, default: 5.4 },
     embedded_power_w: { label: "embedded-system power", symbol: "P_ES", unit: "W", type: "number", description: "Embedded system and sensors, continuous [W] (section 5.4.4)", minimum: 0.0, maximum: 100.0, default: 1.2 },
   },
   EmulationIn: {

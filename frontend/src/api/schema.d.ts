@@ -792,6 +792,19 @@ export interface components {
              */
             friction_current_sensitivity_nm_per_a?: number;
             /**
+             * Friction Frame
+             * @description Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' (Table 5.2 applied literally in (5.1))
+             * @default knee
+             * @enum {string}
+             */
+            friction_frame?: "lead_screw" | "knee";
+            /**
+             * Low Gear Stage Ratio
+             * @description N_LG, motor to lead screw in low gear [1] (section 5.2.1: 5.4:1)
+             * @default 5.4
+             */
+            low_gear_stage_ratio?: number;
+            /**
              * Embedded Power W
              * @description Embedded system and sensors, continuous [W] (section 5.4.4)
              * @default 1.2

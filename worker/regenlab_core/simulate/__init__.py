@@ -60,7 +60,8 @@ __all__ = [
 
 FloatArray = npt.NDArray[np.float64]
 _smooth_sign = kp.elementwise(kp.smooth_sign, 2)
-_damped_joint_torque = kp.elementwise(kp.damped_joint_torque, 7)
+_damped_joint_torque = kp.elementwise(kp.damped_joint_torque, 8)
+_friction_reflection = kp.elementwise(kp.friction_reflection, 3)
 _current_for_knee_damping = kp.elementwise(kp.current_for_knee_damping, 4)
 
 
@@ -81,6 +82,8 @@ def knee_torque_damped(
     `transmission` may pass n(θ_K) of (5.2) when already computed."""
     n = drive_model.transmission_ratio(knee_angle_rad, drive) if transmission is None else transmission
     current = _current_for_knee_damping(n, knee_velocity_rad_s, knee_damping_nms_rad, drive.torque_constant_nm_per_a)
-    return _damped_joint_torque(knee_velocity_rad_s, knee_damping_nms_rad, current, drive.viscous_friction_nms_rad,
+    reflection = _friction_reflection(n, *drive.friction_reflection)
+    return _damped_joint_torque(knee_velocity_rad_s, knee_damping_nms_rad, current, reflection,
+                                drive.viscous_friction_nms_rad,
                                 drive.coulomb_friction_nm, drive.friction_current_sensitivity_nm_per_a,
                                 coulomb_velocity_scale_rad_s)

@@ -95,6 +95,11 @@ def _transmission(knee: float, d: kp.DriveConstants) -> float:
 
 
 @numba.njit(cache=True, inline="always")
+def _reflection(n: float, d: kp.DriveConstants) -> float:
+    return kp.friction_reflection(n, d.friction_reflection_r0, d.friction_reflection_r1)
+
+
+@numba.njit(cache=True, inline="always")
 def _command(knee: float, n: float, t: float, extension: bool, law, onset: float, t_onset: float,
              switches: LawSwitches) -> float:
     """The unsaturated knee damping of the law that holds in this phase."""
@@ -118,14 +123,14 @@ def _drive(th: float, om: float, thigh: float, thigh_vel: float, t: float, exten
     cmd = _command(knee, n, t, extension, law, onset, t_onset, switches)
     b = kp.saturate_knee_damping(cmd, n, d.winding_short_circuit_damping_nms_rad)
     current = kp.current_for_knee_damping(n, knee_vel, b, d.torque_constant_nm_per_a)
-    tau = kp.damped_joint_torque(knee_vel, b, current, d.viscous_friction_nms_rad, d.coulomb_friction_nm,
+    tau = kp.damped_joint_torque(knee_vel, b, current, _reflection(n, d), d.viscous_friction_nms_rad, d.coulomb_friction_nm,
                                  d.friction_current_sensitivity_nm_per_a, d.sign_velocity_scale_rad_s)
     return knee, knee_vel, cmd, b, current, tau
 
 
 @numba.njit(cache=True, inline="always")
 def _current_torque(n: float, knee_vel: float, current: float, d: kp.DriveConstants) -> float:
-    return kp.joint_torque(n, knee_vel, current, d.torque_constant_nm_per_a, d.viscous_friction_nms_rad,
+    return kp.joint_torque(n, knee_vel, current, d.torque_constant_nm_per_a, _reflection(n, d), d.viscous_friction_nms_rad,
                            d.coulomb_friction_nm, d.friction_current_sensitivity_nm_per_a, d.sign_velocity_scale_rad_s)
 
 

@@ -58,6 +58,11 @@ class SwingResult:
         return int(self.t_s.shape[0])
 
     @property
+    def terminal_knee_angle_rad(self) -> FloatArray:
+        """θ_K at heel strike (0 when the leg reached the extension stop) [rad]."""
+        return self.knee_angle_rad[:, -1]
+
+    @property
     def regeneration_efficiency(self) -> FloatArray:
         """E_E / E_K over the whole swing (both negative when regenerating)."""
         return np.asarray(self.swing.electrical_j) / np.asarray(self.swing.joint_mech_j)
