@@ -87,3 +87,12 @@ def test_a_profile_without_the_field_keeps_the_literal_reading() -> None:
     stored = DeviceProfile.model_validate({"schema_version": LITERAL.schema_version, "drive": {"coulomb_friction_nm": 0.05}})
     assert stored.drive.friction_frame == "knee" and stored.drive.friction_reflection == (1.0, 0.0)
     assert CALIBRATED.drive.friction_reflection == (0.0, 1.0 / 5.4)
+
+
+def test_simulate_json_reports_the_terminal_knee_angle() -> None:
+    from regenlab_core.report import simulation_to_dict
+
+    r = _run(1.0, "baseline", literal=True)
+    row = simulation_to_dict(1.0, "baseline", r)
+    assert row["terminal_knee_angle_rad"] == float(r.knee_angle_rad[0, -1])
+    assert row["terminal_knee_angle_rad"] == 0.0 and bool(r.reached_stop[0])  # locked at the extension stop
