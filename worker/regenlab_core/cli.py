@@ -1,4 +1,4 @@
-"""`regenlab` command line: analyse logs, simulate strides, generate synthetic trials.
+"""`regenlab` command line: analyse and compare logs, simulate strides, generate synthetic trials.
 
 Runs with no server.  Input problems go to stderr with exit status 2; other failures exit 1.
 """
@@ -107,6 +107,39 @@ def cmd_generate_trial(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    """`regenlab compare LOG [LOG...] --a LABEL --b LABEL`: the strides of controller `--b` in
+    the logs against those of `--a` (statistics, differences, average strides)."""
+    from .analysis import analyze
+    from .average_stride import StrideSignals
+    from .comparison import compare
+    from .errors import ParameterError
+    from .logio import read_trial
+    from .report import comparison_table
+    from .stride_groups import GroupSpec, TrialStrides
+
+    paths = [str(path) for path in args.logs]
+    twice = sorted({path for path in paths if paths.count(path) > 1})
+    if twice:
+        raise ParameterError("logs", f"listed twice: {', '.join(twice)}")
+    device = _load_device(args.device)
+    trials = []
+    for path in args.logs:
+        samples = read_trial(path, device=device, name=str(path))
+        records = [stride.to_dict() for stride in analyze(samples).strides]
+        numeric = {name: values for name, values in samples.signals.items() if values.dtype != object}
+        signals = StrideSignals({"t_s": samples.t_s, **numeric}, samples.device.drive)
+        trials.append(TrialStrides(trial_id=str(path), name=path.name, strides=records, signals=signals))
+    result = compare(GroupSpec(tuple(trials), args.a), GroupSpec(tuple(trials), args.b),
+                     discard_after_switch=args.discard_after_switch, speed_bin_m_s=args.speed_bin,
+                     time_base=args.time_base)
+    if args.json:
+        _print_json(result)
+    else:
+        sys.stdout.write(comparison_table(result))
+    return 0
+
+
 Registrar = Callable[[argparse._SubParsersAction], None]
 
 
@@ -121,7 +154,7 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 
 
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
-    """analyze, simulate and generate-trial: everything that runs with no server.
+    """analyze, compare, simulate and generate-trial: everything that runs with no server.
 
     Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
     """
@@ -132,6 +165,19 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     analyze.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
     analyze.add_argument("--json", action="store_true", help="print {strides, summary, warnings} as JSON")
     analyze.set_defaults(run=cmd_analyze)
+
+    compare = commands.add_parser("compare", help="compare two controllers' strides across trial logs")
+    compare.add_argument("logs", type=Path, nargs="+", metavar="LOG", help="trial logs (MCAP or CSV)")
+    compare.add_argument("--a", required=True, metavar="LABEL", help="controller label of group a, the reference")
+    compare.add_argument("--b", required=True, metavar="LABEL", help="controller label of group b")
+    compare.add_argument("--discard-after-switch", type=int, default=3, metavar="N",
+                         help="strides ignored after each controller switch (default 3, dissertation section 5.4.1)")
+    compare.add_argument("--speed-bin", type=float, default=0.1, metavar="W", help="walking-speed bin width [m/s]")
+    compare.add_argument("--time-base", choices=["stride", "toe_off"], default="stride",
+                         help="average strides over percent of stride, or aligned at toe-off")
+    compare.add_argument("--device", help="device profile JSON (overrides the logs' regenlab.device records)")
+    compare.add_argument("--json", action="store_true", help="print {groups, differences, average_strides, ...}")
+    compare.set_defaults(run=cmd_compare)
 
     simulate = commands.add_parser("simulate", help="simulate swing phases on the reference gait")
     simulate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")

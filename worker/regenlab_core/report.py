@@ -95,3 +95,39 @@ def simulation_table(rows: list[dict[str, Any]]) -> str:
             f"{_fmt(row['regen_efficiency']):>7} {row['n_saturated']:>5} {unachievable:>5}"
         )
     return "\n".join(lines) + "\n"
+
+
+def _group_line(name: str, group: dict[str, Any]) -> str:
+    definition = group["definition"]
+    controller = definition["controller"] or "every controller"
+    trials = ", ".join(trial["name"] for trial in definition["trials"])
+    flags = ", ".join(f"{flag} {count}" for flag, count in group["excluded_by_flag"].items())
+    return (f"group {name}: {controller} in {trials}: {group['n']} strides compared of {group['n_selected']} "
+            f"({group['n_discarded_after_switch']} discarded after a switch, {group['n_flagged']} flagged"
+            f"{f': {flags}' if flags else ''})")
+
+
+def _p_value(p: float | None) -> str:
+    if p is None:
+        return "-"
+    return f"{p:.3g}" if p >= 1e-4 else f"{p:.1e}"
+
+
+def comparison_table(result: dict[str, Any]) -> str:
+    """The groups (definition and counts), then one line per compared field and speed bin
+    (all speeds first): means, b − a with its 95 % interval, Welch's p and n of each group."""
+    settings = result["settings"]
+    lines = [_group_line(name, group) for name, group in result["groups"].items()]
+    lines.append(f"discard after switch: {settings['discard_after_switch']} strides; speed bins "
+                 f"{settings['speed_bin_m_s']:g} m/s wide; differences are b - a")
+    lines.append(
+        f"{'w [m/s]':>7} {'field':<34}{'unit':<6}{'mean a':>10} {'mean b':>10} {'b - a':>10} "
+        f"{'95 % CI of b - a':>23} {'p':>8} {'n_a':>4} {'n_b':>4}")
+    for row in result["differences"]:
+        unit = result["fields"][row["field"]]["unit"]
+        ci = "-" if row["ci95"] is None else f"[{row['ci95'][0]:.4g}, {row['ci95'][1]:.4g}]"
+        speed = "all" if row["speed_bin_m_s"] is None else f"{row['speed_bin_m_s']:g}"
+        lines.append(
+            f"{speed:>7} {row['field']:<34}{unit:<6}{_fmt(row['mean_a'], 4):>10} {_fmt(row['mean_b'], 4):>10} "
+            f"{_fmt(row['mean_diff'], 4):>10} {ci:>23} {_p_value(row['welch_p']):>8} {row['n_a']:>4} {row['n_b']:>4}")
+    return "\n".join(lines) + "\n"
