@@ -123,3 +123,7 @@ ProportionalGainPerA = Bounds(0.0, 0.1, "1/A").annotated()  #: k_P, duty per amp
 IntegralGainPerAS = Bounds(0.0, 5000.0, "1/(A·s)").annotated()  #: k_I
 FilterTimeConstantS = Bounds(1e-4, 0.1, "s").annotated()  #: T_F of the velocity filter
 LoopDelayS = Bounds(0.0, 0.01, "s").annotated()  #: a digital-loop delay
+
+# --- comparisons of stride groups (dissertation section 5.4) ----------------------------
+
+SpeedBinWidthMS = Bounds(0.01, 2.0, "m/s").annotated()  #: width of a walking-speed bin; 2 m/s: one bin for all

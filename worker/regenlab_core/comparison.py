@@ -30,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from regenlab_schema.metadata import LABEL, SYMBOL, UNIT, unit_of_name
+from regenlab_schema.quantities import SpeedBinWidthMS, bounds_of
 from regenlab_schema.records import PhaseEnergyRecord, StridePhases, StrideRecord
 
 from . import average_stride
@@ -38,14 +39,14 @@ from .stats import DescriptionColumns, describe_columns, linear_trend, welch_col
 from .stride_groups import DEFAULT_DISCARD_AFTER_SWITCH, GroupSpec, StrideGroup, select_group
 from .summary import speed_bin, summary_fields
 
-__all__ = ["GROUP_NAMES", "MAX_SPEED_BIN_M_S", "MIN_SPEED_BIN_M_S", "compare", "compared_fields", "field_info",
+__all__ = ["GROUP_NAMES", "MAX_DISCARD_AFTER_SWITCH", "SPEED_BIN_BOUNDS", "compare", "compared_fields", "field_info",
            "trend_fields"]
 
 FloatArray = npt.NDArray[np.float64]
 
 GROUP_NAMES = ("a", "b")
-MIN_SPEED_BIN_M_S, MAX_SPEED_BIN_M_S = 0.01, 2.0
-MAX_DISCARD_AFTER_SWITCH = 1000
+SPEED_BIN_BOUNDS = bounds_of(SpeedBinWidthMS)  #: allowed walking-speed bin widths [m/s]
+MAX_DISCARD_AFTER_SWITCH = 1000  #: strides; more than any protocol switches after
 _SPEED = "walking_speed_m_s"
 
 
@@ -195,9 +196,8 @@ def _check_settings(discard_after_switch: int, speed_bin_m_s: float, time_base: 
         raise ParameterError("discard_after_switch",
                              f"must be a whole number of strides in [0, {MAX_DISCARD_AFTER_SWITCH}], "
                              f"got {discard_after_switch!r}")
-    if not (math.isfinite(speed_bin_m_s) and MIN_SPEED_BIN_M_S <= speed_bin_m_s <= MAX_SPEED_BIN_M_S):
-        raise ParameterError("speed_bin_m_s", f"{speed_bin_m_s!r} is outside the allowed range "
-                                              f"[{MIN_SPEED_BIN_M_S:g}, {MAX_SPEED_BIN_M_S:g}] m/s")
+    if speed_bin_m_s not in SPEED_BIN_BOUNDS:
+        raise ParameterError("speed_bin_m_s", SPEED_BIN_BOUNDS.message(speed_bin_m_s))
     if time_base not in average_stride.TIME_BASES:
         raise ParameterError("time_base", f"must be one of {', '.join(average_stride.TIME_BASES)}, got {time_base!r}")
 
