@@ -5,7 +5,8 @@ each) requests made from it, valid and invalid (its coverage phase: each bound, 
 value, missing and extra fields, wrong types, unexpected methods; then Hypothesis-generated
 ones), in-process over ASGI.  Every request is authenticated as an admin, the broadest role,
 and the clinic already holds a patient, a device and an analysed real trial (with its
-finished job), so path ids hit real objects half of the time.  The run is derandomized and
+finished job), so path ids (and the trial ids of a comparison's groups) hit real objects half
+of the time.  The run is derandomized and
 bounded (`CONFIG`): about 3,300 requests, under two minutes of CPU in all (one item per
 operation, so `pytest -n 2` spreads them over both cores).
 
@@ -82,9 +83,14 @@ class FuzzTarget:
 
     def aim(self, case: Case) -> None:
         """Half of the cases (chosen by the generated ids, so the same each run) ask for the real
-        objects instead of the generated ids."""
+        objects instead of the generated ids: in the path, and as the trials of a comparison's
+        groups (a non-empty list of ids becomes the real trial)."""
         if case.path_parameters and zlib.crc32(repr(sorted(case.path_parameters.items())).encode()) % 2:
             case.path_parameters.update({name: self.ids[name] for name in case.path_parameters if name in self.ids})
+        if isinstance(case.body, dict) and zlib.crc32(repr(case.body).encode()) % 2:
+            for group in (case.body.get("a"), case.body.get("b")):
+                if isinstance(group, dict) and isinstance(group.get("trial_ids"), list) and group["trial_ids"]:
+                    group["trial_ids"] = [self.ids["trial_id"]]
 
     def headers_for(self, case: Case) -> dict[str, str]:
         """The admin's bearer token; logout gets a fresh one, so that it ends only that token."""
