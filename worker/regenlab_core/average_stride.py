@@ -12,7 +12,9 @@ standard deviation (ddof = 1) there.  Two time bases:
 
 Channels (`CHANNELS`): the logged knee angle and commanded damping, and the powers the stride
 energies integrate, P_K (5.1), P_M and P_E (5.3) from `energy.power_signals` and the battery's
-V·I, computed sample by sample before resampling.
+V·I.  A power is computed at the log samples on either side of each instant and interpolated
+between them: the value interpolating the sample-by-sample power would give, at a fraction of
+the cost (two samples per instant instead of every sample of the log).
 """
 
 from __future__ import annotations
@@ -43,41 +45,46 @@ _POWER_INPUTS = ("knee_angle_rad", "knee_velocity_rad_s", "motor_current_a")
 
 
 class StrideSignals:
-    """One trial's samples as the average strides use them: `t_s` [s] and each of `CHANNELS`
-    (None when the log lacks it); the powers are derived from the columns on first use."""
+    """One trial's samples as the average strides use them: `t_s` [s] and, at any sample
+    indices, each of `CHANNELS` (None when the log lacks it).  The powers are computed at the
+    samples asked for only, each exactly as `energy.power_signals` computes it at every sample."""
 
     def __init__(self, columns: Mapping[str, npt.ArrayLike], drive: DriveParams) -> None:
         self._columns = columns
         self._drive = drive
-        self._derived: dict[str, FloatArray | None] = {}
         self.t_s = np.asarray(columns["t_s"], dtype=np.float64)
 
-    def channel(self, name: str) -> FloatArray | None:
-        """The samples of one channel (aligned with `t_s`), or None."""
+    def has(self, name: str) -> bool:
+        """Whether the log holds what `name` needs."""
         if name in LOGGED_CHANNELS:
-            column = self._columns.get(name)
-            return None if column is None else np.asarray(column, dtype=np.float64)
-        if name not in POWER_CHANNELS:
-            raise KeyError(name)
-        if name not in self._derived:
-            self._derive()
-        return self._derived[name]
+            return name in self._columns
+        if name == "battery_power_w":
+            return "battery_voltage_v" in self._columns and "battery_current_a" in self._columns
+        if name in POWER_CHANNELS:
+            return all(column in self._columns for column in _POWER_INPUTS)
+        raise KeyError(name)
 
-    def _derive(self) -> None:
-        """P_K, P_M, P_E of (5.1) and (5.3) and the battery power V·I [W]."""
-        columns = self._columns
-        if all(name in columns for name in _POWER_INPUTS):
-            powers = power_signals(columns["knee_angle_rad"], columns["knee_velocity_rad_s"],
-                                   columns["motor_current_a"], self._drive)
-            self._derived.update(joint_power_w=powers.joint_w, motor_power_w=powers.motor_w,
-                                 electrical_power_w=powers.electrical_w)
-        else:
-            self._derived.update(joint_power_w=None, motor_power_w=None, electrical_power_w=None)
-        if "battery_voltage_v" in columns and "battery_current_a" in columns:
-            self._derived["battery_power_w"] = (np.asarray(columns["battery_voltage_v"], dtype=np.float64)
-                                                * np.asarray(columns["battery_current_a"], dtype=np.float64))
-        else:
-            self._derived["battery_power_w"] = None
+    def _column(self, name: str, at: npt.NDArray[np.intp]) -> FloatArray:
+        return np.asarray(np.asarray(self._columns[name])[at], dtype=np.float64)
+
+    def at(self, names: Sequence[str], samples: npt.NDArray[np.intp]) -> dict[str, FloatArray]:
+        """The channels `names` at the given sample indices: logged columns, P_K (5.1), P_M and
+        P_E (5.3) from `energy.power_signals` (computed once for all three), the battery power
+        V·I [W]."""
+        missing = [name for name in names if not self.has(name)]
+        if missing:
+            raise KeyError(f"the log has no {', '.join(missing)}")
+        out = {name: self._column(name, samples) for name in names if name in LOGGED_CHANNELS}
+        if "battery_power_w" in names:
+            out["battery_power_w"] = self._column("battery_voltage_v", samples) * self._column("battery_current_a",
+                                                                                               samples)
+        motor = [name for name in names if name in POWER_CHANNELS and name != "battery_power_w"]
+        if motor:
+            powers = power_signals(*(self._column(column, samples) for column in _POWER_INPUTS), self._drive)
+            derived = {"joint_power_w": powers.joint_w, "motor_power_w": powers.motor_w,
+                       "electrical_power_w": powers.electrical_w}
+            out.update({name: derived[name] for name in motor})
+        return {name: out[name] for name in names}
 
 
 def stride_percent() -> FloatArray:
@@ -110,13 +117,15 @@ def _instants(records: Sequence[Mapping[str, Any]], time_base: str, toe_off_perc
     return np.where(fraction <= share, stance, swing)
 
 
-def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], channel: str, *, time_base: str = "stride",
-             toe_off_percent: float | None = None) -> FloatArray | None:
-    """(stride, POINTS) values of `channel` at each stride's normalised instants; records[j]
-    is a stride of the trial whose `StrideSignals` is signals[j].  None when a trial lacks the
-    channel."""
-    out = np.empty((len(records), POINTS), dtype=np.float64)
-    if not records:
+def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], channels: Sequence[str], *,
+             time_base: str = "stride", toe_off_percent: float | None = None) -> dict[str, FloatArray]:
+    """(stride, POINTS) values of each channel at each stride's normalised instants, linearly
+    interpolated between the log samples around each instant (as `numpy.interp` would over
+    the whole log); records[j] is a stride of the trial whose `StrideSignals` is signals[j].
+    A channel some trial lacks is left out."""
+    kept = [name for name in channels if all(owner.has(name) for owner in {id(o): o for o in signals}.values())]
+    out = {name: np.empty((len(records), POINTS), dtype=np.float64) for name in kept}
+    if not records or not kept:
         return out
     instants = _instants(records, time_base, toe_off_percent)
     rows_of: dict[int, list[int]] = {}
@@ -125,12 +134,15 @@ def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], chann
         rows_of.setdefault(id(owner), []).append(row)
         owners[id(owner)] = owner
     for key, rows in rows_of.items():
-        owner = owners[key]
-        values = owner.channel(channel)
-        if values is None:
-            return None
-        picked = np.asarray(rows)
-        out[picked] = np.interp(instants[picked].ravel(), owner.t_s, values).reshape(len(rows), POINTS)
+        owner, picked = owners[key], np.asarray(rows)
+        t = owner.t_s
+        wanted = instants[picked].ravel()
+        before = np.clip(np.searchsorted(t, wanted, side="right") - 1, 0, t.shape[0] - 2)
+        weight = (wanted - t[before]) / (t[before + 1] - t[before])
+        around = owner.at(kept, np.concatenate([before, before + 1]))  # the samples on either side, in one read
+        for name, values in around.items():
+            low, high = values[: before.shape[0]], values[before.shape[0]:]
+            out[name][picked] = (low + weight * (high - low)).reshape(len(rows), POINTS)
     return out
 
 

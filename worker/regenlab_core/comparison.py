@@ -35,7 +35,7 @@ from regenlab_schema.records import PhaseEnergyRecord, StridePhases, StrideRecor
 
 from . import average_stride
 from .errors import ParameterError
-from .stats import DescriptionColumns, describe_columns, linear_trend, welch_columns
+from .stats import DescriptionColumns, describe_columns, trend_columns, welch_columns
 from .stride_groups import DEFAULT_DISCARD_AFTER_SWITCH, GroupSpec, StrideGroup, select_group
 from .summary import speed_bin, summary_fields
 
@@ -76,16 +76,15 @@ def field_info(name: str) -> dict[str, str]:
     return {"label": label, "symbol": prop.get(SYMBOL, ""), "unit": prop.get(UNIT, unit_of_name(field))}
 
 
-def _value(record: Mapping[str, Any], name: str) -> float:
-    phase, _, field = name.rpartition(".")
-    value = record["phases"][phase][field] if phase else record[field]
-    return math.nan if value is None else float(value)
-
-
 def value_table(records: Sequence[Mapping[str, Any]], names: Sequence[str]) -> FloatArray:
     """(stride, field) float64 table of stride records (JSON form); a null value is NaN."""
-    return np.array([[_value(record, name) for name in names] for record in records],
-                    dtype=np.float64).reshape(len(records), len(names))
+    columns = []
+    for name in names:
+        phase, _, field = name.rpartition(".")
+        values = ([record["phases"][phase][field] for record in records] if phase else
+                  [record[field] for record in records])
+        columns.append(np.array(values, dtype=np.float64))  # None becomes NaN
+    return np.column_stack(columns) if records else np.empty((0, len(names)))
 
 
 def _finite(value: float) -> float | None:
@@ -115,11 +114,11 @@ def _bins(table: FloatArray, names: Sequence[str], width: float) -> dict[float, 
 def _group_record(group: StrideGroup, table: FloatArray, names: Sequence[str],
                   bins: Mapping[float, npt.NDArray[np.intp]]) -> dict[str, Any]:
     speeds = table[:, list(names).index(_SPEED)]
-    trends = {}
-    for field in trend_fields():
-        trend = linear_trend(speeds, table[:, list(names).index(field)])
-        trends[field] = {"n": trend.n, "slope": trend.slope, "intercept": trend.intercept,
-                         "slope_ci95": None if trend.slope_ci95 is None else list(trend.slope_ci95)}
+    fields = trend_fields()
+    lines = trend_columns(speeds, table[:, [list(names).index(field) for field in fields]])
+    trends = {field: {"n": int(lines.n[j]), "slope": _finite(lines.slope[j]), "intercept": _finite(lines.intercept[j]),
+                      "slope_ci95": _interval(lines.slope_ci_low[j], lines.slope_ci_high[j])}
+              for j, field in enumerate(fields)}
     return {
         "definition": {
             "controller": group.controller,
@@ -159,36 +158,34 @@ def _differences(tables: Mapping[str, FloatArray], bins: Mapping[str, Mapping[fl
     return rows
 
 
-def _average_group(group: StrideGroup, rows: npt.NDArray[np.intp] | None, time_base: str,
-                   toe_off: float | None) -> dict[str, Any]:
-    picked = range(len(group.records)) if rows is None else rows.tolist()
-    records = [group.records[j] for j in picked]
-    signals = [group.trials_of_records[j].signals for j in picked]
-    percents = average_stride.toe_off_percents(records)
-    shown_toe_off = toe_off if time_base == "toe_off" else (_finite(float(percents.mean())) if records else None)
-    channels = {}
-    if all(owner is not None for owner in signals):
-        for channel in average_stride.CHANNELS:
-            values = average_stride.resample(records, signals, channel, time_base=time_base, toe_off_percent=toe_off)
-            if values is not None:
-                channels[channel] = average_stride.average(values)
-    return {"n": len(records), "toe_off_percent": shown_toe_off, "channels": channels}
+def _average_group(group: StrideGroup, resampled: Mapping[str, FloatArray], percents: FloatArray,
+                   rows: npt.NDArray[np.intp] | None, toe_off: float | None) -> dict[str, Any]:
+    """The average stride of the group's strides in `rows` (all of them if None)."""
+    picked = slice(None) if rows is None else rows
+    n = len(group.records) if rows is None else int(rows.shape[0])
+    shown_toe_off = toe_off if toe_off is not None else (_finite(float(percents[picked].mean())) if n else None)
+    return {"n": n, "toe_off_percent": shown_toe_off,
+            "channels": {name: average_stride.average(values[picked]) for name, values in resampled.items()}}
 
 
 def _average_strides(groups: Mapping[str, StrideGroup], bins: Mapping[str, Mapping[float, npt.NDArray[np.intp]]],
                      time_base: str) -> dict[str, Any]:
+    percents = {name: average_stride.toe_off_percents(group.records) for name, group in groups.items()}
     toe_off = None
     if time_base == "toe_off":
-        every = [record for group in groups.values() for record in group.records]
-        toe_off = float(average_stride.toe_off_percents(every).mean()) if every else None
-    return {
-        "time_base": time_base,
-        "stride_percent": average_stride.stride_percent().tolist(),
-        "groups": {name: {"overall": _average_group(group, None, time_base, toe_off),
-                          "speed_bins": [{"speed_bin_m_s": centre, **_average_group(group, rows, time_base, toe_off)}
-                                         for centre, rows in bins[name].items()]}
-                   for name, group in groups.items()},
-    }
+        every = np.concatenate(list(percents.values()))
+        toe_off = float(every.mean()) if every.size else None
+    out = {}
+    for name, group in groups.items():
+        signals = [trial.signals for trial in group.trials_of_records]
+        resampled = ({} if any(owner is None for owner in signals) else
+                     average_stride.resample(group.records, signals, average_stride.CHANNELS, time_base=time_base,
+                                             toe_off_percent=toe_off))
+        out[name] = {"overall": _average_group(group, resampled, percents[name], None, toe_off),
+                     "speed_bins": [{"speed_bin_m_s": centre,
+                                     **_average_group(group, resampled, percents[name], rows, toe_off)}
+                                    for centre, rows in bins[name].items()]}
+    return {"time_base": time_base, "stride_percent": average_stride.stride_percent().tolist(), "groups": out}
 
 
 def _check_settings(discard_after_switch: int, speed_bin_m_s: float, time_base: str) -> None:

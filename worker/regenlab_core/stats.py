@@ -9,7 +9,7 @@
   interval of its slope (t with n − 2 degrees of freedom), the numbers of
   ``scipy.stats.linregress``.
 
-Each has a column form (`describe_columns`, `welch_columns`) that works on a (value, field)
+Each has a column form (`describe_columns`, `welch_columns`, `trend_columns`) that works on a (value, field)
 table at once: the columns are the fields, NaN marks a value a stride does not have (an
 undefined efficiency) and is left out of its column only.  A figure the data cannot give is
 None (NaN in the column forms), never an error: the SD and every interval of fewer than two
@@ -23,10 +23,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy import stats as _scipy_stats
+from scipy import special as _special
 
 __all__ = ["CONFIDENCE", "Description", "Difference", "Trend", "describe", "describe_columns", "linear_trend",
-           "welch", "welch_columns"]
+           "trend_columns", "welch", "welch_columns"]
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
@@ -36,10 +36,16 @@ _TAIL = 0.5 + CONFIDENCE / 2.0  #: the t quantile of a two-sided interval
 
 
 def _t_quantile(dof: FloatArray) -> FloatArray:
-    """t_{0.975}(dof), NaN where dof is not positive (or NaN)."""
+    """t_{0.975}(dof), NaN where dof is not positive (or NaN).  `scipy.special.stdtrit` is what
+    `scipy.stats.t.ppf` evaluates, without the distribution object's per-call overhead."""
     dof = np.asarray(dof, dtype=np.float64)
     safe = np.where(dof > 0, dof, 1.0)
-    return np.where(dof > 0, _scipy_stats.t.ppf(_TAIL, safe), np.nan)
+    return np.where(dof > 0, _special.stdtrit(safe, _TAIL), np.nan)
+
+
+def _two_sided_p(t: FloatArray, dof: FloatArray) -> FloatArray:
+    """2·P(T_dof > |t|), with `scipy.special.stdtr` (what `scipy.stats.t.sf` evaluates)."""
+    return 2.0 * _special.stdtr(dof, -np.abs(t))
 
 
 def _none(value: float) -> float | None:
@@ -134,7 +140,7 @@ def welch_columns(table_a: npt.ArrayLike, table_b: npt.ArrayLike) -> DifferenceC
         diff = b.mean - a.mean
         t = np.where(defined, diff / se, np.nan)
         safe_dof = np.where(defined, dof, 1.0)
-        p = np.where(defined, 2.0 * _scipy_stats.t.sf(np.abs(np.where(defined, t, 0.0)), safe_dof), np.nan)
+        p = np.where(defined, _two_sided_p(np.where(defined, t, 0.0), safe_dof), np.nan)
         half = np.where(defined, _t_quantile(dof) * se, np.nan)
     return DifferenceColumns(n_a=a.n, n_b=b.n, mean_a=a.mean, mean_b=b.mean, mean_diff=diff, ci_low=diff - half,
                              ci_high=diff + half, p=np.minimum(p, 1.0), dof=dof)
@@ -169,6 +175,48 @@ def welch(a: npt.ArrayLike, b: npt.ArrayLike) -> Difference:
 
 
 @dataclass(frozen=True)
+class TrendColumns:
+    """`trend_columns` of a table: one line per column (NaN where undefined)."""
+
+    n: IntArray
+    slope: FloatArray  #: NaN below two distinct x
+    intercept: FloatArray
+    slope_se: FloatArray  #: NaN below three points
+    slope_ci_low: FloatArray
+    slope_ci_high: FloatArray
+
+
+def trend_columns(x: npt.ArrayLike, table: npt.ArrayLike) -> TrendColumns:
+    """The least-squares line of every column of a (point, column) table against x, each over
+    the points where both x and the column are finite.
+
+    slope = Sxy/Sxx, intercept = ȳ − slope·x̄ with Sxx = Σ(x − x̄)², Sxy = Σ(x − x̄)(y − ȳ);
+    se(slope) = √(RSS/(n − 2)/Sxx) with RSS the residual sum of squares, and the interval
+    slope ± t_0.975(n − 2)·se(slope)."""
+    xs = np.asarray(x, dtype=np.float64).ravel()
+    ys = np.asarray(table, dtype=np.float64)
+    if ys.ndim != 2 or ys.shape[0] != xs.shape[0]:
+        raise ValueError(f"x has {xs.shape[0]} values, the table shape {ys.shape}")
+    keep = np.isfinite(ys) & np.isfinite(xs)[:, None]
+    n = keep.sum(axis=0).astype(np.int64)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x_mean = np.where(keep, xs[:, None], 0.0).sum(axis=0) / n
+        y_mean = np.where(keep, ys, 0.0).sum(axis=0) / n
+        dx = np.where(keep, xs[:, None] - x_mean, 0.0)
+        dy = np.where(keep, ys - y_mean, 0.0)
+        sxx = (dx * dx).sum(axis=0)
+        defined = (n > 1) & (sxx > 0)
+        slope = np.where(defined, (dx * dy).sum(axis=0) / sxx, np.nan)
+        intercept = y_mean - slope * x_mean
+        residuals = np.where(keep, ys - (intercept + slope * xs[:, None]), 0.0)
+        rss = (residuals * residuals).sum(axis=0)
+        se = np.where(defined & (n > 2), np.sqrt(rss / np.maximum(n - 2, 1) / sxx), np.nan)
+        half = _t_quantile(n - 2.0) * se
+    return TrendColumns(n=n, slope=slope, intercept=np.where(defined, intercept, np.nan), slope_se=se,
+                        slope_ci_low=slope - half, slope_ci_high=slope + half)
+
+
+@dataclass(frozen=True)
 class Trend:
     """Least-squares line y = intercept + slope·x over n points, with the slope's standard
     error and 95 % interval (units: y's per x's, y's)."""
@@ -181,29 +229,10 @@ class Trend:
 
 
 def linear_trend(x: npt.ArrayLike, y: npt.ArrayLike) -> Trend:
-    """The least-squares line through the points where both x and y are finite.
-
-    slope = Sxy/Sxx, intercept = ȳ − slope·x̄ with Sxx = Σ(x − x̄)², Sxy = Σ(x − x̄)(y − ȳ);
-    se(slope) = √(RSS/(n − 2)/Sxx) with RSS the residual sum of squares, and the interval
-    slope ± t_0.975(n − 2)·se(slope)."""
+    """`trend_columns` of one column of points (where both x and y are finite)."""
     xs, ys = np.asarray(x, dtype=np.float64).ravel(), np.asarray(y, dtype=np.float64).ravel()
     if xs.shape != ys.shape:
         raise ValueError(f"x has {xs.shape[0]} values, y {ys.shape[0]}")
-    keep = np.isfinite(xs) & np.isfinite(ys)
-    xs, ys = xs[keep], ys[keep]
-    n = int(xs.shape[0])
-    if n < 2:
-        return Trend(n=n, slope=None, intercept=None, slope_se=None, slope_ci95=None)
-    x_mean, y_mean = xs.mean(), ys.mean()
-    dx = xs - x_mean
-    sxx = float(dx @ dx)
-    if not sxx > 0:
-        return Trend(n=n, slope=None, intercept=None, slope_se=None, slope_ci95=None)
-    slope = float(dx @ (ys - y_mean)) / sxx
-    intercept = float(y_mean - slope * x_mean)
-    if n < 3:
-        return Trend(n=n, slope=slope, intercept=intercept, slope_se=None, slope_ci95=None)
-    residuals = ys - (intercept + slope * xs)
-    se = float(np.sqrt(float(residuals @ residuals) / (n - 2) / sxx))
-    half = float(_t_quantile(np.float64(n - 2))) * se
-    return Trend(n=n, slope=slope, intercept=intercept, slope_se=se, slope_ci95=(slope - half, slope + half))
+    line = trend_columns(xs, ys.reshape(-1, 1))
+    return Trend(n=int(line.n[0]), slope=_none(line.slope[0]), intercept=_none(line.intercept[0]),
+                 slope_se=_none(line.slope_se[0]), slope_ci95=_interval(line.slope_ci_low[0], line.slope_ci_high[0]))

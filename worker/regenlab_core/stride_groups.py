@@ -36,8 +36,8 @@ StrideRecordJson = Mapping[str, Any]
 @dataclass(frozen=True)
 class TrialStrides:
     """One trial's part in a comparison: its id and display name, its stride records in index
-    order, and (for the average strides) its signals: any object with `channel(name)`, such as
-    `average_stride.StrideSignals`; None when the samples are not at hand."""
+    order, and (for the average strides) its signals, an `average_stride.StrideSignals`; None
+    when the samples are not at hand."""
 
     trial_id: str
     name: str
