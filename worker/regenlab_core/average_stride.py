@@ -65,7 +65,7 @@ class StrideSignals:
         raise KeyError(name)
 
     def _column(self, name: str, at: npt.NDArray[np.intp]) -> FloatArray:
-        return np.asarray(np.asarray(self._columns[name])[at], dtype=np.float64)
+        return np.asarray(self._columns[name], dtype=np.float64).take(at)
 
     def at(self, names: Sequence[str], samples: npt.NDArray[np.intp]) -> dict[str, FloatArray]:
         """The channels `names` at the given sample indices: logged columns, P_K (5.1), P_M and
@@ -123,16 +123,16 @@ def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], chann
     interpolated between the log samples around each instant (as `numpy.interp` would over
     the whole log); records[j] is a stride of the trial whose `StrideSignals` is signals[j].
     A channel some trial lacks is left out."""
-    kept = [name for name in channels if all(owner.has(name) for owner in {id(o): o for o in signals}.values())]
-    out = {name: np.empty((len(records), POINTS), dtype=np.float64) for name in kept}
-    if not records or not kept:
-        return out
-    instants = _instants(records, time_base, toe_off_percent)
     rows_of: dict[int, list[int]] = {}
     owners: dict[int, Any] = {}
     for row, owner in enumerate(signals):
         rows_of.setdefault(id(owner), []).append(row)
         owners[id(owner)] = owner
+    kept = [name for name in channels if all(owner.has(name) for owner in owners.values())]
+    out = {name: np.empty((len(records), POINTS), dtype=np.float64) for name in kept}
+    if not records or not kept:
+        return out
+    instants = _instants(records, time_base, toe_off_percent)
     for key, rows in rows_of.items():
         owner, picked = owners[key], np.asarray(rows)
         t = owner.t_s
@@ -147,6 +147,8 @@ def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], chann
 
 
 def _finite_list(values: FloatArray) -> list[float | None]:
+    if np.isfinite(values).all():
+        return values.tolist()
     return [value if math.isfinite(value) else None for value in values.tolist()]
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
+from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -37,7 +38,7 @@ from . import average_stride
 from .errors import ParameterError
 from .stats import DescriptionColumns, describe_columns, trend_columns, welch_columns
 from .stride_groups import DEFAULT_DISCARD_AFTER_SWITCH, GroupSpec, StrideGroup, select_group
-from .summary import speed_bin, summary_fields
+from .summary import _BIN_EPS, speed_bin, summary_fields
 
 __all__ = ["GROUP_NAMES", "MAX_DISCARD_AFTER_SWITCH", "SPEED_BIN_BOUNDS", "compare", "compared_fields", "field_info",
            "trend_fields"]
@@ -78,13 +79,24 @@ def field_info(name: str) -> dict[str, str]:
 
 def value_table(records: Sequence[Mapping[str, Any]], names: Sequence[str]) -> FloatArray:
     """(stride, field) float64 table of stride records (JSON form); a null value is NaN."""
-    columns = []
+    top = [name for name in names if "." not in name]
+    phases: dict[str, list[str]] = {}
     for name in names:
-        phase, _, field = name.rpartition(".")
-        values = ([record["phases"][phase][field] for record in records] if phase else
-                  [record[field] for record in records])
-        columns.append(np.array(values, dtype=np.float64))  # None becomes NaN
-    return np.column_stack(columns) if records else np.empty((0, len(names)))
+        if "." in name:
+            phase, _, field = name.partition(".")
+            phases.setdefault(phase, []).append(field)
+    getters = [(None, itemgetter(*top))] + [(phase, itemgetter(*fields)) for phase, fields in phases.items()]
+
+    def row(record: Mapping[str, Any]) -> list[Any]:
+        values: list[Any] = []
+        for phase, get in getters:
+            got = get(record if phase is None else record["phases"][phase])
+            values.extend(got if isinstance(got, tuple) else (got,))
+        return values
+
+    order = top + [f"{phase}.{field}" for phase, fields in phases.items() for field in fields]
+    table = np.array([row(record) for record in records], dtype=np.float64).reshape(len(records), len(order))
+    return table[:, [order.index(name) for name in names]]  # None became NaN
 
 
 def _finite(value: float) -> float | None:
@@ -101,14 +113,18 @@ def _stats(names: Sequence[str], described: DescriptionColumns) -> dict[str, dic
 
 
 def _bins(table: FloatArray, names: Sequence[str], width: float) -> dict[float, npt.NDArray[np.intp]]:
-    """Rows of each walking-speed bin, keyed by the bin centre [m/s]; rows without a finite
-    speed are in none."""
+    """Rows of each walking-speed bin, keyed by the bin centre [m/s] (as `summary.speed_bin`
+    labels it); rows without a finite speed are in none."""
     speeds = table[:, list(names).index(_SPEED)]
-    rows: dict[float, list[int]] = {}
-    for row, speed in enumerate(speeds.tolist()):
-        if math.isfinite(speed):
-            rows.setdefault(float(speed_bin(speed, width)), []).append(row)
-    return {centre: np.asarray(rows[centre], dtype=np.intp) for centre in sorted(rows)}
+    rows = np.flatnonzero(np.isfinite(speeds))
+    if rows.size == 0:
+        return {}
+    # the bin index of summary.speed_bin, for every stride at once
+    index = np.floor(speeds[rows] / width + 0.5 + _BIN_EPS).astype(np.int64)
+    out = {}
+    for k in np.unique(index).tolist():
+        out[float(speed_bin(k * width, width))] = rows[index == k]
+    return dict(sorted(out.items()))
 
 
 def _group_record(group: StrideGroup, table: FloatArray, names: Sequence[str],

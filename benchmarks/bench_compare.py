@@ -1,0 +1,118 @@
+"""Comparison of two 1,000-stride groups (target: the API answers in <= 200 ms).
+
+Two generated 500 Hz trials of one controller each (baseline and optimised swing), 1,000
+complete strides each at 0.8, 1.0, 1.1 and 1.2 m/s, are uploaded to a real `regenlab serve`
+process (SQLite, embedded workers, its default HTTP workers) and analysed by its job system;
+then `POST /api/comparisons` of the one against the other (statistics per field and speed
+bin, Welch differences, trend lines, average strides of six channels) is timed on loopback,
+after two warm-up calls (one per HTTP worker: the logs' cached columns are then in the page
+cache).  The core's `compare` alone, on the same records and signals in-process, is the
+second figure.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import httpx
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_service import EMAIL, PASSWORD, _free_port, _prepare, _start  # noqa: E402
+
+from regenlab_core.analysis import analyze  # noqa: E402
+from regenlab_core.average_stride import StrideSignals  # noqa: E402
+from regenlab_core.comparison import compare  # noqa: E402
+from regenlab_core.logio import McapLayout, write_mcap  # noqa: E402
+from regenlab_core.stride_groups import GroupSpec, TrialStrides  # noqa: E402
+from regenlab_core.synthetic import TrialSpec, generate_trial  # noqa: E402
+
+STRIDES = 1000
+SPEEDS_M_S = (0.8, 1.0, 1.1, 1.2)
+REPEATS = 15
+GROUPS = {"baseline": 31, "optimized_swing": 32}  # configuration: seed
+
+
+def _trials(folder: Path) -> dict[str, tuple[Path, TrialStrides]]:
+    made = {}
+    for configuration, seed in GROUPS.items():
+        spec = TrialSpec(speeds_m_s=SPEEDS_M_S, strides_per_speed=STRIDES // len(SPEEDS_M_S),
+                         configurations=(configuration,), seed=seed)
+        samples = generate_trial(spec).samples
+        path = folder / f"{configuration}_1000.mcap"
+        write_mcap(path, samples, McapLayout(encoding="block", compression="zstd"))
+        records = [stride.to_dict() for stride in analyze(samples).strides]
+        if len(records) != STRIDES or any(record["flags"] for record in records):
+            raise RuntimeError(f"{path.name}: {len(records)} strides, some flagged: not two 1,000-stride groups")
+        numeric = {name: values for name, values in samples.signals.items() if values.dtype != object}
+        made[configuration] = (path, TrialStrides(configuration, path.name, records,
+                                                  StrideSignals({"t_s": samples.t_s, **numeric}, samples.device.drive)))
+    return made
+
+
+def _median_ms(work, repeats: int = REPEATS) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - start)
+    return 1000.0 * statistics.median(times)
+
+
+def _upload_and_analyse(client: httpx.Client, path: Path) -> str:
+    accepted = client.post("/api/trials", files={"file": (path.name, path.read_bytes(), "application/octet-stream")})
+    accepted.raise_for_status()
+    body = accepted.json()
+    while True:
+        state = client.get(f"/api/jobs/{body['job_id']}").json()["state"]
+        if state in ("succeeded", "failed", "cancelled"):
+            break
+        time.sleep(0.05)  # polling interval of the client, as a browser would
+    if state != "succeeded":
+        raise RuntimeError(f"analysis of {path.name} ended {state}")
+    return body["trial_id"]
+
+
+def run() -> list[dict]:
+    with tempfile.TemporaryDirectory(prefix="regenlab-bench-compare-") as folder:
+        trials = _trials(Path(folder))
+        a, b = trials["baseline"][1], trials["optimized_swing"][1]
+        core_ms = _median_ms(lambda: compare(GroupSpec((a,)), GroupSpec((b,))))
+        data_dir = Path(folder) / "data"
+        _prepare(data_dir)
+        port = _free_port()
+        server = _start(data_dir, port)
+        base_url = f"http://127.0.0.1:{port}"
+        try:
+            token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
+            headers = {"Authorization": f"Bearer {token['access_token']}"}
+            with httpx.Client(base_url=base_url, headers=headers, timeout=120) as client:
+                ids = {name: _upload_and_analyse(client, path) for name, (path, _) in trials.items()}
+                body = {"a": {"trial_ids": [ids["baseline"]]}, "b": {"trial_ids": [ids["optimized_swing"]]}}
+
+                def post() -> None:
+                    response = client.post("/api/comparisons", json=body)
+                    response.raise_for_status()
+                    groups = response.json()["groups"]
+                    if (groups["a"]["n"], groups["b"]["n"]) != (STRIDES, STRIDES):
+                        raise RuntimeError(f"groups of {groups['a']['n']} and {groups['b']['n']} strides")
+
+                for _ in range(2):
+                    post()
+                api_ms = _median_ms(post)
+        finally:
+            server.terminate()
+            server.wait(timeout=60)
+    return [
+        {"name": "POST /api/comparisons, two 1,000-stride groups (loopback, regenlab serve)", "value": api_ms,
+         "unit": "ms", "target": "<= 200 ms"},
+        {"name": "core compare(), two 1,000-stride groups (in-process)", "value": core_ms, "unit": "ms"},
+    ]
+
+
+if __name__ == "__main__":
+    for figure in run():
+        print(figure)
