@@ -34,6 +34,32 @@ export const FIELDS = {
     n_included: { label: "strides summarised", symbol: "N_in", unit: "1", type: "integer", description: "Unflagged strides, the ones summarised [1]" },
     n_excluded: { label: "strides left out", symbol: "N_out", unit: "1", type: "integer", description: "Flagged strides, left out of the groups [1]" },
   },
+  AverageStride: {
+    n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides averaged [1]" },
+    toe_off_percent: { label: "toe-off", symbol: "t_TO", unit: "1", type: "number", nullable: true, description: "Toe-off in percent of the stride: the strides' mean, or where every stride's is put with the toe_off time base; null without strides [1]" },
+  },
+  AverageStrideBin: {
+    n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides averaged [1]" },
+    toe_off_percent: { label: "toe-off", symbol: "t_TO", unit: "1", type: "number", nullable: true, description: "Toe-off in percent of the stride: the strides' mean, or where every stride's is put with the toe_off time base; null without strides [1]" },
+    speed_bin_m_s: { label: "walking-speed bin", symbol: "w", unit: "m/s", type: "number", description: "Centre of the walking-speed bin [m/s]" },
+  },
+  AverageStrides: {
+    stride_percent: { label: "time in stride", symbol: "t", unit: "1", type: "number", list: true, description: "The normalised instants, 0 to 100 % of the stride [1]" },
+  },
+  ComparisonGroup: {
+    n_selected: { label: "strides selected", symbol: "N", unit: "1", type: "integer", description: "Strides of the trials (and controller) before any exclusion [1]" },
+    n_discarded_after_switch: { label: "strides discarded after a switch", symbol: "N_d", unit: "1", type: "integer", description: "Strides discarded after a controller switch [1]" },
+    n_flagged: { label: "strides flagged", symbol: "N_f", unit: "1", type: "integer", description: "Flagged strides left out (not counting discarded ones) [1]" },
+    n: { label: "strides compared", symbol: "n", unit: "1", type: "integer", description: "Strides compared: selected, less discarded and flagged ones [1]" },
+  },
+  ComparisonIn: {
+    discard_after_switch: { label: "strides discarded after a switch", symbol: "N_d", unit: "1", type: "integer", description: "Strides ignored after each controller switch (3 in the dissertation's protocol) [1]", minimum: 0.0, maximum: 1000.0, default: 3 },
+    speed_bin_m_s: { label: "speed bin width", symbol: "Δw", unit: "m/s", type: "number", description: "Width of the walking-speed bins [m/s]", minimum: 0.01, maximum: 2.0, default: 0.1 },
+  },
+  ComparisonSettings: {
+    discard_after_switch: { label: "strides discarded after a switch", symbol: "N_d", unit: "1", type: "integer", description: "Strides ignored after each controller switch [1]" },
+    speed_bin_m_s: { label: "speed bin width", symbol: "Δw", unit: "m/s", type: "number", description: "Width of the walking-speed bins [m/s]" },
+  },
   ControllerIn: {
     proportional_gain_per_a: { label: "proportional gain", symbol: "k_P", unit: "1/A", type: "number", description: "k_P, duty per ampere [1/A]", minimum: 0.0, maximum: 0.1, default: 0.02 },
     integral_gain_per_a_s: { label: "integral gain", symbol: "k_I", unit: "1/(A·s)", type: "number", description: "k_I [1/(A·s)]", minimum: 0.0, maximum: 5000.0, default: 200.0 },
@@ -74,6 +100,9 @@ export const FIELDS = {
   EmulationIn: {
     max_points: { label: "trace samples", symbol: "N_max", unit: "1", type: "integer", description: "Samples per returned trace, at most", minimum: 100.0, maximum: 5000.0, default: 2000 },
     locus_points: { label: "root-locus samples", symbol: "N_B", unit: "1", type: "integer", description: "B samples of the root locus, 0–10·B_MAX", minimum: 10.0, maximum: 1000.0, default: 400 },
+  },
+  GroupStats: {
+    n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides [1]" },
   },
   LegParams: {
     shank_foot_mass_kg: { label: "shank and foot mass", symbol: "m", unit: "kg", type: "number", description: "Mass m of shank, prosthesis below the knee and foot [kg]", minimum: 0.1, maximum: 50.0, default: 3.0 },
@@ -122,6 +151,10 @@ export const FIELDS = {
     step_time_s: { label: "step time", symbol: "t_step", unit: "s", type: "number", nullable: true, description: "Time of the B step [s]; null: no step", exclusiveMinimum: 0.0, maximum: 3.0, default: 1.0 },
     duration_s: { label: "duration", symbol: "T", unit: "s", type: "number", description: "Simulated time [s]", exclusiveMinimum: 0.0, maximum: 3.0, default: 2.0 },
   },
+  SpeedBinStats: {
+    n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides [1]" },
+    speed_bin_m_s: { label: "walking-speed bin", symbol: "w", unit: "m/s", type: "number", description: "Centre of the bin [m/s]: speeds within half a bin width of it" },
+  },
   StridePhases: {
     stance_support: { label: "stance support", symbol: "", unit: "1", description: "Stance support: heel strike to start of late-stance flexion" },
     stance_flexion: { label: "stance flexion", symbol: "", unit: "1", description: "Stance flexion: late stance, low gear, until toe-off" },
@@ -167,11 +200,18 @@ export const FIELDS = {
   },
 } as const satisfies {
   readonly AnalysisSummary: Fields<Schemas["AnalysisSummary"]>;
+  readonly AverageStride: Fields<Schemas["AverageStride"]>;
+  readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;
+  readonly AverageStrides: Fields<Schemas["AverageStrides"]>;
+  readonly ComparisonGroup: Fields<Schemas["ComparisonGroup"]>;
+  readonly ComparisonIn: Fields<Schemas["ComparisonIn"]>;
+  readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
   readonly ControllerParams: Fields<Schemas["ControllerParams"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile"]>;
   readonly DriveParams: Fields<Schemas["DriveParams"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;
+  readonly GroupStats: Fields<Schemas["GroupStats"]>;
   readonly LegParams: Fields<Schemas["LegParams"]>;
   readonly MetricsIn: Fields<Schemas["MetricsIn"]>;
   readonly PatientIn: Fields<Schemas["PatientIn"]>;
@@ -180,6 +220,7 @@ export const FIELDS = {
   readonly PwmDriveParams: Fields<Schemas["PwmDriveParams-Input"]>;
   readonly RigIn: Fields<Schemas["RigIn-Input"]>;
   readonly ScenarioIn: Fields<Schemas["ScenarioIn-Input"]>;
+  readonly SpeedBinStats: Fields<Schemas["SpeedBinStats"]>;
   readonly StridePhases: Fields<Schemas["StridePhases"]>;
   readonly StrideRecord: Fields<Schemas["StrideRecord"]>;
   readonly SummaryGroup: Fields<Schemas["SummaryGroup"]>;

@@ -305,6 +305,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/comparisons": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Create Comparison
+         * @description Compare group b with group a (see `ComparisonRecord`); the discard-after-switch rule and
+         *     flagged strides are applied to both and counted.
+         */
+        post: operations["comparisons-create_comparison"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/jobs/{job_id}": {
         parameters: {
             query?: never;
@@ -497,6 +518,80 @@ export interface components {
                 [key: string]: components["schemas"]["ControllerSummary"];
             };
         };
+        /**
+         * AverageStride
+         * @description The average stride of a set of strides, channel by channel.
+         */
+        AverageStride: {
+            /**
+             * N
+             * @description Strides averaged [1]
+             */
+            n: number;
+            /**
+             * Toe Off Percent
+             * @description Toe-off in percent of the stride: the strides' mean, or where every stride's is put with the toe_off time base; null without strides [1]
+             */
+            toe_off_percent: number | null;
+            /**
+             * Channels
+             * @description knee_angle_rad, commanded_damping_nms_rad, joint_power_w, motor_power_w, electrical_power_w, battery_power_w: those the logs have (units in the names)
+             */
+            channels: {
+                [key: string]: components["schemas"]["ChannelAverage"];
+            };
+        };
+        /** AverageStrideBin */
+        AverageStrideBin: {
+            /**
+             * N
+             * @description Strides averaged [1]
+             */
+            n: number;
+            /**
+             * Toe Off Percent
+             * @description Toe-off in percent of the stride: the strides' mean, or where every stride's is put with the toe_off time base; null without strides [1]
+             */
+            toe_off_percent: number | null;
+            /**
+             * Channels
+             * @description knee_angle_rad, commanded_damping_nms_rad, joint_power_w, motor_power_w, electrical_power_w, battery_power_w: those the logs have (units in the names)
+             */
+            channels: {
+                [key: string]: components["schemas"]["ChannelAverage"];
+            };
+            /**
+             * Speed Bin M S
+             * @description Centre of the walking-speed bin [m/s]
+             */
+            speed_bin_m_s: number;
+        };
+        /** AverageStrideGroups */
+        AverageStrideGroups: {
+            /** @description Group a (units in the channel names) */
+            a: components["schemas"]["GroupAverageStrides"];
+            /** @description Group b (units in the channel names) */
+            b: components["schemas"]["GroupAverageStrides"];
+        };
+        /**
+         * AverageStrides
+         * @description Average strides on a normalised time base with their SD bands (Fig 5.8).
+         */
+        AverageStrides: {
+            /**
+             * Time Base
+             * @description 'stride': percent of each stride from heel strike; 'toe_off': stance and swing stretched so that toe-off falls at `toe_off_percent`
+             * @enum {string}
+             */
+            time_base: "stride" | "toe_off";
+            /**
+             * Stride Percent
+             * @description The normalised instants, 0 to 100 % of the stride [1]
+             */
+            stride_percent: number[];
+            /** @description Per group (units in the channel names) */
+            groups: components["schemas"]["AverageStrideGroups"];
+        };
         /** Body_auth-token */
         "Body_auth-token": {
             /** Grant Type */
@@ -521,12 +616,165 @@ export interface components {
              */
             client_secret?: string | null;
         };
+        /**
+         * ChannelAverage
+         * @description One channel's average stride: mean and SD band at each normalised instant.
+         */
+        ChannelAverage: {
+            /**
+             * Mean
+             * @description Mean at each instant of `stride_percent` (channel's unit)
+             */
+            mean: (number | null)[];
+            /**
+             * Sd
+             * @description Sample SD at each instant; null below two strides (channel's unit)
+             */
+            sd: (number | null)[] | null;
+        };
         /** ClinicOut */
         ClinicOut: {
             /** Id */
             id: string;
             /** Name */
             name: string;
+        };
+        /**
+         * ComparisonGroup
+         * @description One group: its definition, its counts, its statistics overall and per walking-speed bin,
+         *     and the trend lines of its energies against walking speed.
+         */
+        ComparisonGroup: {
+            /** @description Trials, controller and the strides kept and left out */
+            definition: components["schemas"]["GroupDefinition"];
+            /**
+             * N Selected
+             * @description Strides of the trials (and controller) before any exclusion [1]
+             */
+            n_selected: number;
+            /**
+             * N Discarded After Switch
+             * @description Strides discarded after a controller switch [1]
+             */
+            n_discarded_after_switch: number;
+            /**
+             * N Flagged
+             * @description Flagged strides left out (not counting discarded ones) [1]
+             */
+            n_flagged: number;
+            /**
+             * Excluded By Flag
+             * @description Flagged strides per flag; a stride with two flags counts under both [1]
+             */
+            excluded_by_flag: {
+                [key: string]: number;
+            };
+            /**
+             * N
+             * @description Strides compared: selected, less discarded and flagged ones [1]
+             */
+            n: number;
+            /**
+             * Controllers
+             * @description Controller labels among the compared strides (text, no unit)
+             */
+            controllers: string[];
+            /** @description Every compared stride (units per field) */
+            overall: components["schemas"]["GroupStats"];
+            /**
+             * Speed Bins
+             * @description By walking-speed bin, in speed order (units per field)
+             */
+            speed_bins: components["schemas"]["SpeedBinStats"][];
+            /**
+             * Trends
+             * @description Per energy field, its line against walking speed (units per field)
+             */
+            trends: {
+                [key: string]: components["schemas"]["Trend"];
+            };
+        };
+        /** ComparisonGroups */
+        ComparisonGroups: {
+            /** @description Group a, the reference (units per field) */
+            a: components["schemas"]["ComparisonGroup"];
+            /** @description Group b, compared with a (units per field) */
+            b: components["schemas"]["ComparisonGroup"];
+        };
+        /**
+         * ComparisonIn
+         * @description Two groups to compare (b against a), and how to form and bin them.
+         */
+        ComparisonIn: {
+            /** @description Group a, the reference */
+            a: components["schemas"]["GroupIn"];
+            /** @description Group b, compared with a */
+            b: components["schemas"]["GroupIn"];
+            /**
+             * Discard After Switch
+             * @description Strides ignored after each controller switch (3 in the dissertation's protocol) [1]
+             * @default 3
+             */
+            discard_after_switch?: number;
+            /**
+             * Speed Bin M S
+             * @description Width of the walking-speed bins [m/s]
+             * @default 0.1
+             */
+            speed_bin_m_s?: number;
+            /**
+             * Time Base
+             * @description Average strides over percent of stride, or aligned at toe-off
+             * @default stride
+             * @enum {string}
+             */
+            time_base?: "stride" | "toe_off";
+        };
+        /**
+         * ComparisonRecord
+         * @description Group b compared with group a: per-group statistics, their differences, average strides.
+         */
+        ComparisonRecord: {
+            /** @description The two groups (units per field) */
+            groups: components["schemas"]["ComparisonGroups"];
+            /**
+             * Differences
+             * @description Every compared field over all speeds, then per speed bin of either group (units per field)
+             */
+            differences: components["schemas"]["Difference"][];
+            /** @description Average strides with SD bands (units in the channel names) */
+            average_strides: components["schemas"]["AverageStrides"];
+            /** @description Discard rule, speed bins and time base used */
+            settings: components["schemas"]["ComparisonSettings"];
+            /**
+             * Fields
+             * @description Label, symbol and unit of every compared field, in field order
+             */
+            fields: {
+                [key: string]: components["schemas"]["FieldInfo"];
+            };
+        };
+        /**
+         * ComparisonSettings
+         * @description How the groups were formed and binned.
+         */
+        ComparisonSettings: {
+            /**
+             * Discard After Switch
+             * @description Strides ignored after each controller switch [1]
+             */
+            discard_after_switch: number;
+            /**
+             * Speed Bin M S
+             * @description Width of the walking-speed bins [m/s]
+             */
+            speed_bin_m_s: number;
+            /**
+             * Time Base
+             * @description Time base of the average strides
+             * @enum {string}
+             */
+            time_base: "stride" | "toe_off";
         };
         /**
          * ControllabilityOut
@@ -737,6 +985,58 @@ export interface components {
              * @default 1
              */
             walking_speed_scale_m_per_rad?: number;
+        };
+        /**
+         * Difference
+         * @description One field, over all speeds or in one speed bin: the groups' means, mean_b − mean_a with
+         *     its 95 % interval and the two-sided p-value of Welch's t-test (in the field's unit).
+         */
+        Difference: {
+            /**
+             * Speed Bin M S
+             * @description Centre of the walking-speed bin [m/s]; null: all speeds
+             */
+            speed_bin_m_s: number | null;
+            /**
+             * Field
+             * @description The compared field (see `fields`; text, no unit)
+             */
+            field: string;
+            /**
+             * Mean A
+             * @description Mean of group a; null without values (field's unit)
+             */
+            mean_a: number | null;
+            /**
+             * Mean B
+             * @description Mean of group b; null without values (field's unit)
+             */
+            mean_b: number | null;
+            /**
+             * Mean Diff
+             * @description mean_b − mean_a; null when either is (field's unit)
+             */
+            mean_diff: number | null;
+            /**
+             * Ci95
+             * @description 95 % confidence interval of mean_diff (Welch–Satterthwaite); null when the test is undefined (field's unit)
+             */
+            ci95: number[] | null;
+            /**
+             * Welch P
+             * @description Two-sided p-value of Welch's t-test; null when a group has fewer than two values or neither has spread [1]
+             */
+            welch_p: number | null;
+            /**
+             * N A
+             * @description Strides of group a with a value [1]
+             */
+            n_a: number;
+            /**
+             * N B
+             * @description Strides of group b with a value [1]
+             */
+            n_b: number;
         };
         /**
          * DriveParams
@@ -997,6 +1297,114 @@ export interface components {
             density: number;
             table: components["schemas"]["RegionErrorOut"];
             plane: components["schemas"]["RegionErrorOut"];
+        };
+        /**
+         * FieldInfo
+         * @description How a compared field is shown: label, symbol and SI unit, from the stride record's metadata.
+         */
+        FieldInfo: {
+            /**
+             * Label
+             * @description Short name, e.g. 'swing flexion electrical energy' (text, no unit)
+             */
+            label: string;
+            /**
+             * Symbol
+             * @description Symbol in the dissertation's notation, e.g. 'E_E' (text, no unit)
+             */
+            symbol: string;
+            /**
+             * Unit
+             * @description SI unit of the field's values, '1' when dimensionless (text, no unit)
+             */
+            unit: string;
+        };
+        /**
+         * FieldStats
+         * @description One field over a group of strides: n (strides with a value), mean, sample SD (ddof = 1)
+         *     and the 95 % t-interval of the mean, in the field's unit.
+         */
+        FieldStats: {
+            /**
+             * N
+             * @description Strides with a value of this field [1]
+             */
+            n: number;
+            /**
+             * Mean
+             * @description Mean; null without values (field's unit)
+             */
+            mean: number | null;
+            /**
+             * Sd
+             * @description Sample standard deviation; null below two values (field's unit)
+             */
+            sd: number | null;
+            /**
+             * Ci95
+             * @description 95 % confidence interval of the mean [low, high]; null below two values (field's unit)
+             */
+            ci95: number[] | null;
+        };
+        /** GroupAverageStrides */
+        GroupAverageStrides: {
+            /** @description Every compared stride of the group (units in the channel names) */
+            overall: components["schemas"]["AverageStride"];
+            /**
+             * Speed Bins
+             * @description By walking-speed bin, in speed order
+             */
+            speed_bins: components["schemas"]["AverageStrideBin"][];
+        };
+        /**
+         * GroupDefinition
+         * @description What a group is: the strides of these trials, only those of `controller` if it is given.
+         */
+        GroupDefinition: {
+            /**
+             * Controller
+             * @description Controller label the strides must carry; null: every stride
+             */
+            controller: string | null;
+            /**
+             * Trials
+             * @description The group's trials, in the order asked for
+             */
+            trials: components["schemas"]["TrialMembers"][];
+        };
+        /**
+         * GroupIn
+         * @description A group of strides: those of the trials (of one patient), only those of `controller` if given.
+         */
+        GroupIn: {
+            /**
+             * Trial Ids
+             * @description The group's trials, each once
+             */
+            trial_ids: string[];
+            /**
+             * Controller
+             * @description Only strides of this controller; null: every stride
+             */
+            controller?: string | null;
+        };
+        /**
+         * GroupStats
+         * @description Every compared field over a set of strides.
+         */
+        GroupStats: {
+            /**
+             * N
+             * @description Strides [1]
+             */
+            n: number;
+            /**
+             * Fields
+             * @description Per compared field, in field order (units per field)
+             */
+            fields: {
+                [key: string]: components["schemas"]["FieldStats"];
+            };
         };
         /** HTTPValidationError */
         HTTPValidationError: {
@@ -1615,6 +2023,29 @@ export interface components {
             include_coulomb_friction: boolean;
         };
         /**
+         * SpeedBinStats
+         * @description Every compared field over the strides of one walking-speed bin.
+         */
+        SpeedBinStats: {
+            /**
+             * N
+             * @description Strides [1]
+             */
+            n: number;
+            /**
+             * Fields
+             * @description Per compared field, in field order (units per field)
+             */
+            fields: {
+                [key: string]: components["schemas"]["FieldStats"];
+            };
+            /**
+             * Speed Bin M S
+             * @description Centre of the bin [m/s]: speeds within half a bin width of it
+             */
+            speed_bin_m_s: number;
+        };
+        /**
          * StridePhases
          * @description The four phases of a stride (Table 5.1).
          */
@@ -1942,6 +2373,32 @@ export interface components {
             /** Output Short Circuit Damping Nms Per Rad */
             output_short_circuit_damping_nms_per_rad: number;
         };
+        /**
+         * Trend
+         * @description Least-squares line of a field against walking speed, field = intercept + slope·w.
+         */
+        Trend: {
+            /**
+             * N
+             * @description Strides on the line [1]
+             */
+            n: number;
+            /**
+             * Slope
+             * @description Slope (field's unit per m/s); null below two distinct speeds
+             */
+            slope: number | null;
+            /**
+             * Intercept
+             * @description Value at w = 0 (field's unit); null with the slope
+             */
+            intercept: number | null;
+            /**
+             * Slope Ci95
+             * @description 95 % confidence interval of the slope (t, n − 2); null below three strides (field's unit per m/s)
+             */
+            slope_ci95: number[] | null;
+        };
         /** TrialDetailOut */
         TrialDetailOut: {
             /** Id */
@@ -1974,6 +2431,37 @@ export interface components {
             blob_sha256: string;
             /** Size Bytes */
             size_bytes: number;
+        };
+        /**
+         * TrialMembers
+         * @description Which strides of one trial (by stride index) a group holds and which it left out.
+         */
+        TrialMembers: {
+            /**
+             * Trial Id
+             * @description The trial (its id in the service, the log's path on the command line)
+             */
+            trial_id: string;
+            /**
+             * Name
+             * @description The trial's file name (text, no unit)
+             */
+            name: string;
+            /**
+             * Included
+             * @description Indices of the strides the statistics stand on [1]
+             */
+            included: number[];
+            /**
+             * Discarded After Switch
+             * @description Indices of strides among the first after a controller switch, discarded [1]
+             */
+            discarded_after_switch: number[];
+            /**
+             * Flagged
+             * @description Indices of strides the analysis flagged, left out [1]
+             */
+            flagged: number[];
         };
         /**
          * TrialStatus
@@ -2829,6 +3317,60 @@ export interface operations {
                 };
             };
             /** @description the decoded columns of the log cannot be stored */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "comparisons-create_comparison": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ComparisonIn"];
+            };
+        };
+        responses: {
+            /** @description Group b against group a: statistics per group and speed bin, differences with 95 % intervals and Welch p-values, energy trend lines, average strides with SD bands */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ComparisonRecord"];
+                };
+            };
+            /** @description a trial is not one of the caller's clinic's */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a trial is not analysed yet */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the decoded columns of a log cannot be stored */
             503: {
                 headers: {
                     [name: string]: unknown;

@@ -26,3 +26,12 @@ export type UploadAccepted = Schemas["UploadOut"];
 export type ErrorRecord = NonNullable<Job["error"]>;
 
 export const TERMINAL_JOB_STATES: readonly JobState[] = ["succeeded", "failed", "cancelled"];
+
+export type ComparisonRequest = Schemas["ComparisonIn"];
+export type Comparison = Schemas["ComparisonRecord"];
+export type ComparisonGroup = Schemas["ComparisonGroup"];
+export type ComparisonDifference = Schemas["Difference"];
+export type ComparisonFieldStats = Schemas["FieldStats"];
+export type ComparisonTrend = Schemas["Trend"];
+export type AverageStride = Schemas["AverageStride"];
+export type TimeBase = Schemas["ComparisonSettings"]["time_base"];
