@@ -4,6 +4,7 @@ import "./style.css";
 import { api, setUnauthorizedHandler } from "./api/client";
 import { clear, el } from "./lib/dom";
 import { loginUrl, parseRoute } from "./lib/route";
+import { renderCompare } from "./pages/compare";
 import { renderDrive } from "./pages/drive";
 import { renderLogin } from "./pages/login";
 import type { Cleanup, PageContext } from "./pages/page";
@@ -26,6 +27,7 @@ function renderNav(): void {
     });
   });
   nav.append(el("a", { href: "/trials", "data-link": true }, "Trials"),
+    el("a", { href: "/compare", "data-link": true, "data-testid": "nav-compare" }, "Compare"),
     el("a", { href: "/drive", "data-link": true, "data-testid": "nav-drive" }, "Drive designer"), el("span", { class: "muted", "data-testid": "user-email" }, userEmail), out);
 }
 
@@ -60,6 +62,7 @@ async function render(): Promise<void> {
   if (route.page === "trials") cleanup = renderTrials(app);
   else if (route.page === "trial") cleanup = renderTrial(app, route.id);
   else if (route.page === "drive") cleanup = renderDrive(app, route.search);
+  else if (route.page === "compare") cleanup = renderCompare(app, route.search, ctx.navigate);
   else app.append(el("h1", {}, "Not found"), el("p", {}, `No page at ${route.path}. `, el("a", { href: "/trials", "data-link": true }, "Go to the trials.")));
 }
 

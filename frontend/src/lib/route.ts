@@ -5,6 +5,7 @@ export type Route =
   | { page: "trials" }
   | { page: "trial"; id: string }
   | { page: "drive"; search: string }
+  | { page: "compare"; search: string }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -15,6 +16,7 @@ export function parseRoute(pathname: string, search = ""): Route {
   }
   if (path === "/" || path === "/trials") return { page: "trials" };
   if (path === "/drive") return { page: "drive", search };
+  if (path === "/compare") return { page: "compare", search };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
