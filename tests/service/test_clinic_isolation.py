@@ -27,6 +27,7 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/devices"): "creates in the caller's clinic",
     ("GET", "/api/trials"): "list: checked below",
     ("POST", "/api/trials"): "another clinic's patient_id/device_id: checked below",
+    ("POST", "/api/comparisons"): "another clinic's trial ids in the groups: checked below (and test_comparisons)",
     ("GET", "/api/users"): "list: checked below",
     ("POST", "/api/users"): "creates in the caller's clinic",
     ("GET", "/api/drive/presets"): "built-in reference data, no clinic objects",
@@ -129,3 +130,6 @@ def test_lists_and_uploads_stay_within_the_clinic(client: TestClient, alice: Acc
         response = upload(client, alice, trial_log.content, **{field: objects[f"{kind}s"]})
         assert response.status_code == 404 and kind in response.json()["detail"]
     assert client.get("/api/trials", headers=alice.headers).json() == []
+    foreign = {"trial_ids": [objects["trials"]]}
+    compared = client.post("/api/comparisons", json={"a": foreign, "b": foreign}, headers=alice.headers)
+    assert compared.status_code == 404 and objects["trials"] in compared.json()["detail"]
