@@ -30,7 +30,7 @@ function groupLine(result: Comparison, name: "a" | "b", facts: ReadonlyMap<strin
   const group = result.groups[name];
   const trials = group.definition.trials.map((trial) => {
     const known = facts.get(trial.trial_id);
-    return known ? `${trial.name} (patient ${known.patient}, device ${known.device})` : trial.name;
+    return known ? `${trial.name} (${known.about})` : trial.name;
   }).join("; ");
   const flags = Object.entries(group.excluded_by_flag).map(([flag, n]) => `${flag} ${n}`).join(", ");
   return el("p", { "data-testid": `report-group-${name}` }, el("strong", {}, `Group ${GROUP_LABELS[name]}: `),

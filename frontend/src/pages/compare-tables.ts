@@ -32,8 +32,8 @@ function interval(field: string, ci: readonly number[] | null | undefined): stri
 
 export interface TrialFacts {
   filename: string;
-  patient: string;
-  device: string;
+  /** "patient P-7, device ECT 2" or "no patient, the log's own device profile". */
+  about: string;
 }
 
 function count(name: GroupName, key: "n" | "n_selected" | "n_discarded_after_switch" | "n_flagged", value: number): HTMLElement {
@@ -51,7 +51,7 @@ export function groupsTable(result: Comparison, facts: ReadonlyMap<string, Trial
     const group = result.groups[name];
     const trials = group.definition.trials.map((trial) => {
       const known = facts.get(trial.trial_id);
-      return `${trial.name}${known ? ` (patient ${known.patient}, device ${known.device})` : ""}`;
+      return `${trial.name}${known ? ` (${known.about})` : ""}`;
     }).join("; ");
     const flags = Object.entries(group.excluded_by_flag).map(([flag, n]) => `${flag} ${n}`).join(", ") || "–";
     return el("tr", { "data-testid": `group-${name}` }, el("th", { scope: "row" }, GROUP_LABELS[name]),

@@ -113,8 +113,9 @@ class ComparePage {
       const codes = new Map(patients.map((patient) => [String(patient.id), patient.code]));
       const names = new Map(devices.map((device) => [String(device.id), device.name]));
       for (const trial of trials) {
-        this.facts.set(trial.id, { filename: trial.filename, patient: trial.patient_id ? (codes.get(trial.patient_id) ?? "?") : "none",
-          device: trial.device_id ? (names.get(trial.device_id) ?? "?") : "the log's own profile" });
+        const patient = trial.patient_id ? `patient ${codes.get(trial.patient_id) ?? trial.patient_id}` : "no patient";
+        const device = trial.device_id ? `device ${names.get(trial.device_id) ?? trial.device_id}` : "the log's own device profile";
+        this.facts.set(trial.id, { filename: trial.filename, about: `${patient}, ${device}` });
       }
       const analysed = trials.filter((trial) => trial.status === "analyzed");
       await this.form(analysed, codes);
