@@ -6,8 +6,10 @@ process (SQLite, embedded workers, its default HTTP workers) and analysed by its
 then `POST /api/comparisons` of the one against the other (statistics per field and speed
 bin, Welch differences, trend lines, average strides of six channels) is timed on loopback,
 after two warm-up calls (one per HTTP worker: the logs' cached columns are then in the page
-cache).  The core's `compare` alone, on the same records and signals in-process, is the
-second figure.
+cache).  Besides the median wall-clock latency, the CPU time the server's processes spent per
+request (the HTTP worker processes', from psutil, over the timed requests): on a loaded machine the latency
+measures the queue for a core as much as the work, the CPU time only the work.  The core's
+`compare` alone, on the same records and signals in-process, is the last figure.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import time
 from pathlib import Path
 
 import httpx
+import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_service import EMAIL, PASSWORD, _free_port, _prepare, _start  # noqa: E402
@@ -62,6 +65,38 @@ def _median_ms(work, repeats: int = REPEATS) -> float:
     return 1000.0 * statistics.median(times)
 
 
+def _http_workers(server: psutil.Process, port: int) -> list[psutil.Process]:
+    """The server's children listening on `port` (its HTTP workers); children that come and go
+    meanwhile (the embedded cluster starts helpers) are passed over."""
+    found = []
+    for child in server.children():
+        try:
+            if any(c.status == psutil.CONN_LISTEN and c.laddr.port == port for c in child.net_connections("tcp")):
+                found.append(child)
+        except psutil.NoSuchProcess:
+            continue
+    return found
+
+
+def _cpu_s(workers: list[psutil.Process]) -> dict[int, float]:
+    """User + system CPU time of each HTTP worker process still running, by pid [s]."""
+    out = {}
+    for worker in workers:
+        try:
+            times = worker.cpu_times()
+        except psutil.NoSuchProcess:
+            continue
+        out[worker.pid] = times.user + times.system
+    return out
+
+
+def _cpu_spent_s(before: dict[int, float], after: dict[int, float]) -> float:
+    """CPU the workers running throughout spent between the two readings [s]."""
+    if set(after) != set(before):
+        raise RuntimeError(f"HTTP workers changed while timing: {sorted(before)} -> {sorted(after)}")
+    return sum(after[pid] - before[pid] for pid in before)
+
+
 def _upload_and_analyse(client: httpx.Client, path: Path) -> str:
     accepted = client.post("/api/trials", files={"file": (path.name, path.read_bytes(), "application/octet-stream")})
     accepted.raise_for_status()
@@ -84,7 +119,7 @@ def run() -> list[dict]:
         data_dir = Path(folder) / "data"
         _prepare(data_dir)
         port = _free_port()
-        server = _start(data_dir, port)
+        server = _start(data_dir, port, deadline_s=600.0)  # a start-up on a VM others load takes a while
         base_url = f"http://127.0.0.1:{port}"
         try:
             token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
@@ -93,22 +128,30 @@ def run() -> list[dict]:
                 ids = {name: _upload_and_analyse(client, path) for name, (path, _) in trials.items()}
                 body = {"a": {"trial_ids": [ids["baseline"]]}, "b": {"trial_ids": [ids["optimized_swing"]]}}
 
-                def post() -> None:
-                    response = client.post("/api/comparisons", json=body)
+                answers: list[httpx.Response] = []
+
+                def post() -> None:  # the whole answer received; read after the clock stops
+                    answers.append(client.post("/api/comparisons", json=body))
+
+                for _ in range(2):
+                    post()
+                workers = _http_workers(psutil.Process(server.pid), port)
+                before = _cpu_s(workers)
+                api_ms = _median_ms(post)
+                cpu_ms = 1000.0 * _cpu_spent_s(before, _cpu_s(workers)) / REPEATS
+                for response in answers:
                     response.raise_for_status()
                     groups = response.json()["groups"]
                     if (groups["a"]["n"], groups["b"]["n"]) != (STRIDES, STRIDES):
                         raise RuntimeError(f"groups of {groups['a']['n']} and {groups['b']['n']} strides")
-
-                for _ in range(2):
-                    post()
-                api_ms = _median_ms(post)
         finally:
             server.terminate()
             server.wait(timeout=60)
     return [
         {"name": "POST /api/comparisons, two 1,000-stride groups (loopback, regenlab serve)", "value": api_ms,
          "unit": "ms", "target": "<= 200 ms"},
+        {"name": "POST /api/comparisons, two 1,000-stride groups: server CPU per request", "value": cpu_ms,
+         "unit": "ms"},
         {"name": "core compare(), two 1,000-stride groups (in-process)", "value": core_ms, "unit": "ms"},
     ]
 

@@ -66,11 +66,11 @@ def _prepare(data_dir: Path) -> None:
     engine.dispose()
 
 
-def _start(data_dir: Path, port: int) -> subprocess.Popen[bytes]:
+def _start(data_dir: Path, port: int, deadline_s: float = 120.0) -> subprocess.Popen[bytes]:
     env = {**os.environ, "REGENLAB_DATA_DIR": str(data_dir), "DATABASE_URL": "", "REGENLAB_DISPATCH_INTERVAL_S": "0.2"}
     process = subprocess.Popen([sys.executable, "-m", "regenlab_api.cli", "serve", "--port", str(port)], cwd=ROOT,
                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
+    deadline = time.monotonic() + deadline_s
     while time.monotonic() < deadline:
         try:
             if httpx.get(f"http://127.0.0.1:{port}/api/health", timeout=2).status_code == 200:
