@@ -55,6 +55,11 @@ NOT_PHYSICS = {
                                     "no equation of either source",
     "regenlab_core.report": "text tables of analysis and simulation results",
     "regenlab_core.samples": "the container of a trial's samples",
+    "regenlab_core.average_stride": "strides resampled to a normalised time base and their spread (Fig 5.8's method, "
+                                    "no equation)",
+    "regenlab_core.comparison": "two groups of stride records compared field by field (section 5.4's protocol)",
+    "regenlab_core.stats": "textbook statistics (mean, SD, t-interval, Welch's test, least squares)",
+    "regenlab_core.stride_groups": "which strides form a group: controller label, discard after a switch, flags",
     "regenlab_core.summary": "counts, means and spreads of stride records by controller and walking-speed bin",
 }
 CITATION = re.compile(r"\((?:\d\.\d+|W\d+)\)|Table \d|Figs? \d|section \d|transmission \(5\.2\)")
