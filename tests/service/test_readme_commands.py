@@ -43,7 +43,8 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
         report = json.loads(done.stdout)
         expected = {("analyze",): {"strides", "summary", "warnings"}, ("simulate",): {"simulations"},
                     ("drive", "damping"): {"damping_nms_rad", "regime", "avg_current_a", "regenerated_power_w"},
-                    ("drive", "invert"): {"u", "achievable", "iterations"}}[tuple(command)]
+                    ("drive", "invert"): {"u", "achievable", "iterations"},
+                    ("compare",): {"groups", "differences", "average_strides"}}[tuple(command)]
         assert expected <= set(report), (args, sorted(report))
     elif command == ["generate-trial"]:
         out = cwd / args[args.index("--out") + 1]
@@ -58,7 +59,7 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
 def test_the_readme_lists_the_command_line_it_promises() -> None:
     names = {tuple(args[:2]) if args[0] == "drive" else (args[0],) for args in readme_commands()}
     assert {("generate-trial",), ("analyze",), ("simulate",), ("drive", "damping"), ("drive", "invert"),
-            ("drive", "table")} <= names
+            ("drive", "table"), ("compare",)} <= names
 
 
 def test_every_readme_command_line_runs(tmp_path: Path) -> None:
