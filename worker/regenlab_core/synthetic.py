@@ -50,14 +50,29 @@ class NoiseSpec:
 
 @dataclass(frozen=True)
 class ClutchSpec:
-    """Solenoid clutch currents of section 5.4.4 / Fig 5.12: a short full-duty spike, then hold."""
+    """Solenoid clutches of section 5.4.4 / Fig 5.12: a short full-duty spike, then a PWM hold.
 
-    spike_current_a: float = 2.0
-    spike_duration_s: float = 0.01
+    The hold currents are the coil currents of Fig 5.12 (ring about 0.25 A; carrier scheduled on
+    |motor current| against slippage, peaking at about 1.5 A and averaging close to 1 A).  A coil
+    held at duty cycle D carries D times its full-duty current and freewheels in the off time, so
+    it draws only D times its coil current from the battery: a hold coil current I draws
+    I²/`spike_current_a` (its I²·R).  That is what the log's clutch currents are, and it puts the
+    clutches at the 4–6 J per stride of Fig 5.13 and section 5.6, the carrier drawing many times
+    the ring's energy ("at least four times", section 5.6).
+    """
+
+    spike_current_a: float = 2.8  # full-duty coil current V/R_coil, drawn for `spike_duration_s`
+    spike_duration_s: float = 0.005  # "a brief spike period (few milliseconds)"
     ring_hold_a: float = 0.25
-    carrier_hold_min_a: float = 0.3
+    carrier_hold_min_a: float = 0.8
     carrier_hold_max_a: float = 1.5
-    carrier_full_motor_current_a: float = 8.0  # |i| at which the carrier hold reaches its maximum
+    carrier_full_motor_current_a: float = 6.0  # |i| at which the carrier hold reaches its maximum
+
+    def drawn_current_a(self, coil_current_a: npt.ArrayLike) -> FloatArray:
+        """Battery current [A] of a coil held at `coil_current_a` [A] by PWM: duty × coil current,
+        the duty being coil / full-duty current (section 5.4.4)."""
+        coil = np.asarray(coil_current_a, dtype=np.float64)
+        return coil * coil / self.spike_current_a
 
 
 @dataclass(frozen=True)
@@ -70,7 +85,9 @@ class TrialSpec:
     configurations: tuple[str, ...] = CONFIGURATIONS
     sample_rate_hz: float = 500.0
     seed: int = 0
-    stance_flexion_fraction: float = 0.10  # of the stride, ending at toe-off
+    # Of the stride, ending at toe-off: the double support after the contralateral heel strike
+    # (section 5.3.1), from about 50 % of the cycle at 0.8 m/s to toe-off.
+    stance_flexion_fraction: float = 0.15
     variability: float = 0.02  # relative stride-to-stride jitter of speed and thigh swing amplitude
     battery_open_circuit_v: float = 16.0
     battery_internal_resistance_ohm: float = 0.08
@@ -307,14 +324,14 @@ def _phase_labels(t: FloatArray, onset_s: float, toe_off_s: float, peak_s: float
 def _add_clutches(signals: dict[str, np.ndarray], t: FloatArray, onset_s: float, peak_s: float, clutch: ClutchSpec) -> None:
     """Both clutches energise at step initiation (stance flexion onset) with a full-duty spike;
     the ring clutch releases at peak flexion, the carrier holds until heel strike with a hold
-    current scheduled on |motor current| (section 5.4.4)."""
+    current scheduled on |motor current| (section 5.4.4).  Logged: the current drawn from the battery."""
     spike = (t >= onset_s) & (t < onset_s + clutch.spike_duration_s)
     engaged = t >= onset_s
     ring = np.where(engaged & (t < peak_s), clutch.ring_hold_a, 0.0)
     schedule = np.clip(np.abs(signals["motor_current_a"]) / clutch.carrier_full_motor_current_a, 0.0, 1.0)
     carrier = np.where(engaged, clutch.carrier_hold_min_a + (clutch.carrier_hold_max_a - clutch.carrier_hold_min_a) * schedule, 0.0)
-    signals["clutch_ring_current_a"] = np.where(spike, clutch.spike_current_a, ring)
-    signals["clutch_carrier_current_a"] = np.where(spike, clutch.spike_current_a, carrier)
+    signals["clutch_ring_current_a"] = np.where(spike, clutch.spike_current_a, clutch.drawn_current_a(ring))
+    signals["clutch_carrier_current_a"] = np.where(spike, clutch.spike_current_a, clutch.drawn_current_a(carrier))
 
 
 def _assemble(strides: list[_Stride], spec: TrialSpec, device: DeviceProfile, rng: np.random.Generator) -> SyntheticTrial:
