@@ -36,6 +36,12 @@ def run(args: list[str], cwd: Path, env: dict[str, str] | None = None) -> subpro
     return subprocess.run([REGENLAB, *args], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)
 
 
+def _exit_status_promised(args: list[str], done: subprocess.CompletedProcess[str]) -> bool:
+    """0, except `fidelity`, which exits 1 when a figure is outside its tolerance (checked against
+    its report in `_check_output`)."""
+    return done.returncode in ((0, 1) if args[0] == "fidelity" else (0,))
+
+
 def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: Path) -> None:
     """What each kind of command promises in the README."""
     command = args[:2] if args[0] == "drive" else args[:1]
@@ -43,8 +49,12 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
         report = json.loads(done.stdout)
         expected = {("analyze",): {"strides", "summary", "warnings"}, ("simulate",): {"simulations"},
                     ("drive", "damping"): {"damping_nms_rad", "regime", "avg_current_a", "regenerated_power_w"},
-                    ("drive", "invert"): {"u", "achievable", "iterations"}}[tuple(command)]
+                    ("drive", "invert"): {"u", "achievable", "iterations"},
+                    ("fidelity",): {"figures", "passed", "failed", "profile", "params"}}[tuple(command)]
         assert expected <= set(report), (args, sorted(report))
+        if command == ["fidelity"]:
+            assert done.returncode == (0 if report["passed"] else 1), (done.returncode, report["failed"])
+            assert report["failed"] == [figure["id"] for figure in report["figures"] if not figure["ok"]]
     elif command == ["generate-trial"]:
         out = cwd / args[args.index("--out") + 1]
         assert out.is_file() and out.with_name(out.stem + ".truth.json").is_file()
@@ -58,7 +68,7 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
 def test_the_readme_lists_the_command_line_it_promises() -> None:
     names = {tuple(args[:2]) if args[0] == "drive" else (args[0],) for args in readme_commands()}
     assert {("generate-trial",), ("analyze",), ("simulate",), ("drive", "damping"), ("drive", "invert"),
-            ("drive", "table")} <= names
+            ("drive", "table"), ("fidelity",)} <= names
 
 
 def test_every_readme_command_line_runs(tmp_path: Path) -> None:
@@ -71,7 +81,7 @@ def test_every_readme_command_line_runs(tmp_path: Path) -> None:
     assert len(commands) >= 9
     for args in commands:
         done = run(args, tmp_path)
-        assert done.returncode == 0, (args, done.stderr)
+        assert _exit_status_promised(args, done), (args, done.returncode, done.stderr)
         assert "Traceback" not in done.stderr, (args, done.stderr)
         _check_output(args, done, tmp_path)
 

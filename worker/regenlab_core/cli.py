@@ -1,4 +1,5 @@
-"""`regenlab` command line: analyse and compare logs, simulate strides, generate synthetic trials.
+"""`regenlab` command line: analyse and compare logs, simulate strides, generate synthetic trials,
+report the fidelity to the dissertation's figures.
 
 Runs with no server.  Input problems go to stderr with exit status 2; other failures exit 1.
 """
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import orjson
 
-from regenlab_schema import DeviceProfile
+from regenlab_schema import ControllerParams, DeviceProfile
 
 from .errors import RegenLabError
 
@@ -25,6 +26,12 @@ def _load_device(path: str | None) -> DeviceProfile | None:
     from .model_files import load_model_file
 
     return None if path is None else load_model_file(DeviceProfile, path, "device profile")
+
+
+def _load_params(path: str | None) -> ControllerParams | None:
+    from .model_files import load_model_file
+
+    return None if path is None else load_model_file(ControllerParams, path, "controller parameters")
 
 
 def _print_json(value: object) -> None:
@@ -140,6 +147,23 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+EXIT_OUTSIDE_TOLERANCE = 1
+
+
+def cmd_fidelity(args: argparse.Namespace) -> int:
+    """`regenlab fidelity`: every dissertation figure RegenLab recomputes against the dissertation's
+    value or band; exit status 1 when one is outside its tolerance."""
+    from .fidelity import fidelity_report
+    from .report import fidelity_table
+
+    report = fidelity_report(_load_device(args.device), _load_params(args.params)).to_dict()
+    if args.json:
+        _print_json(report)
+    else:
+        sys.stdout.write(fidelity_table(report))
+    return 0 if report["passed"] else EXIT_OUTSIDE_TOLERANCE
+
+
 Registrar = Callable[[argparse._SubParsersAction], None]
 
 
@@ -154,7 +178,7 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 
 
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
-    """analyze, compare, simulate and generate-trial: everything that runs with no server.
+    """analyze, compare, simulate, generate-trial and fidelity: everything that runs with no server.
 
     Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
     """
@@ -209,6 +233,17 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     generate.add_argument("--unchunked", action="store_true", help="write an unchunked MCAP")
     generate.add_argument("--device", help="device profile JSON")
     generate.set_defaults(run=cmd_generate_trial)
+
+    fidelity = commands.add_parser(
+        "fidelity", help="the dissertation's figures against what RegenLab computes",
+        description="Every figure of the dissertation RegenLab recomputes (Fig 3.5, Table 4.1, Figs 4.4-4.5, "
+                    "the chapter 5 swing model and a demo trial) with the dissertation's value or band, "
+                    "RegenLab's value, the residual and the inputs used. Exit status 0 when every figure is "
+                    "within its tolerance, 1 when any is outside it, 2 for an input problem.")
+    fidelity.add_argument("--device", help="device profile JSON (default: the default profile)")
+    fidelity.add_argument("--params", help="controller parameters JSON (default: the default parameters)")
+    fidelity.add_argument("--json", action="store_true", help="print {figures, passed, failed, profile, params}")
+    fidelity.set_defaults(run=cmd_fidelity)
     register_drive_commands(commands)
 
 

@@ -132,3 +132,37 @@ def comparison_table(result: dict[str, Any]) -> str:
             f"{speed:>7} {row['field']:<34}{unit:<6}{_fmt(row['mean_a'], 4):>10} {_fmt(row['mean_b'], 4):>10} "
             f"{_fmt(row['mean_diff'], 4):>10} {ci:>23} {_p_value(row['welch_p']):>8} {row['n_a']:>4} {row['n_b']:>4}")
     return "\n".join(lines) + "\n"
+
+
+#: SI unit of a fidelity figure -> (shown unit, factor): angles in degrees for display only.
+_SHOWN_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
+
+
+def _target_text(target: dict[str, float | None], factor: float, digits: int) -> str:
+    if target["value"] is not None:
+        return f"{target['value'] * factor:.{digits}f} ± {target['tolerance'] * factor:.{digits}g}"
+    low, high = target["low"], target["high"]
+    if low is not None and high is not None:
+        return f"{low * factor:.{digits}f}–{high * factor:.{digits}f}"
+    return f"≥ {low * factor:.{digits}f}" if low is not None else f"≤ {high * factor:.{digits}f}"
+
+
+def fidelity_table(report: dict[str, Any]) -> str:
+    """One line per figure of `FidelityReport.to_dict()`: id, reference, the dissertation's value or
+    band, RegenLab's value and the residual in the shown unit, ok; then the count within tolerance."""
+    rows = [("id", "reference", "dissertation", "RegenLab", "residual", "unit", "ok")]
+    for figure in report["figures"]:
+        unit, factor = _SHOWN_UNITS.get(figure["unit"], (figure["unit"], 1.0))
+        digits = 1 if unit.startswith("deg") else 3
+        value, residual = figure["regenlab"], figure["residual"]
+        rows.append((figure["id"], figure["reference"], _target_text(figure["dissertation"], factor, digits),
+                     _fmt(None if value is None else value * factor, digits),
+                     _fmt(None if residual is None else residual * factor, digits), unit,
+                     "ok" if figure["ok"] else "FAIL"))
+    widths = [max(len(row[column]) for row in rows) for column in range(len(rows[0]))]
+    lines = ["  ".join(cell.ljust(width) if column in (0, 1, 5) else cell.rjust(width)
+                       for column, (cell, width) in enumerate(zip(row, widths))).rstrip() for row in rows]
+    within = sum(1 for figure in report["figures"] if figure["ok"])
+    lines.append(f"{within} of {len(report['figures'])} figures within tolerance")
+    lines.extend(f"outside: {figure_id}" for figure_id in report["failed"])
+    return "\n".join(lines) + "\n"
