@@ -473,6 +473,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/fidelity": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Fidelity
+         * @description Every dissertation figure RegenLab recomputes: the dissertation's value or band with its
+         *     tolerance and reason, RegenLab's value, the residual and the inputs used.
+         */
+        get: operations["fidelity-fidelity"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1310,6 +1331,128 @@ export interface components {
             density: number;
             table: components["schemas"]["RegionErrorOut"];
             plane: components["schemas"]["RegionErrorOut"];
+        };
+        /**
+         * FidelityFigureOut
+         * @description One figure of the dissertation with RegenLab's value for it.
+         */
+        FidelityFigureOut: {
+            /**
+             * Id
+             * @description Stable figure id, e.g. ch5.swing.reverse_drive.baseline@1.0 (text, no unit)
+             */
+            id: string;
+            /**
+             * Chapter
+             * @description Chapter of the dissertation [1]
+             */
+            chapter: number;
+            /**
+             * Reference
+             * @description Where the dissertation gives it: section, figure, table (text, no unit)
+             */
+            reference: string;
+            /**
+             * Description
+             * @description What the figure is and what it is computed from (text, no unit)
+             */
+            description: string;
+            /**
+             * Unit
+             * @description SI unit of the values, '1' for dimensionless (text)
+             */
+            unit: string;
+            /** @description The dissertation's value or band */
+            dissertation: components["schemas"]["FidelityTargetOut"];
+            /**
+             * Tolerance Reason
+             * @description Why the tolerance or band is what it is (text, no unit)
+             */
+            tolerance_reason: string;
+            /**
+             * Regenlab
+             * @description RegenLab's value; null when not finite (unit of the figure)
+             */
+            regenlab: number | null;
+            /**
+             * Residual
+             * @description Value − the printed value, or how far outside the band (negative below), 0 inside
+             */
+            residual: number | null;
+            /**
+             * Ok
+             * @description Within the tolerance or the band
+             */
+            ok: boolean;
+            /**
+             * Inputs
+             * @description The inputs used: source, speeds, seeds, digests (units in the names)
+             */
+            inputs: {
+                [key: string]: unknown;
+            };
+        };
+        /**
+         * FidelityReportOut
+         * @description Every dissertation figure RegenLab recomputes, computed with the default device profile and
+         *     controller parameters.
+         */
+        FidelityReportOut: {
+            /**
+             * Figures
+             * @description The figures in report order
+             */
+            figures: components["schemas"]["FidelityFigureOut"][];
+            /**
+             * Passed
+             * @description Every figure within its tolerance
+             */
+            passed: boolean;
+            /**
+             * Failed
+             * @description Ids of the figures outside their tolerance (text, no unit)
+             */
+            failed: string[];
+            /**
+             * Profile
+             * @description The device profile's digest and main fields (units in the names)
+             */
+            profile: {
+                [key: string]: unknown;
+            };
+            /**
+             * Params
+             * @description The controller parameters' digest and baseline extension ramp (units in the names)
+             */
+            params: {
+                [key: string]: unknown;
+            };
+        };
+        /**
+         * FidelityTargetOut
+         * @description The dissertation's figure: a printed value with its tolerance, or a band (null: unbounded).
+         */
+        FidelityTargetOut: {
+            /**
+             * Value
+             * @description The printed value, or null for a band (unit of the figure)
+             */
+            value: number | null;
+            /**
+             * Tolerance
+             * @description Accepted distance from the printed value (unit of the figure)
+             */
+            tolerance: number | null;
+            /**
+             * Low
+             * @description Lowest accepted value, or null (unit of the figure)
+             */
+            low: number | null;
+            /**
+             * High
+             * @description Highest accepted value, or null (unit of the figure)
+             */
+            high: number | null;
         };
         /**
          * FieldInfo
@@ -3643,6 +3786,26 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "fidelity-fidelity": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["FidelityReportOut"];
                 };
             };
         };

@@ -35,3 +35,7 @@ export type ComparisonFieldStats = Schemas["FieldStats"];
 export type ComparisonTrend = Schemas["Trend"];
 export type AverageStride = Schemas["AverageStride"];
 export type TimeBase = Schemas["ComparisonSettings"]["time_base"];
+
+export type FidelityReport = Schemas["FidelityReportOut"];
+export type FidelityFigure = Schemas["FidelityFigureOut"];
+export type FidelityTarget = Schemas["FidelityTargetOut"];

@@ -6,6 +6,7 @@ export type Route =
   | { page: "trial"; id: string }
   | { page: "drive"; search: string }
   | { page: "compare"; search: string }
+  | { page: "fidelity" }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -17,6 +18,7 @@ export function parseRoute(pathname: string, search = ""): Route {
   if (path === "/" || path === "/trials") return { page: "trials" };
   if (path === "/drive") return { page: "drive", search };
   if (path === "/compare") return { page: "compare", search };
+  if (path === "/fidelity") return { page: "fidelity" };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
