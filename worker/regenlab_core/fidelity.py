@@ -9,8 +9,9 @@ far outside the band, 0 inside), whether it is within tolerance, and the inputs 
 Three sources feed the rows, each computed once per process for given inputs:
 - the swing model on the reference gait (`simulate.simulate_swing_reference`, (5.4)) at 0.8, 1.0
   and 1.2 m/s, baseline and optimised swing;
-- a demo trial (`synthetic.generate_trial`, then `analysis.analyze`): 45 strides per speed at
-  500 Hz, the controller switching every 15 strides, whole strides grouped by their speed;
+- a demo trial (`synthetic.generate_trial`, then `analysis.analyze`, in memory: the log file's
+  round trip is tested elsewhere): 45 strides per speed at 500 Hz, seed 1, the controller switching
+  every 15 strides, whole unflagged strides grouped by the speed they were generated at;
 - the passive PWM drive of chapters 3–4 with the Table 3.2 and Table 4.1 parameter sets.
 Bands written in the dissertation's words are quoted in each figure's reason.
 """
