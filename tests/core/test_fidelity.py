@@ -144,7 +144,8 @@ def test_cli_prints_the_report_and_exits_1_when_a_figure_is_outside(tmp_path, ca
     assert table[1 + len(FIGURE_IDS)] == f"{len(FIGURE_IDS) - len(report.failed)} of {len(FIGURE_IDS)} figures " \
                                          "within tolerance"
     peak = next(line for line in table if line.startswith("ch5.swing.peak_flexion.baseline@1.0"))
-    assert "55.0–70.0" in peak and f"{math.degrees(report.row('ch5.swing.peak_flexion.baseline@1.0').value):.1f}" in peak
+    peak_deg = math.degrees(report.row("ch5.swing.peak_flexion.baseline@1.0").value)
+    assert "55.0–70.0" in peak and f"{peak_deg:.1f}" in peak
     assert status == (0 if report.passed else 1)
 
 
