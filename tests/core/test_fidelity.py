@@ -24,15 +24,18 @@ CALIBRATED = (
                      baseline_extension_terminal_damping_nms_rad=1.1),
 )
 
-_GENERATOR = "the synthetic generator is not calibrated yet"
-#: The demo-trial figures outside their bands today, and why: remove a mark when its figure passes.
+_STANCE = "the calibrated swing with the generator's stance flexion"
+#: The demo-trial figures outside their bands today, and why (README, "the demo trial's figures"):
+#: remove a mark when its figure passes.
 OUTSIDE_TODAY = {
-    "ch5.demo.reverse_drive.baseline@0.8": f"{_GENERATOR}: E_M/E_K 0.26 at 0.8 m/s (stance flexion)",
-    "ch5.demo.reverse_drive.optimized_swing@0.8": f"{_GENERATOR}: E_M/E_K 0.26 at 0.8 m/s (stance flexion)",
-    "ch5.demo.regen_efficiency.baseline@1.0": f"{_GENERATOR}: baseline E_E/E_K 0.19 (stance flexion)",
-    "ch5.demo.regen_efficiency.baseline@1.2": f"{_GENERATOR}: baseline E_E/E_K 0.20 (stance flexion)",
-    **{f"ch5.demo.clutch.{configuration}@{speed:.1f}": f"{_GENERATOR}: clutch energy 6.3-7.8 J per stride"
-       for configuration in ("baseline", "optimized_swing") for speed in SPEEDS_M_S},
+    "ch5.demo.reverse_drive.baseline@0.8": f"{_STANCE}: E_M/E_K 0.27 at 0.8 m/s, (5.7)'s stance damping "
+                                           "(0.12 N·m·s/rad) is below the screw's viscous friction at the knee",
+    "ch5.demo.reverse_drive.optimized_swing@0.8": f"{_STANCE}: E_M/E_K 0.26 at 0.8 m/s, as for the baseline",
+    "ch5.demo.regen_efficiency.baseline@1.0": f"{_STANCE}: baseline E_E/E_K 0.18, (5.7) near maximum power "
+                                              "transfer in stance flexion",
+    "ch5.demo.regen_efficiency.baseline@1.2": f"{_STANCE}: baseline E_E/E_K 0.19, as at 1.0 m/s",
+    "ch5.demo.regeneration.optimized_swing@0.8": f"{_STANCE}: 1.41 J per stride at 0.8 m/s, the swing alone "
+                                                 "gives about 0.9 J",
 }
 
 
