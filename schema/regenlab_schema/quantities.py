@@ -127,3 +127,7 @@ LoopDelayS = Bounds(0.0, 0.01, "s").annotated()  #: a digital-loop delay
 # --- comparisons of stride groups (dissertation section 5.4) ----------------------------
 
 SpeedBinWidthMS = Bounds(0.01, 2.0, "m/s").annotated()  #: width of a walking-speed bin; 2 m/s: one bin for all
+
+# --- predictions on recorded strides ----------------------------------------------------
+
+KneeVelocityLimitRadS = Bounds(0.0, 100.0, "rad/s", low_open=True).annotated()  #: a knee speed limit, |θ̇_K|

@@ -18,6 +18,7 @@ PHYSICS_MODULES = (
     "regenlab_core.actuator",
     "regenlab_core.analysis",
     "regenlab_core.energy",
+    "regenlab_core.predict",
     "regenlab_core.simulate",
     "regenlab_core.simulate.inputs",
     "regenlab_core.simulate.kernel",

@@ -51,6 +51,7 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
                     ("drive", "damping"): {"damping_nms_rad", "regime", "avg_current_a", "regenerated_power_w"},
                     ("drive", "invert"): {"u", "achievable", "iterations"},
                     ("compare",): {"groups", "differences", "average_strides"},
+                    ("predict",): {"strides", "summary", "warnings"},
                     ("fidelity",): {"figures", "passed", "failed", "profile", "params"}}[tuple(command)]
         assert expected <= set(report), (args, sorted(report))
         if command == ["fidelity"]:
@@ -69,12 +70,13 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
 def test_the_readme_lists_the_command_line_it_promises() -> None:
     names = {tuple(args[:2]) if args[0] == "drive" else (args[0],) for args in readme_commands()}
     assert {("generate-trial",), ("analyze",), ("simulate",), ("drive", "damping"), ("drive", "invert"),
-            ("drive", "table"), ("compare",), ("fidelity",)} <= names
+            ("drive", "table"), ("compare",), ("fidelity",), ("predict",)} <= names
 
 
 def test_every_readme_command_line_runs(tmp_path: Path) -> None:
     # What the README's lines assume is at hand besides what earlier lines make.
     (tmp_path / "device.json").write_text(DeviceProfile().model_dump_json())
+    (tmp_path / "gamma1.json").write_text('{"flexion_gamma1_nms_rad_per_m_s": 1.17}')
     made_csv = run(["generate-trial", "--out", "trial.csv", "--speeds", "1.0", "--strides", "3", "--seed", "2"],
                    tmp_path)
     assert made_csv.returncode == 0, made_csv.stderr

@@ -34,6 +34,14 @@ def _load_params(path: str | None) -> ControllerParams | None:
     return None if path is None else load_model_file(ControllerParams, path, "controller parameters")
 
 
+def _load_parameters(path: str | None) -> ControllerParams:
+    """Control-law parameters from a JSON object of `ControllerParams` fields; the fields it
+    leaves out take their defaults (Table 5.3), an unknown name is an error naming it."""
+    from .model_files import load_model_file
+
+    return ControllerParams() if path is None else load_model_file(ControllerParams, path, "parameters file")
+
+
 def _print_json(value: object) -> None:
     sys.stdout.buffer.write(orjson.dumps(value, option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY))
     sys.stdout.buffer.write(b"\n")
@@ -72,11 +80,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from .simulate import simulate_swing_reference
 
     device = _load_device(args.device) or DeviceProfile()
+    params = _load_parameters(args.parameters)
     drive_model = None if args.drive == "ideal" else load_motor(args.drive)
     rows = []
     for speed in args.speeds:
         for configuration in args.configurations:
-            result = simulate_swing_reference(speed, configuration, device, drive_model=drive_model)
+            result = simulate_swing_reference(speed, configuration, device, params, drive_model=drive_model)
             rows.append(simulation_to_dict(speed, configuration, result))
     if args.json:
         _print_json({"simulations": rows})
@@ -97,7 +106,8 @@ def cmd_generate_trial(args: argparse.Namespace) -> int:
         sample_rate_hz=args.rate,
         seed=args.seed,
     )
-    trial = generate_trial(spec, device=_load_device(args.device) or DeviceProfile())
+    trial = generate_trial(spec, device=_load_device(args.device) or DeviceProfile(),
+                           params=_load_parameters(args.parameters))
     out = Path(args.out)
     if out.suffix.lower() == ".csv":
         write_csv(out, trial.samples)
@@ -111,6 +121,25 @@ def cmd_generate_trial(args: argparse.Namespace) -> int:
     truth = out.with_name(out.stem + ".truth.json")  # trial.mcap -> trial.truth.json
     truth.write_bytes(orjson.dumps(trial.truth_dict(), option=orjson.OPT_INDENT_2 | orjson.OPT_SERIALIZE_NUMPY))
     print(f"wrote {out} ({len(trial.samples)} samples, {len(trial.truth)} full strides) and {truth}")
+    return 0
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    """`regenlab predict LOG --parameters FILE`: every swing of the log re-simulated under those
+    parameters, driven by the stride's own recorded inputs."""
+    from .logio import read_trial
+    from .predict import predict_trial
+    from .pwm.cli import load_motor
+    from .report import prediction_table
+
+    samples = read_trial(args.log, device=_load_device(args.device), name=str(args.log))
+    drive_model = None if args.drive == "ideal" else load_motor(args.drive)
+    result = predict_trial(samples, _load_parameters(args.parameters), configuration=args.configuration,
+                           drive_model=drive_model)
+    if args.json:
+        _print_json(result)
+    else:
+        sys.stdout.write(prediction_table(result))
     return 0
 
 
@@ -164,6 +193,9 @@ def cmd_fidelity(args: argparse.Namespace) -> int:
     return 0 if report["passed"] else EXIT_OUTSIDE_TOLERANCE
 
 
+PARAMETERS_HELP = ("control-law parameters: a JSON object of ControllerParams fields (schema/regenlab_schema/"
+                   "control.py); fields left out take their defaults (Table 5.3), an unknown name is an error")
+
 Registrar = Callable[[argparse._SubParsersAction], None]
 
 
@@ -203,6 +235,17 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     compare.add_argument("--json", action="store_true", help="print {groups, differences, average_strides, ...}")
     compare.set_defaults(run=cmd_compare)
 
+    predict = commands.add_parser("predict", help="re-simulate a trial's swings under other control-law parameters")
+    predict.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
+    predict.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
+    predict.add_argument("--configuration", metavar="baseline|optimized_swing|optimized_stance_swing",
+                         help="simulate every stride under this configuration (default: each stride's recorded one)")
+    predict.add_argument("--drive", default="ideal", metavar="ideal|table3.2|table4.1|FILE",
+                         help="motor drive: the ideal damper (default), a passive PWM preset, or a regenlab.pwm_drive JSON file")
+    predict.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
+    predict.add_argument("--json", action="store_true", help="print {strides, summary, warnings} as JSON")
+    predict.set_defaults(run=cmd_predict)
+
     simulate = commands.add_parser("simulate", help="simulate swing phases on the reference gait")
     simulate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
     simulate.add_argument(
@@ -212,6 +255,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
         help="controller configurations, comma-separated",
     )
     simulate.add_argument("--device", help="device profile JSON")
+    simulate.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
     simulate.add_argument(
         "--drive",
         default="ideal",
@@ -232,6 +276,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     generate.add_argument("--encoding", choices=["per_sample", "block", "both"], default="per_sample")
     generate.add_argument("--unchunked", action="store_true", help="write an unchunked MCAP")
     generate.add_argument("--device", help="device profile JSON")
+    generate.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
     generate.set_defaults(run=cmd_generate_trial)
 
     fidelity = commands.add_parser(

@@ -166,3 +166,21 @@ def fidelity_table(report: dict[str, Any]) -> str:
     lines.append(f"{within} of {len(report['figures'])} figures within tolerance")
     lines.extend(f"outside: {figure_id}" for figure_id in report["failed"])
     return "\n".join(lines) + "\n"
+
+
+def prediction_table(result: dict[str, Any]) -> str:
+    """One line per predicted swing: configuration, peak flexion, terminal velocity and the swing
+    phases' electrical energy [J]; then the summary's recorded-against-predicted means and warnings."""
+    lines = [f"{'#':>4} {'configuration':<24}{'peak [deg]':>10} {'v_end [deg/s]':>13} {'E_E flex [J]':>12} "
+             f"{'E_E ext [J]':>11} {'E_E swing [J]':>13}  saturated"]
+    for stride in result["strides"]:
+        phases = stride["phases"]
+        lines.append(f"{stride['index']:>4} {stride['configuration']:<24}{math.degrees(stride['peak_flexion_rad']):>10.1f} "
+                     f"{math.degrees(stride['terminal_velocity_rad_s']):>13.0f} "
+                     f"{phases['swing_flexion']['electrical_j']:>12.3f} {phases['swing_extension']['electrical_j']:>11.3f} "
+                     f"{stride['electrical_j']:>13.3f}  {stride['saturated_samples']}")
+    summary = result["summary"]
+    lines.append(f"{summary['n_strides']} strides; swing electrical energy predicted {_fmt(summary['electrical_j_mean'])} J, "
+                 f"recorded {_fmt(summary['recorded_electrical_j_mean'])} J (means)")
+    lines.extend(f"warning: {warning}" for warning in result["warnings"])
+    return "\n".join(lines) + "\n"

@@ -12,7 +12,7 @@ true heel strikes.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import numpy as np
@@ -136,6 +136,7 @@ class SyntheticTrial:
     samples: TrialSamples
     truth: tuple[StrideTruth, ...]
     spec: TrialSpec
+    params: ControllerParams = field(default_factory=ControllerParams)  #: the control laws it was walked under
 
     def truth_dict(self) -> dict[str, object]:
         from dataclasses import asdict
@@ -144,6 +145,7 @@ class SyntheticTrial:
             "spec": {"speeds_m_s": list(self.spec.speeds_m_s), "strides_per_speed": self.spec.strides_per_speed,
                      "switch_every": self.spec.switch_every, "sample_rate_hz": self.spec.sample_rate_hz,
                      "seed": self.spec.seed},
+            "params": self.params.model_dump(),
             "strides": [asdict(stride) for stride in self.truth],
         }
 
@@ -184,7 +186,7 @@ def generate_trial(
     plan = _stride_plan(spec)
     plan = [plan[0], *plan, plan[-1]]  # partial lead-in and tail, dropped by any analysis
     strides = [_build_stride(speed, configuration, spec, device, params, rng) for speed, configuration in plan]
-    return _assemble(strides, spec, device, rng)
+    return replace(_assemble(strides, spec, device, rng), params=params)
 
 
 def _stride_plan(spec: TrialSpec) -> list[tuple[float, str]]:
