@@ -27,6 +27,7 @@ PHYSICS_MODULES = (
     "regenlab_core.control",
     "regenlab_core.drive",
     "regenlab_core.gait",
+    "regenlab_core.identify",
     "regenlab_core.leg",
     "regenlab_core.strides",
     "regenlab_core.synthetic",
