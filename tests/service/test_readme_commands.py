@@ -43,7 +43,8 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
         report = json.loads(done.stdout)
         expected = {("analyze",): {"strides", "summary", "warnings"}, ("simulate",): {"simulations"},
                     ("drive", "damping"): {"damping_nms_rad", "regime", "avg_current_a", "regenerated_power_w"},
-                    ("drive", "invert"): {"u", "achievable", "iterations"}}[tuple(command)]
+                    ("drive", "invert"): {"u", "achievable", "iterations"},
+                    ("identify",): {"drive", "ci95", "r2", "rms_residual_nm", "strides_used"}}[tuple(command)]
         assert expected <= set(report), (args, sorted(report))
     elif command == ["generate-trial"]:
         out = cwd / args[args.index("--out") + 1]

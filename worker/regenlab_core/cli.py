@@ -140,6 +140,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    """`regenlab identify LOG`: the drive friction of (5.1) (and with --leg I and m·l of (5.4)) from the
+    log's swing phases, as a new device profile with 95 % intervals."""
+    from .identify import IdentifyOptions, identify
+    from .logio import read_trial
+    from .report import identification_table
+
+    samples = read_trial(args.log, device=_load_device(args.device), name=str(args.log))
+    result = identify(samples, options=IdentifyOptions(identify_leg=args.leg))
+    if args.json:
+        _print_json(result.to_dict())
+    else:
+        sys.stdout.write(identification_table(result))
+    return 0
+
+
 Registrar = Callable[[argparse._SubParsersAction], None]
 
 
@@ -154,7 +170,7 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 
 
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
-    """analyze, compare, simulate and generate-trial: everything that runs with no server.
+    """analyze, compare, identify, simulate and generate-trial: everything that runs with no server.
 
     Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
     """
@@ -178,6 +194,15 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     compare.add_argument("--device", help="device profile JSON (overrides the logs' regenlab.device records)")
     compare.add_argument("--json", action="store_true", help="print {groups, differences, average_strides, ...}")
     compare.set_defaults(run=cmd_compare)
+
+    identify = commands.add_parser("identify", help="identify the drive friction (and the leg) from a log's swings")
+    identify.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
+    identify.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record): the "
+                          "frame of the friction and the known parameters")
+    identify.add_argument("--leg", action="store_true", help="also identify the leg's I and m·l of (5.4)")
+    identify.add_argument("--json", action="store_true",
+                          help="print {drive, leg?, ci95, r2, rms_residual_nm, strides_used, ...}")
+    identify.set_defaults(run=cmd_identify)
 
     simulate = commands.add_parser("simulate", help="simulate swing phases on the reference gait")
     simulate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")

@@ -147,6 +147,7 @@ class Identification:
     samples_rejected: dict[str, int]
     heel_strike_lead_s: float
     t_s: FloatArray
+    warnings: tuple[str, ...] = ()
 
     def to_dict(self, *, series: bool = False) -> dict[str, Any]:
         """The `regenlab identify --json` record; `series` adds the implied and modelled torque."""
@@ -163,6 +164,8 @@ class Identification:
             "samples_rejected": dict(self.samples_rejected),
             "heel_strike_lead_s": self.heel_strike_lead_s,
             "friction_frame": self.device.drive.friction_frame,
+            "estimates": dict(self.fit.values),
+            "warnings": list(self.warnings),
         }
         if series:
             out["torque"] = {"t_s": self.t_s.tolist(),
@@ -418,17 +421,21 @@ def identify(samples: TrialSamples, device: DeviceProfile | None = None,
             best = (fit.rms_residual_nm, float(lead), fit, times, int(terms.motor_nm.size))
     assert best is not None
     _, lead, fit, times, used = best
+    warnings = tuple(f"{name} estimated {fit.values[name]:.3g} < 0: the profile holds 0" for name in FRICTION_FIELDS
+                     if fit.values[name] < 0.0)
     return Identification(
         device=identified_device(device, fit.values), fit=fit, strides_used=fit.clusters,
         strides_rejected=strides.rejected, samples_used=used, samples_rejected=strides.samples_rejected,
-        heel_strike_lead_s=lead, t_s=times)
+        heel_strike_lead_s=lead, t_s=times, warnings=warnings)
 
 
 def identified_device(device: DeviceProfile, values: dict[str, float]) -> DeviceProfile:
     """`device` with the identified friction of (5.1) and, if present, I and l = (m·l)/m of (5.4)
-    (the mass stays the profile's: only m·l is identifiable)."""
+    (the mass stays the profile's: only m·l is identifiable).  A friction estimate below 0 (noise,
+    when the friction is small against it) is held at 0, the bound of the profile; the fit's
+    `values` and `ci95` keep the estimate."""
     try:
-        drive = DriveParams(**(device.drive.model_dump() | {name: values[name] for name in FRICTION_FIELDS}))
+        drive = DriveParams(**(device.drive.model_dump() | {name: max(values[name], 0.0) for name in FRICTION_FIELDS}))
         leg = device.leg
         if "inertia_about_knee_kg_m2" in values:
             leg = LegParams(shank_foot_mass_kg=leg.shank_foot_mass_kg,

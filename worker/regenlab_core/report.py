@@ -132,3 +132,19 @@ def comparison_table(result: dict[str, Any]) -> str:
             f"{speed:>7} {row['field']:<34}{unit:<6}{_fmt(row['mean_a'], 4):>10} {_fmt(row['mean_b'], 4):>10} "
             f"{_fmt(row['mean_diff'], 4):>10} {ci:>23} {_p_value(row['welch_p']):>8} {row['n_a']:>4} {row['n_b']:>4}")
     return "\n".join(lines) + "\n"
+
+
+def identification_table(result: Any) -> str:
+    """The identified parameters with their 95 % intervals, the fit quality and what was left out."""
+    record = result.to_dict()
+    lines = [f"friction frame: {record['friction_frame']}", f"{'parameter':<40} {'value':>12}  95 % interval"]
+    for name, (lo, hi) in record["ci95"].items():
+        value = result.fit.values[name]
+        lines.append(f"{name:<40} {value:>12.5g}  [{lo:.5g}, {hi:.5g}]")
+    lines.append(f"R² {_fmt(record['r2'], 4)}, residual RMS {record['rms_residual_nm']:.4g} N·m, "
+                 f"strides used {record['strides_used']}, samples used {record['samples_used']}")
+    rejected = ", ".join(f"{count} {reason.replace('_', ' ')}" for reason, count in record["samples_rejected"].items())
+    lines.append(f"samples left out: {rejected}")
+    for stride in record["strides_rejected"]:
+        lines.append(f"stride {stride['index']} at {stride['t_start_s']:.2f} s left out: {stride['reason']}")
+    return "\n".join(lines) + "\n"
