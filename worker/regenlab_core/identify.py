@@ -25,6 +25,7 @@ residuals correlated within a stride.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -387,7 +388,11 @@ def _stride_terms(strides: _Strides, drive: DriveParams, lead_s: float, window: 
             shank_angle_rad=s["shank_angle_rad"][window_slice],
             shank_accel_rad_s2=savgol_filter(velocity, 5, 4, deriv=1, delta=dt),
             knee_accel_x_m_s2=np.interp(t_local, ref_t, ref_x), knee_accel_y_m_s2=np.interp(t_local, ref_t, ref_y))
-        terms = balance_terms(swing, drive)
+        # |i| of the β term from the current smoothed over a few samples: |i + noise| is biased upwards
+        terms = balance_terms(dataclasses.replace(swing, motor_current_a=savgol_filter(swing.motor_current_a, 7, 3)),
+                              drive)
+        terms = dataclasses.replace(terms, motor_nm=drive_model.motor_torque_at_knee(swing.knee_angle_rad,
+                                                                                      swing.motor_current_a, drive))
         # the linear filter applied to every column of the balance (and so to both sides)
         smooth = BalanceTerms(*(savgol_filter(column, window, polyorder, axis=0) for column in (
             terms.motor_nm, terms.shank_accel_rad_s2, terms.pivot_m_s2, terms.friction)))
