@@ -136,11 +136,11 @@ def test_cli_prints_the_report_and_exits_1_when_a_figure_is_outside(tmp_path, ca
     device, params = tmp_path / "device.json", tmp_path / "params.json"
     device.write_text(CALIBRATED[0].model_dump_json())
     params.write_text(CALIBRATED[1].model_dump_json())
-    status = main(["fidelity", "--json", "--device", str(device), "--params", str(params)])
+    status = main(["fidelity", "--json", "--device", str(device), "--parameters", str(params)])
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(json.dumps(report.to_dict()))
     assert status == (0 if report.passed else 1)
-    status = main(["fidelity", "--device", str(device), "--params", str(params)])
+    status = main(["fidelity", "--device", str(device), "--parameters", str(params)])
     table = capsys.readouterr().out.splitlines()
     assert table[0].split()[:5] == ["id", "reference", "dissertation", "RegenLab", "residual"]
     assert len(table) == 1 + len(FIGURE_IDS) + 1 + len(report.failed)
@@ -155,5 +155,5 @@ def test_cli_prints_the_report_and_exits_1_when_a_figure_is_outside(tmp_path, ca
 def test_cli_names_a_bad_parameter_file(tmp_path, capsys) -> None:
     bad = tmp_path / "params.json"
     bad.write_text('{"baseline_extension_time_constant_s": -1}')
-    assert main(["fidelity", "--params", str(bad)]) == 2
-    assert "controller parameters" in capsys.readouterr().err
+    assert main(["fidelity", "--parameters", str(bad)]) == 2
+    assert f"parameters file {bad}: field baseline_extension_time_constant_s" in capsys.readouterr().err

@@ -52,7 +52,8 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
                     ("drive", "invert"): {"u", "achievable", "iterations"},
                     ("compare",): {"groups", "differences", "average_strides"},
                     ("predict",): {"strides", "summary", "warnings"},
-                    ("fidelity",): {"figures", "passed", "failed", "profile", "params"}}[tuple(command)]
+                    ("fidelity",): {"figures", "passed", "failed", "profile", "params"},
+                    ("identify",): {"drive", "ci95", "r2", "rms_residual_nm", "strides_used"}}[tuple(command)]
         assert expected <= set(report), (args, sorted(report))
         if command == ["fidelity"]:
             assert done.returncode == (0 if report["passed"] else 1), (done.returncode, report["failed"])
@@ -70,7 +71,7 @@ def _check_output(args: list[str], done: subprocess.CompletedProcess[str], cwd: 
 def test_the_readme_lists_the_command_line_it_promises() -> None:
     names = {tuple(args[:2]) if args[0] == "drive" else (args[0],) for args in readme_commands()}
     assert {("generate-trial",), ("analyze",), ("simulate",), ("drive", "damping"), ("drive", "invert"),
-            ("drive", "table"), ("compare",), ("fidelity",), ("predict",)} <= names
+            ("drive", "table"), ("compare",), ("fidelity",), ("predict",), ("identify",)} <= names
 
 
 def test_every_readme_command_line_runs(tmp_path: Path) -> None:

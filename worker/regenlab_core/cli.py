@@ -28,12 +28,6 @@ def _load_device(path: str | None) -> DeviceProfile | None:
     return None if path is None else load_model_file(DeviceProfile, path, "device profile")
 
 
-def _load_params(path: str | None) -> ControllerParams | None:
-    from .model_files import load_model_file
-
-    return None if path is None else load_model_file(ControllerParams, path, "controller parameters")
-
-
 def _load_parameters(path: str | None) -> ControllerParams:
     """Control-law parameters from a JSON object of `ControllerParams` fields; the fields it
     leaves out take their defaults (Table 5.3), an unknown name is an error naming it."""
@@ -176,6 +170,22 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    """`regenlab identify LOG`: the drive friction of (5.1) (and with --leg I and m·l of (5.4)) from the
+    log's swing phases, as a new device profile with 95 % intervals."""
+    from .identify import IdentifyOptions, identify
+    from .logio import read_trial
+    from .report import identification_table
+
+    samples = read_trial(args.log, device=_load_device(args.device), name=str(args.log))
+    result = identify(samples, options=IdentifyOptions(identify_leg=args.leg))
+    if args.json:
+        _print_json(result.to_dict())
+    else:
+        sys.stdout.write(identification_table(result))
+    return 0
+
+
 EXIT_OUTSIDE_TOLERANCE = 1
 
 
@@ -185,7 +195,7 @@ def cmd_fidelity(args: argparse.Namespace) -> int:
     from .fidelity import fidelity_report
     from .report import fidelity_table
 
-    report = fidelity_report(_load_device(args.device), _load_params(args.params)).to_dict()
+    report = fidelity_report(_load_device(args.device), _load_parameters(args.parameters)).to_dict()
     if args.json:
         _print_json(report)
     else:
@@ -210,7 +220,7 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 
 
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
-    """analyze, compare, simulate, generate-trial and fidelity: everything that runs with no server.
+    """analyze, compare, identify, predict, simulate, generate-trial and fidelity: everything that runs with no server.
 
     Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
     """
@@ -245,6 +255,15 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     predict.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
     predict.add_argument("--json", action="store_true", help="print {strides, summary, warnings} as JSON")
     predict.set_defaults(run=cmd_predict)
+
+    identify = commands.add_parser("identify", help="identify the drive friction (and the leg) from a log's swings")
+    identify.add_argument("log", type=Path, help="trial log: MCAP, or CSV with t_s and the contract's columns")
+    identify.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record): the "
+                          "frame of the friction and the known parameters")
+    identify.add_argument("--leg", action="store_true", help="also identify the leg's I and m·l of (5.4)")
+    identify.add_argument("--json", action="store_true",
+                          help="print {drive, leg?, ci95, r2, rms_residual_nm, strides_used, ...}")
+    identify.set_defaults(run=cmd_identify)
 
     simulate = commands.add_parser("simulate", help="simulate swing phases on the reference gait")
     simulate.add_argument("--speeds", type=_float_list, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
@@ -286,7 +305,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
                     "RegenLab's value, the residual and the inputs used. Exit status 0 when every figure is "
                     "within its tolerance, 1 when any is outside it, 2 for an input problem.")
     fidelity.add_argument("--device", help="device profile JSON (default: the default profile)")
-    fidelity.add_argument("--params", help="controller parameters JSON (default: the default parameters)")
+    fidelity.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
     fidelity.add_argument("--json", action="store_true", help="print {figures, passed, failed, profile, params}")
     fidelity.set_defaults(run=cmd_fidelity)
     register_drive_commands(commands)
