@@ -32,7 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from regenlab_schema import PwmDriveParams
-from regenlab_schema.layouts import NMS_RAD, OLD_NMS_RAD, Renames, layout_version, renamed
+from regenlab_schema.layouts import NMS_RAD, OLD_NMS_RAD, LayoutStep, layout_version
 
 from ..errors import ParameterError
 from .averaged import Regime, SwitchingCircuit, operating_point_kernel, operating_points, regime_boundary_duty
@@ -46,11 +46,11 @@ _OMEGA_FLOOR_RAD_S = 1e-6
 _BISECTION_TOL = 1e-10
 TABLE_FORMAT = "regenlab.pwm_feedforward_table"
 TABLE_FORMAT_VERSION = 2
-#: Fields renamed since each older format version of the export (`regenlab_schema.layouts`):
+#: How each older format version of the export becomes the next (`regenlab_schema.layouts`):
 #: version 1 spelled the report's N·m·s/rad as `OLD_NMS_RAD`.
-TABLE_RENAMES_SINCE: dict[int, Renames] = {
-    1: {("report", branch, f"{stat}_damping_error_{OLD_NMS_RAD}"): f"{stat}_damping_error_{NMS_RAD}"
-        for branch in ("table", "plane") for stat in ("max_abs", "rms")},
+TABLE_LAYOUT_STEPS: dict[int, LayoutStep] = {
+    1: LayoutStep(renames={("report", branch, f"{stat}_damping_error_{OLD_NMS_RAD}"): f"{stat}_damping_error_{NMS_RAD}"
+                           for branch in ("table", "plane") for stat in ("max_abs", "rms")}),
 }
 
 
@@ -348,11 +348,11 @@ def table_from_dict(data: dict[str, object]) -> FeedforwardTable:
     duties come back at their 1/32767 quantisation); an export of an older format version is
     read with its fields renamed to this one's."""
     version = layout_version(data.get("format_version"))
-    if data.get("format") != TABLE_FORMAT or not (version == TABLE_FORMAT_VERSION or version in TABLE_RENAMES_SINCE):
+    if data.get("format") != TABLE_FORMAT or not (version == TABLE_FORMAT_VERSION or version in TABLE_LAYOUT_STEPS):
         raise ParameterError("format", f"expected {TABLE_FORMAT} version 1–{TABLE_FORMAT_VERSION}")
     for step in range(version, TABLE_FORMAT_VERSION):
         try:
-            data = renamed(data, TABLE_RENAMES_SINCE[step], "feedforward table")
+            data = TABLE_LAYOUT_STEPS[step].applied(data, "feedforward table")
         except ValueError as error:
             raise ParameterError("report", str(error)) from None
     current_axis, velocity_axis = data["current_axis"], data["velocity_axis"]
