@@ -24,7 +24,7 @@ _PARSING = threading.BoundedSemaphore(1)
 
 def device_profile(device: Device | None) -> DeviceProfile | None:
     """The profile a trial of this device applies; None (no device): the log's own record."""
-    return DeviceProfile.model_validate(device.profile) if device is not None else None
+    return DeviceProfile.read_stored(device.profile) if device is not None else None
 
 
 def trial_ref(session: Session, trial: Trial) -> TrialRef:

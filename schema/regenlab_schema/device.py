@@ -1,17 +1,20 @@
 """The `regenlab.device` profile: drive, leg and patient parameters of one prosthesis fit.
 
-Defaults are the dissertation's Table 5.2 (ECT drive in low gear) and its participant
-(85 kg).  All quantities are SI; each field name carries its unit.
+Defaults are the dissertation's Table 5.2 (ECT drive in low gear, its friction read on the lead
+screw where it was characterised) and its participant (85 kg); the leg's inertia and CoM
+distance, which the dissertation does not give, are chosen as the README explains.  All
+quantities are SI; each field name carries its unit.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .layouts import NMS_RAD, OLD_NMS_RAD, Renames, upgraded
+from .layouts import NMS_RAD, OLD_NMS_RAD, LayoutStep, upgraded
 from .metadata import labelled
 from .quantities import (
     BodyMassKg,
@@ -32,12 +35,18 @@ from .quantities import (
     bounds_of,
 )
 
-DEVICE_SCHEMA_VERSION = 2
-#: Fields renamed since each older layout of the profile (see `layouts`): version 1 spelled
-#: N·m·s/rad as `OLD_NMS_RAD`.
-DEVICE_RENAMES_SINCE: dict[int, Renames] = {
-    1: {("drive", f"viscous_friction_{OLD_NMS_RAD}"): f"viscous_friction_{NMS_RAD}"},
+DEVICE_SCHEMA_VERSION = 3
+#: How each older layout of the profile becomes the next (see `layouts`): version 1 spelled
+#: N·m·s/rad as `OLD_NMS_RAD`; version 2 read Table 5.2's friction at the knee and had a leg of
+#: I = 0.25 kg·m², l = 0.25 m by default.
+DEVICE_LAYOUT_STEPS: dict[int, LayoutStep] = {
+    1: LayoutStep(renames={("drive", f"viscous_friction_{OLD_NMS_RAD}"): f"viscous_friction_{NMS_RAD}"}),
+    2: LayoutStep(old_defaults={("drive", "friction_frame"): "knee", ("leg", "inertia_about_knee_kg_m2"): 0.25,
+                                ("leg", "com_distance_m"): 0.25}),
 }
+#: the layout a stored profile without `schema_version` is read in unless it names its friction
+#: frame (`DeviceProfile.read_stored`): the oldest, so that every old default it omits is kept
+UNVERSIONED_STORED_LAYOUT = 1
 #: where τ_C, b and β of (5.1) act: "lead_screw", the shaft below the low-gear stage where Table 5.2's
 #: friction was characterised (reflected to the knee by n(θ)/N_LG), or "knee", applied literally in (5.1)
 FrictionFrame = Literal["lead_screw", "knee"]
@@ -106,7 +115,7 @@ class DriveParams(MotorParams):
         0.055, description="Friction sensitivity to motor current β [N·m/A] (Table 5.2)"
     )
     friction_frame: FrictionFrame = Field(
-        "knee", description="Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's "
+        "lead_screw", description="Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's "
         "friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' "
         "(Table 5.2 applied literally in (5.1))")
     low_gear_stage_ratio: GearRatio = Field(
@@ -155,8 +164,10 @@ class LegParams(_Frozen):
     shank_foot_mass_kg: SegmentMassKg = Field(
         3.0, description="Mass m of shank, prosthesis below the knee and foot [kg]"
     )
-    inertia_about_knee_kg_m2: InertiaKgM2 = Field(0.25, description="Inertia I about the knee axis [kg·m²]")
-    com_distance_m: ComDistanceM = Field(0.25, description="Distance l from knee axis to the shank+foot CoM [m]")
+    inertia_about_knee_kg_m2: InertiaKgM2 = Field(
+        0.30, description="Inertia I about the knee axis [kg·m²] (not given by the dissertation; README)")
+    com_distance_m: ComDistanceM = Field(
+        0.30, description="Distance l from knee axis to the shank+foot CoM [m] (not given by the dissertation; README)")
 
     @model_validator(mode="after")
     def _inertia_at_least_point_mass(self) -> "LegParams":
@@ -191,7 +202,39 @@ class DeviceProfile(_Frozen):
     @model_validator(mode="before")
     @classmethod
     def _current_layout(cls, data: Any) -> Any:
-        """A profile of an older layout version (a file, a log's record, a cache entry) with its
-        fields renamed to this one's; an unknown version is an error naming the versions read."""
-        return upgraded(data, what="device profile", current=DEVICE_SCHEMA_VERSION,
-                        renames_since=DEVICE_RENAMES_SINCE)
+        """A profile of an older layout version (a file, a log's record, a cache entry) in this one:
+        its fields renamed, and the old defaults of the fields whose default changed where it omits
+        them; an unknown version is an error naming the versions read.  Without a version it is
+        read as its field names say, omitted fields taking today's defaults (a profile written now,
+        in code or in a request); stored profiles are read through `read_stored`."""
+        return upgraded(data, what="device profile", current=DEVICE_SCHEMA_VERSION, steps=DEVICE_LAYOUT_STEPS)
+
+    @classmethod
+    def read_stored(cls, document: Any) -> "DeviceProfile":
+        """A stored profile (a device row, a log's `regenlab.device` record, a column-cache entry, a
+        profile file), validated.  One without `schema_version` that does not name its friction
+        frame was written before the lead-screw reading became the default, by hand or by another
+        program, and is read in the oldest layout, UNVERSIONED_STORED_LAYOUT: each field it omits
+        keeps the old default (friction at the knee, I = l = 0.25).  One that names its frame is
+        read as its field names say, as the model validator reads it."""
+        return cls.model_validate(stored_layout(document))
+
+    @classmethod
+    def read_stored_json(cls, raw: str | bytes) -> "DeviceProfile":
+        """`read_stored` of a JSON text; invalid JSON is a ValidationError, as with model_validate_json."""
+        try:
+            document = json.loads(raw)
+        except ValueError:
+            return cls.model_validate_json(raw)  # raises the model's own JSON error
+        return cls.read_stored(document)
+
+
+def stored_layout(document: Any) -> Any:
+    """`document` dated with UNVERSIONED_STORED_LAYOUT if it is a stored profile without
+    `schema_version` and without `drive.friction_frame` (see `DeviceProfile.read_stored`)."""
+    if not isinstance(document, dict) or "schema_version" in document:
+        return document
+    drive = document.get("drive")
+    if isinstance(drive, dict) and "friction_frame" in drive:
+        return document
+    return {**document, "schema_version": UNVERSIONED_STORED_LAYOUT}

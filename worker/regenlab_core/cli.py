@@ -24,7 +24,7 @@ Command = Callable[[argparse.Namespace], int]
 def _load_device(path: str | None) -> DeviceProfile | None:
     from .model_files import load_model_file
 
-    return None if path is None else load_model_file(DeviceProfile, path, "device profile")
+    return None if path is None else load_model_file(DeviceProfile, path, "device profile", read=DeviceProfile.read_stored_json)
 
 
 def _print_json(value: object) -> None:

@@ -157,7 +157,7 @@ class ColumnCache:
         """The log's own device profile, if the entry knows it."""
         path = self.directory(sha256) / DEVICE
         try:
-            return DeviceProfile.model_validate_json(path.read_bytes())
+            return DeviceProfile.read_stored_json(path.read_bytes())
         except (OSError, ValueError):
             return None
 

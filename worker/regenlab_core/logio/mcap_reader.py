@@ -522,7 +522,7 @@ def _device(profile_json: str | None, file: str) -> DeviceProfile:
     if profile_json is None:
         return DeviceProfile()
     try:
-        return DeviceProfile.model_validate(orjson.loads(profile_json))
+        return DeviceProfile.read_stored(orjson.loads(profile_json))
     except orjson.JSONDecodeError as error:
         raise LogFormatError("bad_device_profile", f"device profile is not JSON: {error}", file=file,
                              field="profile") from None
