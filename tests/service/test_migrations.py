@@ -18,7 +18,7 @@ from regenlab_api.config import Settings
 from regenlab_api.db import make_engine
 from regenlab_api.migrate import alembic_config, upgrade_to_head
 from regenlab_api.models import Base
-from regenlab_schema import ControllerParams, DeviceProfile, DriveParams
+from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams
 from regenlab_schema.layouts import OLD_NMS_RAD
 
 
@@ -65,6 +65,13 @@ def _rows(engine: Engine) -> dict[str, Any]:
         }
 
 
+def _migrate(engine: Engine, direction: str, revision: str) -> None:
+    config = alembic_config()
+    with engine.begin() as connection:
+        config.attributes["connection"] = connection
+        (command.upgrade if direction == "upgrade" else command.downgrade)(config, revision)
+
+
 def _profile_layout_1(profile: DeviceProfile) -> dict[str, Any]:
     data = profile.model_dump(mode="json") | {"schema_version": 1}
     data["drive"] = {name.replace("_nms_rad", f"_{OLD}"): value for name, value in data["drive"].items()}
@@ -76,10 +83,7 @@ def test_stored_json_is_respelled_and_the_downgrade_restores_it(settings: Settin
     """Rows written at revision 0005 in the old spelling: profiles become layout 2 with the same
     values, parameter sets and jobs lose the old names, and downgrading gives the rows back."""
     engine = make_engine(settings)
-    config = alembic_config()
-    with engine.begin() as connection:
-        config.attributes["connection"] = connection
-        command.upgrade(config, "0005")
+    _migrate(engine, "upgrade", "0005")
     refit = DeviceProfile(drive=DriveParams(viscous_friction_nms_rad=0.0047, winding_resistance_ohm=0.35))
     controller = ControllerParams(flexion_gamma0_nms_rad=-0.4, flexion_gamma1_nms_rad_per_m_s=1.1,
                                   extension_delta_m_nms_rad_per_m_s=0.8,
@@ -107,9 +111,9 @@ def test_stored_json_is_respelled_and_the_downgrade_restores_it(settings: Settin
                 progress=100.0, message="", cancel_requested=False, created_at=now, params=params, result=result))
     assert _rows(engine) == written
 
-    upgrade_to_head(engine)
+    _migrate(engine, "upgrade", "0006")
     upgraded = _rows(engine)
-    assert upgraded["profiles"]["d1"] == refit.model_dump(mode="json")
+    assert upgraded["profiles"]["d1"] == refit.model_dump(mode="json") | {"schema_version": 2}
     assert upgraded["profiles"]["d1"]["schema_version"] == 2 and upgraded["profiles"]["d2"] == {}
     assert upgraded["profiles"]["d3"] == {"schema_version": 2}
     assert DeviceProfile.model_validate(upgraded["profiles"]["d1"]).drive.viscous_friction_nms_rad == 0.0047
@@ -121,10 +125,74 @@ def test_stored_json_is_respelled_and_the_downgrade_restores_it(settings: Settin
                                 "j3": (None, None)}
     assert OLD not in json.dumps(upgraded).replace(f"damping_{OLD} kept", "")
 
-    with engine.begin() as connection:
-        config.attributes["connection"] = connection
-        command.downgrade(config, "0005")
+    _migrate(engine, "downgrade", "0005")
     assert _rows(engine) == written
-    upgrade_to_head(engine)
+    _migrate(engine, "upgrade", "0006")
     assert _rows(engine) == upgraded
+    engine.dispose()
+
+
+def _insert_devices(engine: Engine, profiles: dict[str, Any]) -> None:
+    now = dt.datetime.now(dt.UTC)
+    with engine.begin() as connection:
+        for device_id, profile in profiles.items():
+            connection.execute(insert(_DEVICES).values(id=device_id, clinic_id="c1", name=device_id, profile=profile,
+                                                       created_at=now))
+
+
+@pytest.mark.parametrize("database_url", ["sqlite", "postgresql"], indirect=True)
+def test_layout_2_profiles_keep_their_meaning_in_layout_3_and_the_downgrade_keeps_it_in_layout_2(
+        settings: Settings) -> None:
+    """Profiles stored at revision 0006: a complete one (as RegenLab wrote them) only changes its
+    version; one omitting a field whose default changed gets the old default written; a
+    version-less one is read as `DeviceProfile.read_stored` reads it.  Every row means the same
+    profile before and after, and after a downgrade."""
+    engine = make_engine(settings)
+    _migrate(engine, "upgrade", "0006")
+    fitted = DeviceProfile(drive=DriveParams(friction_frame="knee", coulomb_friction_nm=0.041),
+                           leg=LegParams(shank_foot_mass_kg=3.4, inertia_about_knee_kg_m2=0.27, com_distance_m=0.26),
+                           patient_body_mass_kg=78.0)
+    complete = fitted.model_dump(mode="json") | {"schema_version": 2}
+    written = {
+        "complete": complete,
+        "partial": {"schema_version": 2, "drive": {"coulomb_friction_nm": 0.05}, "leg": {"shank_foot_mass_kg": 3.4}},
+        "empty": {},
+        "names_its_frame": {"drive": {"friction_frame": "lead_screw"}},
+        "layout_1": {"schema_version": 1},
+    }
+    with engine.begin() as connection:
+        connection.execute(text("INSERT INTO clinics (id, name, created_at) VALUES ('c1', 'North', CURRENT_TIMESTAMP)"))
+    _insert_devices(engine, written)
+    meaning = {device_id: DeviceProfile.read_stored(profile) for device_id, profile in written.items()}
+    assert meaning["complete"] == fitted
+    assert meaning["partial"].drive.friction_frame == meaning["empty"].drive.friction_frame == "knee"
+    assert meaning["partial"].leg.inertia_about_knee_kg_m2 == meaning["empty"].leg.com_distance_m == 0.25
+    assert meaning["names_its_frame"] == DeviceProfile()
+
+    upgrade_to_head(engine)
+    upgraded = _rows(engine)["profiles"]
+    assert upgraded["complete"] == fitted.model_dump(mode="json") and upgraded["complete"]["schema_version"] == 3
+    assert upgraded["partial"] == {"schema_version": 3, "drive": {"coulomb_friction_nm": 0.05, "friction_frame": "knee"},
+                                   "leg": {"shank_foot_mass_kg": 3.4, "inertia_about_knee_kg_m2": 0.25,
+                                           "com_distance_m": 0.25}}
+    old_defaults = {"drive": {"friction_frame": "knee"}, "leg": {"inertia_about_knee_kg_m2": 0.25, "com_distance_m": 0.25}}
+    assert upgraded["empty"] == {**old_defaults, "schema_version": 3}
+    assert upgraded["layout_1"] == {"schema_version": 1}  # 0006 left no layout-1 row; not this step's to read
+    assert upgraded["names_its_frame"] == written["names_its_frame"]
+    for device_id in ("complete", "partial", "empty", "names_its_frame"):
+        assert DeviceProfile.model_validate(upgraded[device_id]) == meaning[device_id], device_id
+    _insert_devices(engine, {"layout_3": {"schema_version": 3}})
+
+    _migrate(engine, "downgrade", "0006")
+    downgraded = _rows(engine)["profiles"]
+    assert downgraded["complete"] == complete  # a row as RegenLab wrote it comes back exactly
+    assert downgraded["layout_3"] == {"schema_version": 2, "drive": {"friction_frame": "lead_screw"},
+                                      "leg": {"inertia_about_knee_kg_m2": 0.30, "com_distance_m": 0.30}}
+    assert DeviceProfile.read_stored(downgraded["layout_3"]) == DeviceProfile()
+    for device_id in ("complete", "partial", "empty", "names_its_frame"):
+        assert DeviceProfile.read_stored(downgraded[device_id]) == meaning[device_id], device_id
+    upgrade_to_head(engine)
+    again = _rows(engine)["profiles"]
+    assert {key: value for key, value in again.items() if key != "layout_3"} == upgraded
+    assert DeviceProfile.model_validate(again["layout_3"]) == DeviceProfile()
     engine.dispose()
