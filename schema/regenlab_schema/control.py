@@ -65,16 +65,17 @@ class ControllerParams(BaseModel):
         math.radians(-20.0), description="δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))"
     )
     baseline_extension_onset_knee_angle_rad: KneeFlexionRad = Field(
-        math.radians(35.0),
+        math.radians(25.0),
         description="Baseline swing extension: knee angle below which the motor is switched on [rad] "
-        "(later in extension than the (5.9) onset)",
+        "(later in extension than the (5.9) onset; not given by the dissertation, README)",
     )
     baseline_extension_time_constant_s: TimeConstantS = Field(
-        0.04, description="Baseline swing extension: time constant of the first-order rise of damping [s]"
+        0.02, description="Baseline swing extension: time constant of the first-order rise of damping [s]"
     )
     baseline_extension_terminal_damping_nms_rad: DampingNmsRad = Field(
-        1.6,
-        description="Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); "
+        1.1,
+        description="Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to "
+        "1.1 m/s with the defaults; not given by the dissertation, README; "
         "the drive's short-circuit limit (k·n)²/R caps it)",
     )
 

@@ -127,9 +127,9 @@ export interface DriveParams {
 export interface LegParams {
   /** Mass m of shank, prosthesis below the knee and foot [kg] (range: [0.1, 50]) */
   shank_foot_mass_kg?: number;
-  /** Inertia I about the knee axis [kg·m²] (range: [0.0001, 50]) */
+  /** Inertia I about the knee axis [kg·m²] (not given by the dissertation; README) (range: [0.0001, 50]) */
   inertia_about_knee_kg_m2?: number;
-  /** Distance l from knee axis to the shank+foot CoM [m] (range: (0, 1]) */
+  /** Distance l from knee axis to the shank+foot CoM [m] (not given by the dissertation; README) (range: (0, 1]) */
   com_distance_m?: number;
 }
 

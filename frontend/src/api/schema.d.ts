@@ -966,7 +966,7 @@ export interface components {
             /**
              * Schema Version
              * @description Version of this profile's layout
-             * @default 2
+             * @default 3
              */
             schema_version?: number;
             /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
@@ -1094,7 +1094,7 @@ export interface components {
             /**
              * Friction Frame
              * @description Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' (Table 5.2 applied literally in (5.1))
-             * @default knee
+             * @default lead_screw
              * @enum {string}
              */
             friction_frame?: "lead_screw" | "knee";
@@ -1488,14 +1488,14 @@ export interface components {
             shank_foot_mass_kg?: number;
             /**
              * Inertia About Knee Kg M2
-             * @description Inertia I about the knee axis [kg·m²]
-             * @default 0.25
+             * @description Inertia I about the knee axis [kg·m²] (not given by the dissertation; README)
+             * @default 0.3
              */
             inertia_about_knee_kg_m2?: number;
             /**
              * Com Distance M
-             * @description Distance l from knee axis to the shank+foot CoM [m]
-             * @default 0.25
+             * @description Distance l from knee axis to the shank+foot CoM [m] (not given by the dissertation; README)
+             * @default 0.3
              */
             com_distance_m?: number;
         };
@@ -2638,20 +2638,20 @@ export interface components {
             extension_delta1_rad_per_m_s?: number;
             /**
              * Baseline Extension Onset Knee Angle Rad
-             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset)
-             * @default 0.6108652381980153
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)
+             * @default 0.4363323129985824
              */
             baseline_extension_onset_knee_angle_rad?: number;
             /**
              * Baseline Extension Time Constant S
              * @description Baseline swing extension: time constant of the first-order rise of damping [s]
-             * @default 0.04
+             * @default 0.02
              */
             baseline_extension_time_constant_s?: number;
             /**
              * Baseline Extension Terminal Damping Nms Rad
-             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9); the drive's short-circuit limit (k·n)²/R caps it)
-             * @default 1.6
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.1
              */
             baseline_extension_terminal_damping_nms_rad?: number;
         };
