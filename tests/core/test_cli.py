@@ -65,6 +65,24 @@ def test_simulate_json_reports_each_configuration() -> None:
     assert rows[1]["electrical_j"] < rows[0]["electrical_j"] < 0
 
 
+def test_simulate_reports_the_friction_reading_lead_screw_by_default_and_knee_on_request(tmp_path: Path) -> None:
+    literal = tmp_path / "literal.json"
+    literal.write_text('{"drive": {"friction_frame": "knee"}}', encoding="utf-8")
+    reports = {}
+    for name, extra in (("default", []), ("literal", ["--device", str(literal)])):
+        done = regenlab("simulate", "--speeds", "1.0", "--configurations", "baseline", "--json", *extra)
+        assert done.returncode == 0, done.stderr
+        reports[name] = json.loads(done.stdout)
+    assert reports["default"]["device"]["drive"]["friction_frame"] == "lead_screw"
+    assert reports["literal"]["device"]["drive"]["friction_frame"] == "knee"
+    assert reports["literal"]["device"]["leg"] == reports["default"]["device"]["leg"]  # it names its frame: today's leg
+    reverse_drive = {name: sum(phase["motor_mech_j"] for phase in report["simulations"][0]["phases"].values())
+                     / report["simulations"][0]["joint_mech_j"] for name, report in reports.items()}
+    assert reverse_drive["literal"] > 0.85 and 0.28 <= reverse_drive["default"] <= 0.42  # E_M/E_K
+    table = regenlab("simulate", "--speeds", "1.0", "--configurations", "baseline", "--device", str(literal)).stdout
+    assert table.startswith("Table 5.2 friction literally at the knee, friction_frame 'knee'; leg m = 3 kg, I = 0.3")
+
+
 def test_bad_log_is_an_error_on_stderr_with_nonzero_exit(tmp_path: Path) -> None:
     bad = tmp_path / "notes.mcap"
     bad.write_bytes(b"this is not a log at all\n")

@@ -61,7 +61,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """`regenlab simulate`: swing phases of the reference gait under each configuration, with the
     ideal damper or a passive PWM drive (`--drive`)."""
     from .pwm.cli import load_motor
-    from .report import simulation_table, simulation_to_dict
+    from .report import friction_line, simulation_table, simulation_to_dict
     from .simulate import simulate_swing_reference
 
     device = _load_device(args.device) or DeviceProfile()
@@ -72,9 +72,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             result = simulate_swing_reference(speed, configuration, device, drive_model=drive_model)
             rows.append(simulation_to_dict(speed, configuration, result))
     if args.json:
-        _print_json({"simulations": rows})
+        _print_json({"device": device.model_dump(mode="json"), "simulations": rows})
     else:
-        sys.stdout.write(simulation_table(rows))
+        sys.stdout.write(friction_line(device) + simulation_table(rows))
     return 0
 
 
@@ -187,7 +187,8 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
         default=["baseline", "optimized_swing"],
         help="controller configurations, comma-separated",
     )
-    simulate.add_argument("--device", help="device profile JSON")
+    simulate.add_argument("--device", help='device profile JSON (default: Table 5.2 friction on the lead screw; '
+                          '{"drive": {"friction_frame": "knee"}} reads it literally at the knee)')
     simulate.add_argument(
         "--drive",
         default="ideal",

@@ -78,6 +78,15 @@ def simulation_to_dict(speed_m_s: float, configuration: str, result: Any) -> dic
     }
 
 
+def friction_line(device: Any) -> str:
+    """Which reading of Table 5.2 and which leg a simulation used, for the top of its table."""
+    drive, leg = device.drive, device.leg
+    where = (f"on the lead screw (n(θ)/{drive.low_gear_stage_ratio:g} to the knee)" if drive.friction_frame == "lead_screw"
+             else "literally at the knee")
+    return (f"Table 5.2 friction {where}, friction_frame {drive.friction_frame!r}; leg m = {leg.shank_foot_mass_kg:g} kg, "
+            f"I = {leg.inertia_about_knee_kg_m2:g} kg·m², l = {leg.com_distance_m:g} m\n")
+
+
 def simulation_table(rows: list[dict[str, Any]]) -> str:
     """One line per simulated swing: peak flexion, terminal velocity, energies [J] (with a PWM
     drive also the energy into the supply and the losses), saturations and unachievable samples."""
