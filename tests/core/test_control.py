@@ -67,13 +67,17 @@ def test_optimized_swing_extension_is_a_linear_ramp_to_delta_m_w() -> None:
     assert control.optimized_swing_extension_damping_knee(0.0, math.radians(10.0), 0.6, P) == 0.0
 
 
-def test_baseline_extension_is_a_first_order_rise_starting_later_and_ending_higher() -> None:
+def test_baseline_extension_is_a_first_order_rise_starting_later_and_ending_higher_up_to_1_1_m_s() -> None:
     tau, b_end = P.baseline_extension_time_constant_s, P.baseline_extension_terminal_damping_nms_rad
     b = control.baseline_swing_extension_damping_knee(np.array([-0.1, np.nan, 0.0, tau, 50 * tau]), P)
     np.testing.assert_allclose(b, [0.0, 0.0, 0.0, b_end * (1 - math.exp(-1)), b_end], rtol=1e-12)
     for w in (0.8, 1.0, 1.2):
         assert P.baseline_extension_onset_knee_angle_rad < control.extension_onset_angle_rad(math.radians(60.0), w, P)
+    # Section 5.3.4.3: (5.9) reaches a lower terminal damping than the baseline; with the default
+    # ramp (README) that holds up to 1.1 m/s, above it δ_M·w passes b_ext = 1.1 N·m·s/rad
+    for w in (0.8, 1.0):
         assert b_end > P.extension_delta_m_nms_rad_per_m_s * w
+    assert b_end < P.extension_delta_m_nms_rad_per_m_s * 1.2
 
 
 def test_short_circuit_damping_at_the_knee_and_saturation() -> None:

@@ -25,6 +25,7 @@ from signals import (
 )
 
 DRIVE = DriveParams()
+KNEE = DriveParams(friction_frame="knee")  # Table 5.2 read literally at the knee: the closed forms below
 EPS = np.finfo(np.float64).eps
 
 
@@ -36,16 +37,20 @@ def _random_signals(seed: int, n: int = 4000) -> tuple[np.ndarray, np.ndarray, n
     return theta, velocity, current
 
 
+@pytest.mark.parametrize("drive", [KNEE, DRIVE], ids=["knee", "lead_screw"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_power_identities_hold_sample_by_sample(seed: int) -> None:
+def test_power_identities_hold_sample_by_sample(seed: int, drive: DriveParams) -> None:
     theta, velocity, current = _random_signals(seed)
-    p = power_signals(theta, velocity, current, DRIVE)
-    friction = -DRIVE.viscous_friction_nms_rad * velocity**2 - (
-        DRIVE.coulomb_friction_nm + DRIVE.friction_current_sensitivity_nm_per_a * np.abs(current)
+    p = power_signals(theta, velocity, current, drive)
+    # friction reaches the knee scaled by r = 1 (knee frame) or n(θ)/5.4 (lead screw), b by r²
+    n = drive.transmission_alpha0 + theta * (drive.transmission_alpha1_per_rad + theta * drive.transmission_alpha2_per_rad2)
+    r = np.ones_like(theta) if drive.friction_frame == "knee" else n / drive.low_gear_stage_ratio
+    friction = -r**2 * drive.viscous_friction_nms_rad * velocity**2 - r * (
+        drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * np.abs(current)
     ) * np.abs(velocity)
     scale = np.abs(p.motor_w) + np.abs(friction) + 1.0
     np.testing.assert_array_less(np.abs((p.joint_w - p.motor_w) - friction), 8 * EPS * scale)
-    resistive = DRIVE.winding_resistance_ohm * current**2
+    resistive = drive.winding_resistance_ohm * current**2
     np.testing.assert_array_less(np.abs((p.electrical_w - p.motor_w) - resistive), 8 * EPS * (np.abs(p.motor_w) + resistive + 1.0))
 
 
@@ -69,7 +74,7 @@ def test_a_quarter_wave_is_integrated_to_its_closed_form() -> None:
     velocity = amp * np.sin(omega * t)
     theta = amp / omega * (1 - np.cos(omega * t))
     current = c_amp * np.cos(omega * t)
-    d = DRIVE
+    d = KNEE
     k, a0, a1, a2 = d.torque_constant_nm_per_a, d.transmission_alpha0, d.transmission_alpha1_per_rad, d.transmission_alpha2_per_rad2
     # E_M = k·C ∫ n(θ)(1 − ωθ/A) dθ over θ ∈ [0, A/ω] (substituting dθ = θ̇ dt, cos ωt = 1 − ωθ/A)
     big, s = amp / omega, omega / amp

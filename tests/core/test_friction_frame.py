@@ -1,7 +1,7 @@
 """Table 5.2's friction in the frame it was measured in (the lead screw below the 5.4:1 low-gear
 stage, section 5.2.1): the lead-screw reading reproduces the dissertation's measured swing figures
-(section 5.4.4) on the swing model, where the literal knee reading (still the default profile's)
-converts about 90 % of the knee's energy into motor work."""
+(section 5.4.4) on the swing model of the default profile, where the literal knee reading
+(`friction_frame: "knee"`) converts about 90 % of the knee's energy into motor work."""
 
 from __future__ import annotations
 
@@ -16,14 +16,23 @@ from regenlab_core.simulate import SwingResult, simulate_swing_reference
 from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams
 
 SPEEDS = (0.8, 1.0, 1.2)
-LITERAL = DeviceProfile()
-# Table 5.2 on the lead screw; the leg's I and l and the baseline extension ramp are not given by the
-# dissertation: these let both controllers reach full extension with that friction (README)
-CALIBRATED = DeviceProfile(drive=DriveParams(friction_frame="lead_screw"),
-                           leg=LegParams(inertia_about_knee_kg_m2=0.30, com_distance_m=0.30))
-CALIBRATED_RAMP = ControllerParams(baseline_extension_onset_knee_angle_rad=math.radians(25.0),
-                                   baseline_extension_time_constant_s=0.02,
-                                   baseline_extension_terminal_damping_nms_rad=1.1)
+# The defaults: Table 5.2 on the lead screw; the leg's I and l and the baseline extension ramp are
+# not given by the dissertation: these let both controllers reach full extension with that friction
+# (README)
+CALIBRATED = DeviceProfile()
+CALIBRATED_RAMP = ControllerParams()
+# Table 5.2 read literally at the knee, everything else as the default
+LITERAL = DeviceProfile(drive=DriveParams(friction_frame="knee"))
+
+
+def test_the_defaults_are_the_calibrated_reading() -> None:
+    assert CALIBRATED.drive.friction_frame == "lead_screw" and CALIBRATED.drive.low_gear_stage_ratio == 5.4
+    assert (CALIBRATED.leg.inertia_about_knee_kg_m2, CALIBRATED.leg.com_distance_m) == (0.30, 0.30)
+    assert CALIBRATED.leg.inertia_about_knee_kg_m2 >= CALIBRATED.leg.shank_foot_mass_kg * CALIBRATED.leg.com_distance_m**2
+    assert CALIBRATED_RAMP.baseline_extension_onset_knee_angle_rad == pytest.approx(math.radians(25.0), rel=1e-15)
+    assert (CALIBRATED_RAMP.baseline_extension_time_constant_s,
+            CALIBRATED_RAMP.baseline_extension_terminal_damping_nms_rad) == (0.02, 1.1)
+    assert LegParams() == CALIBRATED.leg and DriveParams().friction_reflection == (0.0, 1.0 / 5.4)
 
 
 
@@ -83,16 +92,17 @@ def test_swing_extension_regeneration_and_kinematics(speed: float) -> None:
     assert 30.0 <= -math.degrees(baseline.terminal_knee_velocity_rad_s[0]) <= 250.0
 
 
-def test_a_profile_without_the_field_keeps_the_literal_reading() -> None:
-    stored = DeviceProfile.model_validate({"schema_version": LITERAL.schema_version, "drive": {"coulomb_friction_nm": 0.05}})
+def test_a_layout_2_profile_without_the_field_keeps_the_literal_reading() -> None:
+    stored = DeviceProfile.model_validate({"schema_version": 2, "drive": {"coulomb_friction_nm": 0.05}})
     assert stored.drive.friction_frame == "knee" and stored.drive.friction_reflection == (1.0, 0.0)
-    assert CALIBRATED.drive.friction_reflection == (0.0, 1.0 / 5.4)
+    current = DeviceProfile.model_validate({"schema_version": 3, "drive": {"coulomb_friction_nm": 0.05}})
+    assert current.drive.friction_frame == "lead_screw" and current.drive.friction_reflection == (0.0, 1.0 / 5.4)
 
 
 def test_simulate_json_reports_the_terminal_knee_angle() -> None:
     from regenlab_core.report import simulation_to_dict
 
-    r = _run(1.0, "baseline", literal=True)
+    r = _run(1.0, "baseline")
     row = simulation_to_dict(1.0, "baseline", r)
     assert row["terminal_knee_angle_rad"] == float(r.knee_angle_rad[0, -1])
     assert row["terminal_knee_angle_rad"] == 0.0 and bool(r.reached_stop[0])  # locked at the extension stop

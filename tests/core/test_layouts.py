@@ -1,6 +1,6 @@
 """Documents written in an older layout keep their meaning: a device profile of layout version 1
-(as a file, as the `regenlab.device` record of a log in the blob store), a feedforward table of
-format version 1 and a PWM drive file load and give the same physics as their current layout.
+or 2 (as a file, as the `regenlab.device` record of a log in the blob store), a feedforward table
+of format version 1 and a PWM drive file load and give the same physics as their current layout.
 
 The old names are built from `OLD_NMS_RAD` rather than written out, as the layouts module
 explains; the documents are otherwise written out in full, as RegenLab wrote them."""
@@ -44,19 +44,19 @@ PROFILE_V1_JSON = json.dumps({
     "patient_body_mass_kg": 78.0,
     "walking_speed_scale_m_per_rad": 0.95,
 })
-#: The same profile in the current layout.
+#: The same profile in the current layout: layout 1 had no friction frame, its friction acted at the knee.
 PROFILE = DeviceProfile(
     drive=DriveParams(torque_constant_nm_per_a=0.0112, winding_resistance_ohm=0.35, transmission_alpha0=60.5,
                       transmission_alpha1_per_rad=24.0, transmission_alpha2_per_rad2=-30.0, coulomb_friction_nm=0.041,
                       viscous_friction_nms_rad=0.0047, friction_current_sensitivity_nm_per_a=0.05,
-                      embedded_power_w=1.4),
+                      friction_frame="knee", embedded_power_w=1.4),
     leg=LegParams(shank_foot_mass_kg=3.4, inertia_about_knee_kg_m2=0.27, com_distance_m=0.26),
     patient_body_mass_kg=78.0, walking_speed_scale_m_per_rad=0.95,
 )
 
 
-def test_the_current_layout_is_version_2_without_the_old_spelling() -> None:
-    assert DEVICE_SCHEMA_VERSION == 2 and PROFILE.schema_version == 2
+def test_the_current_layout_is_version_3_without_the_old_spelling() -> None:
+    assert DEVICE_SCHEMA_VERSION == 3 and PROFILE.schema_version == 3
     assert OLD_NMS_RAD not in PROFILE.model_dump_json()
     assert json.loads(PROFILE.model_dump_json())["drive"]["viscous_friction_nms_rad"] == 0.0047
 
@@ -76,8 +76,49 @@ def test_a_version_1_profile_file_loads_as_the_same_profile(tmp_path: Path) -> N
 def test_a_version_1_profile_without_its_version_still_means_what_it_meant() -> None:
     unversioned = json.loads(PROFILE_V1_JSON)
     del unversioned["schema_version"]
-    assert DeviceProfile.model_validate(unversioned) == PROFILE
+    assert DeviceProfile.read_stored(unversioned) == PROFILE
+    assert DeviceProfile.read_stored_json(json.dumps(unversioned)) == PROFILE
     assert DeviceProfile.model_validate_json(PROFILE.model_dump_json(exclude={"schema_version"})) == PROFILE
+
+
+#: A layout-2 profile as a person or another program may write it, omitting fields: friction,
+#: inertia and CoM distance it omits are the knee frame and 0.25, 0.25 of layout 2.
+SPARSE_V2 = {"schema_version": 2, "drive": {"coulomb_friction_nm": 0.041}, "leg": {"shank_foot_mass_kg": 3.4},
+             "patient_body_mass_kg": 78.0}
+SPARSE_V2_MEANT = DeviceProfile(drive=DriveParams(coulomb_friction_nm=0.041, friction_frame="knee"),
+                                leg=LegParams(shank_foot_mass_kg=3.4, inertia_about_knee_kg_m2=0.25,
+                                              com_distance_m=0.25), patient_body_mass_kg=78.0)
+
+
+def test_a_layout_2_profile_omitting_fields_whose_default_changed_keeps_the_old_defaults() -> None:
+    assert DeviceProfile.model_validate(SPARSE_V2) == DeviceProfile.read_stored(SPARSE_V2) == SPARSE_V2_MEANT
+    written = PROFILE.model_dump(mode="json") | {"schema_version": 2}
+    lead_screw = {**written, "drive": {**written["drive"], "friction_frame": "lead_screw"}}
+    assert DeviceProfile.model_validate(written) == PROFILE  # what a profile states is kept
+    assert DeviceProfile.model_validate(lead_screw).drive.friction_frame == "lead_screw"
+    no_leg = DeviceProfile.model_validate({"schema_version": 2, "drive": {}})
+    assert (no_leg.leg.inertia_about_knee_kg_m2, no_leg.leg.com_distance_m) == (0.25, 0.25)
+    assert DeviceProfile.model_validate({"schema_version": 3, "drive": {}}) == DeviceProfile()
+
+
+def test_a_stored_profile_without_a_version_is_old_unless_it_names_its_friction_frame() -> None:
+    old = DeviceProfile.read_stored({"leg": {"shank_foot_mass_kg": 3.4}})
+    assert old.drive.friction_frame == "knee" and old.leg == LegParams(shank_foot_mass_kg=3.4,
+                                                                       inertia_about_knee_kg_m2=0.25, com_distance_m=0.25)
+    assert DeviceProfile.read_stored({"drive": {"friction_frame": "lead_screw"}}) == DeviceProfile()
+    named = DeviceProfile.read_stored({"drive": {"friction_frame": "knee"}})
+    assert named.drive.friction_frame == "knee" and named.leg == LegParams()
+    # written now, in code or in a request, a profile without a version has today's defaults
+    assert DeviceProfile.model_validate({}) == DeviceProfile() and DeviceProfile.read_stored({}) != DeviceProfile()
+
+
+def test_filling_old_defaults_does_not_change_the_caller_s_document_and_skips_non_objects() -> None:
+    document = json.loads(json.dumps(SPARSE_V2))
+    DeviceProfile.model_validate(document)
+    DeviceProfile.read_stored({k: v for k, v in document.items() if k != "schema_version"})
+    assert document == SPARSE_V2
+    with pytest.raises(ValueError, match="drive"):
+        DeviceProfile.model_validate({"schema_version": 2, "drive": 7})
 
 
 def test_the_caller_s_document_is_not_changed() -> None:
@@ -87,11 +128,12 @@ def test_the_caller_s_document_is_not_changed() -> None:
 
 
 @pytest.mark.parametrize(("document", "message"), [
-    ({"schema_version": 3}, "unknown device profile schema_version 3; this RegenLab reads versions 1–2"),
+    ({"schema_version": 4}, "unknown device profile schema_version 4; this RegenLab reads versions 1–3"),
     ({"schema_version": "next"}, "unknown device profile schema_version 'next'"),
     ({"schema_version": 1, "drive": {OLD_B: 0.004, "viscous_friction_nms_rad": 0.004}},
      f"has both drive.{OLD_B} .* and drive.viscous_friction_nms_rad"),
     ({"schema_version": 2, "drive": {OLD_B: 0.004}}, "Extra inputs are not permitted"),
+    ({"schema_version": 3, "drive": {OLD_B: 0.004}}, "Extra inputs are not permitted"),
 ])
 def test_unknown_versions_and_ambiguous_names_are_errors(document: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
@@ -101,7 +143,7 @@ def test_unknown_versions_and_ambiguous_names_are_errors(document: dict[str, obj
 def test_an_unknown_version_in_a_file_is_named_with_the_file(tmp_path: Path) -> None:
     path = tmp_path / "future.json"
     path.write_text('{"schema_version": 9, "drive": {"gearbox": {}}}', encoding="utf-8")
-    with pytest.raises(ModelFileError, match=r"future\.json: field \(top level\): .*schema_version 9.*versions 1–2"):
+    with pytest.raises(ModelFileError, match=r"future\.json: field \(top level\): .*schema_version 9.*versions 1–3"):
         load_model_file(DeviceProfile, path, "device profile")
 
 
@@ -136,6 +178,33 @@ def test_a_log_with_a_version_1_device_record_is_analysed_as_before() -> None:
     assert analysed_old == analysed_current
     defaults = analyze(read_trial(io.BytesIO(current.getvalue()), device=DeviceProfile())).to_dict()
     assert defaults["strides"] != analysed_current["strides"]  # the profile's values do matter
+
+
+def test_a_log_with_a_sparse_layout_2_or_version_less_device_record_keeps_the_old_defaults() -> None:
+    trial = generate_trial(TrialSpec(speeds_m_s=(1.0,), strides_per_speed=2, switch_every=2, seed=5))
+    current = io.BytesIO()
+    write_mcap(current, trial.samples)
+    assert read_trial(io.BytesIO(current.getvalue())).device == DeviceProfile()
+    sparse = _with_device_record(current.getvalue(), json.dumps(SPARSE_V2))
+    assert read_trial(io.BytesIO(sparse)).device == SPARSE_V2_MEANT
+    unversioned = {key: value for key, value in SPARSE_V2.items() if key != "schema_version"}
+    assert read_trial(io.BytesIO(_with_device_record(current.getvalue(), json.dumps(unversioned)))).device == \
+        SPARSE_V2_MEANT
+
+
+def test_the_cli_reads_a_sparse_layout_2_profile_with_the_old_defaults(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    sparse, meant = tmp_path / "sparse.json", tmp_path / "meant.json"
+    sparse.write_text(json.dumps(SPARSE_V2), encoding="utf-8")
+    meant.write_text(SPARSE_V2_MEANT.model_dump_json(), encoding="utf-8")
+    capsys.readouterr()
+    reports = []
+    for profile in (sparse, meant):
+        assert main(["simulate", "--speeds", "1.0", "--device", str(profile), "--json"]) == 0
+        reports.append(orjson.loads(capsys.readouterr().out))
+    assert reports[0] == reports[1]
+    assert main(["simulate", "--speeds", "1.0", "--json"]) == 0
+    assert orjson.loads(capsys.readouterr().out) != reports[0]  # the defaults of today differ
 
 
 def test_the_cli_analyses_a_csv_with_a_version_1_profile_as_with_the_current_one(

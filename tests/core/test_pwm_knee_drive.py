@@ -57,9 +57,15 @@ IDEALISED = PwmDriveParams(
 )
 
 
+#: a baseline ramp to 1.6 N·m·s/rad, above what the bridge can give (the default's 1.1 stays below)
+SATURATING_RAMP = ControllerParams(baseline_extension_terminal_damping_nms_rad=1.6)
+
+
 @lru_cache(maxsize=None)
-def _run(speed: float, configuration: str, drive: PwmDriveParams | None, rate_hz: float = 1000.0) -> SwingResult:
-    return simulate_swing_reference(speed, configuration, DEVICE, sample_rate_hz=rate_hz, drive_model=drive)
+def _run(speed: float, configuration: str, drive: PwmDriveParams | None, rate_hz: float = 1000.0,
+         params: ControllerParams | None = None) -> SwingResult:
+    return simulate_swing_reference(speed, configuration, DEVICE, ControllerParams() if params is None else params,
+                                    sample_rate_hz=rate_hz, drive_model=drive)
 
 
 def _moving(r: SwingResult) -> np.ndarray:
@@ -149,9 +155,13 @@ def test_realised_damping_meets_the_command_where_achievable(speed: float, confi
     converged = record.achievable[0] & moving & ~capped
     assert np.all(np.abs(realised - command)[converged] <= FEEDFORWARD_REL_TOL * command[converged])
     # The warm start converges within M even right after a step of the command (peak flexion,
-    # extension onset): after open leads (u = 0) the search restarts from u0 = 0.5.
+    # extension onset): after open leads (u = 0) the search restarts from u0 = 0.5.  Only a ramp's
+    # first sample, when it commands almost nothing (under 1e-3 of the largest command), may take
+    # longer from there: it is then met within 1 %.
     missed = record.achievable[0] & moving & capped & (np.abs(realised - command) > FEEDFORWARD_REL_TOL * command)
-    assert missed.sum() == 0
+    onset = np.flatnonzero(missed)
+    assert np.all(record.duty[0, onset - 1] == 0.0) and np.all(command[onset] < 1e-3 * command.max())
+    assert np.all(np.abs(realised - command)[onset] <= 1e-2 * command[onset])
     # Realisation: i = −sgn(θ̇_K)·|i_AVG|, knee damping n²·|z|, motor term n·k·i = −n²·z·θ̇_K of (5.1).
     v = r.knee_velocity_rad_s[0]
     np.testing.assert_array_equal(r.motor_current_a[0], -np.sign(v) * record.avg_current_a[0])
@@ -162,9 +172,9 @@ def test_realised_damping_meets_the_command_where_achievable(speed: float, confi
 
 @pytest.mark.parametrize("speed", SPEEDS)
 def test_commands_beyond_the_short_circuit_are_clipped_at_z_of_full_duty(speed: float) -> None:
-    """Baseline extension commands more than (k·n)²/R by design; behind the bridge the most
-    damping is z(1, ω) = k²/(R_W + 2R_ON), below k²/R_W: those samples get u = 1 and z(1, ω)."""
-    r = _run(speed, "baseline", NOMINAL)
+    """A baseline extension ramp to 1.6 N·m·s/rad commands more than (k·n)²/R; behind the bridge the
+    most damping is z(1, ω) = k²/(R_W + 2R_ON), below k²/R_W: those samples get u = 1 and z(1, ω)."""
+    r = _run(speed, "baseline", NOMINAL, params=SATURATING_RAMP)
     record = r.pwm
     z_full = NOMINAL.torque_constant_nm_per_a**2 / (NOMINAL.winding_resistance_ohm + 2 * NOMINAL.switch_on_resistance_ohm)
     assert z_full == pytest.approx(bridge_short_circuit_damping_nms_rad(NOMINAL), rel=1e-15)
@@ -190,6 +200,7 @@ def test_rk4_steps_hold_the_sampled_duty_cycle() -> None:
     r = _run(1.0, "optimized_swing", NOMINAL)
     swing = SwingInputs.from_reference(reference_stride(1.0))
     drive = DEVICE.drive
+    assert drive.friction_frame == "lead_screw"
     t = r.t_s[0]
     h = t[1] - t[0]
     signals = np.array([getattr(swing, f) for f in ("thigh_angle_rad", "thigh_velocity_rad_s", "knee_accel_x_m_s2", "knee_accel_y_m_s2")])
@@ -200,7 +211,8 @@ def test_rk4_steps_hold_the_sampled_duty_cycle() -> None:
         n = drive_model.transmission_ratio(knee, drive)
         magnitude = operating_points(u, n * knee_vel, NOMINAL).avg_current_a
         current = -np.sign(knee_vel) * magnitude
-        tau = n * drive.torque_constant_nm_per_a * current - drive.viscous_friction_nms_rad * knee_vel - (
+        r = n / drive.low_gear_stage_ratio  # Table 5.2's friction on the lead screw, reflected to the knee
+        tau = n * drive.torque_constant_nm_per_a * current - r**2 * drive.viscous_friction_nms_rad * knee_vel - r * (
             drive.coulomb_friction_nm + drive.friction_current_sensitivity_nm_per_a * abs(current)
         ) * smooth_sign(knee_vel, SMOOTH_COULOMB_VELOCITY_RAD_S)
         return float(shank_acceleration(shank, tau, ax, ay, DEVICE.leg))

@@ -30,9 +30,13 @@ DEVICE = DeviceProfile()
 SPEEDS = (0.8, 1.0, 1.2)
 
 
+#: a baseline ramp to above the short-circuit limit (k·n)²/R ≈ 1.3 N·m·s/rad (the default's 1.1 stays below)
+SATURATING_RAMP = ControllerParams(baseline_extension_terminal_damping_nms_rad=1.6)
+
+
 @lru_cache(maxsize=None)
-def _run(speed: float, configuration: str) -> SwingResult:
-    return simulate_swing_reference(speed, configuration, DEVICE)
+def _run(speed: float, configuration: str, params: ControllerParams | None = None) -> SwingResult:
+    return simulate_swing_reference(speed, configuration, DEVICE, ControllerParams() if params is None else params)
 
 
 def test_knee_angle_is_thigh_minus_shank() -> None:
@@ -84,14 +88,15 @@ def test_regeneration_efficiency_bounds(speed: float) -> None:
 
 @pytest.mark.parametrize("configuration", ["baseline", "optimized_swing"])
 def test_damping_never_exceeds_the_short_circuit_limit(configuration: str) -> None:
-    r = _run(1.2, configuration)
-    limit = drive_model.short_circuit_damping_knee(r.knee_angle_rad, DEVICE.drive)
-    assert np.all(r.knee_damping_nms_rad <= limit) and np.all(r.knee_damping_nms_rad >= 0.0)
-    over = (r.commanded_damping_nms_rad > limit) | (r.commanded_damping_nms_rad < 0)
-    np.testing.assert_array_equal(r.saturated, over)
-    assert r.n_saturated[0] == over.sum()
-    if configuration == "baseline":  # its terminal damping is above (k·n)²/R by design
-        assert r.n_saturated[0] > 0
+    for params in (None, SATURATING_RAMP):
+        r = _run(1.2, configuration, params)
+        limit = drive_model.short_circuit_damping_knee(r.knee_angle_rad, DEVICE.drive)
+        assert np.all(r.knee_damping_nms_rad <= limit) and np.all(r.knee_damping_nms_rad >= 0.0)
+        over = (r.commanded_damping_nms_rad > limit) | (r.commanded_damping_nms_rad < 0)
+        np.testing.assert_array_equal(r.saturated, over)
+        assert r.n_saturated[0] == over.sum()
+        if configuration == "baseline" and params is SATURATING_RAMP:
+            assert r.n_saturated[0] > 0
 
 
 def test_phase_energies_sum_to_the_whole_swing_integral() -> None:
@@ -253,7 +258,8 @@ def test_exact_coulomb_sign_stays_close_to_the_smoothed_one() -> None:
         smooth = simulate_swing(swing, configuration, DEVICE)
         exact = simulate_swing(swing, configuration, DEVICE, coulomb_velocity_scale_rad_s=0.0)
         assert exact.peak_index[0] == smooth.peak_index[0]
-        assert np.max(np.abs(exact.knee_angle_rad - smooth.knee_angle_rad)) < math.radians(1e-3)
+        # 2e-3°: the lead screw's Coulomb friction reaches the knee about eleven times Table 5.2's
+        assert np.max(np.abs(exact.knee_angle_rad - smooth.knee_angle_rad)) < math.radians(2e-3)
         assert exact.swing.electrical_j[0] == pytest.approx(smooth.swing.electrical_j[0], rel=1e-4)
 
 
