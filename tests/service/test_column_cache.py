@@ -175,6 +175,22 @@ def test_an_entry_whose_profile_has_layout_version_1_is_still_read(
     assert _stored(services, body["trial_id"]) == _fresh(trial_log)
 
 
+def test_an_entry_whose_profile_is_layout_2_or_version_less_keeps_the_old_defaults(
+        client: TestClient, services: Services, alice: Account, trial_log: TrialLog) -> None:
+    """A device.json of layout 2 (or of no version) omitting the friction frame and the leg's I and
+    l stood for the defaults of then: friction at the knee, I = l = 0.25."""
+    upload(client, alice, trial_log.content)
+    sha256 = _sha256(trial_log)
+    device_json = _cache(services).directory(sha256) / column_cache.DEVICE
+    for document in ({"schema_version": 2, "patient_body_mass_kg": 78.0}, {"patient_body_mass_kg": 78.0}):
+        device_json.write_text(json.dumps(document), encoding="utf-8")
+        read = _cache(services).log_device(sha256)
+        assert read is not None and read.drive.friction_frame == "knee" and read.patient_body_mass_kg == 78.0
+        assert (read.leg.inertia_about_knee_kg_m2, read.leg.com_distance_m) == (0.25, 0.25)
+    device_json.write_text(json.dumps({"schema_version": 3, "patient_body_mass_kg": 78.0}), encoding="utf-8")
+    assert _cache(services).log_device(sha256) == DeviceProfile(patient_body_mass_kg=78.0)
+
+
 def test_storing_again_keeps_the_one_entry(services: Services, trial_log: TrialLog) -> None:
     cache, samples, sha256 = _cache(services), read_trial(trial_log.path, name="walk.mcap"), _sha256(trial_log)
     assert cache.store(sha256, samples, device_is_the_logs=True)
