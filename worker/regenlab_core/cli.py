@@ -25,7 +25,7 @@ Command = Callable[[argparse.Namespace], int]
 def _load_device(path: str | None) -> DeviceProfile | None:
     from .model_files import load_model_file
 
-    return None if path is None else load_model_file(DeviceProfile, path, "device profile")
+    return None if path is None else load_model_file(DeviceProfile, path, "device profile", read=DeviceProfile.read_stored_json)
 
 
 def _load_parameters(path: str | None) -> ControllerParams:
@@ -70,7 +70,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """`regenlab simulate`: swing phases of the reference gait under each configuration, with the
     ideal damper or a passive PWM drive (`--drive`)."""
     from .pwm.cli import load_motor
-    from .report import simulation_table, simulation_to_dict
+    from .report import friction_line, simulation_table, simulation_to_dict
     from .simulate import simulate_swing_reference
 
     device = _load_device(args.device) or DeviceProfile()
@@ -82,9 +82,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             result = simulate_swing_reference(speed, configuration, device, params, drive_model=drive_model)
             rows.append(simulation_to_dict(speed, configuration, result))
     if args.json:
-        _print_json({"simulations": rows})
+        _print_json({"device": device.model_dump(mode="json"), "simulations": rows})
     else:
-        sys.stdout.write(simulation_table(rows))
+        sys.stdout.write(friction_line(device) + simulation_table(rows))
     return 0
 
 
@@ -273,7 +273,8 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
         default=["baseline", "optimized_swing"],
         help="controller configurations, comma-separated",
     )
-    simulate.add_argument("--device", help="device profile JSON")
+    simulate.add_argument("--device", help='device profile JSON (default: Table 5.2 friction on the lead screw; '
+                          '{"drive": {"friction_frame": "knee"}} reads it literally at the knee)')
     simulate.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
     simulate.add_argument(
         "--drive",
