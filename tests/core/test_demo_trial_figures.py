@@ -23,13 +23,10 @@ from regenlab_core.strides import StrideRecord
 from regenlab_core.synthetic import SyntheticTrial, TrialSpec, generate_trial
 from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams
 
-# The profile and controller that are to become the defaults: Table 5.2's friction on the lead
-# screw, the leg and the baseline extension ramp of the README ("two readings of Table 5.2").
-CALIBRATED = DeviceProfile(drive=DriveParams(friction_frame="lead_screw"),
-                           leg=LegParams(inertia_about_knee_kg_m2=0.30, com_distance_m=0.30))
-CALIBRATED_PARAMS = ControllerParams(baseline_extension_onset_knee_angle_rad=math.radians(25.0),
-                                     baseline_extension_time_constant_s=0.02,
-                                     baseline_extension_terminal_damping_nms_rad=1.1)
+# The defaults: Table 5.2's friction on the lead screw, the leg and the baseline extension ramp of
+# the README ("two readings of Table 5.2").
+CALIBRATED = DeviceProfile()
+CALIBRATED_PARAMS = ControllerParams()
 SPEEDS = (0.8, 1.0, 1.2)
 CONTROLLERS = ("baseline", "optimized_swing", "optimized_stance_swing")
 SPEC = TrialSpec(speeds_m_s=SPEEDS, strides_per_speed=45, switch_every=15, seed=1)

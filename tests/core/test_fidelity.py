@@ -13,16 +13,9 @@ from regenlab_core.errors import ParameterError
 from regenlab_core.fidelity import FIGURE_IDS, FIGURES, SPEEDS_M_S, FidelityReport, Target, fidelity_report
 from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegParams
 
-# The calibrated reading (README, "two readings of Table 5.2"), passed explicitly: these are the
-# defaults-to-be of DeviceProfile() and ControllerParams(); once they are the defaults, this constant
-# and its passing go.
-CALIBRATED = (
-    DeviceProfile(drive=DriveParams(friction_frame="lead_screw"),
-                  leg=LegParams(inertia_about_knee_kg_m2=0.30, com_distance_m=0.30)),
-    ControllerParams(baseline_extension_onset_knee_angle_rad=math.radians(25.0),
-                     baseline_extension_time_constant_s=0.02,
-                     baseline_extension_terminal_damping_nms_rad=1.1),
-)
+# The default profile and parameters: the calibrated reading of Table 5.2 (README, "two readings of
+# Table 5.2"), as the app's /fidelity page and `regenlab fidelity` use them.
+CALIBRATED = (DeviceProfile(), ControllerParams())
 
 _STANCE = "the calibrated swing with the generator's stance flexion"
 #: The demo-trial figures outside their bands today, and why (README, "the demo trial's figures"):
@@ -41,7 +34,7 @@ OUTSIDE_TODAY = {
 
 @pytest.fixture(scope="module")
 def report() -> FidelityReport:
-    return fidelity_report(*CALIBRATED)
+    return fidelity_report()
 
 
 def _marked(figure_id: str) -> object:
@@ -80,7 +73,8 @@ def test_rows_record_the_inputs_used(report: FidelityReport) -> None:
     assert report.params["baseline_extension_terminal_damping_nms_rad"] == 1.1
     swing = report.row("ch5.swing.reverse_drive.baseline@1.0").inputs
     assert swing["speed_m_s"] == 1.0 and swing["configuration"] == "baseline"
-    assert swing["profile_sha256_16"] == report.profile["sha256_16"] != fidelity_report(only=[]).profile["sha256_16"]
+    assert swing["profile_sha256_16"] == report.profile["sha256_16"] != fidelity_report(
+        DeviceProfile(drive=DriveParams(friction_frame="knee")), only=[]).profile["sha256_16"]
     demo = report.row("ch5.demo.regeneration.optimized_swing@1.2").inputs
     assert demo["seed"] == 1 and demo["strides"] >= 10 and demo["params_sha256_16"] == report.params["sha256_16"]
     assert report.row("ch4.b_max").inputs["drive"] == "table4.1"

@@ -78,7 +78,8 @@ def _identified(seed: int, frame: str, tmp_path_factory: pytest.TempPathFactory)
         inside[name] = lo <= true_value <= hi
     assert result.strides_used == len(SPEC.speeds_m_s) * SPEC.strides_per_speed
     # the implied friction's variance explained: noise weighs ~10x more against the knee frame's friction
-    assert {"lead_screw": 0.99, "knee": 0.6}[frame] < result.fit.r2 <= 1.0
+    # (0.53 with the re-tuned baseline ramp, whose short extension leaves fewer fast samples)
+    assert {"lead_screw": 0.99, "knee": 0.45}[frame] < result.fit.r2 <= 1.0
     return within, inside
 
 
