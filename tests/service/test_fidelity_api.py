@@ -19,7 +19,7 @@ def test_the_route_sends_the_cores_report_with_the_defaults(client: TestClient, 
     body = response.json()
     assert body == orjson.loads(orjson.dumps(fidelity_report().to_dict()))
     assert [figure["id"] for figure in body["figures"]] == list(FIGURE_IDS)
-    assert body["profile"]["friction_frame"] == "knee"  # DeviceProfile() today: the figures say what it gives
+    assert body["profile"]["friction_frame"] == "lead_screw"  # the default profile, the calibrated reading
     assert body["failed"] == [figure["id"] for figure in body["figures"] if not figure["ok"]]
     # exactly the documented record: every field required, no other allowed
     assert FidelityReportOut.model_validate(body).model_dump(mode="json") == body

@@ -337,7 +337,7 @@ def _chapter_3_4() -> list[FigureDefinition]:
     return [
         FigureDefinition(
             "ch3.range_score", 3, fig_3_5,
-            "Range metric S_R (3.22) at ω_D = 700 rad/s, Table 3.2 drive at 24 V, 45 kHz",
+            f"Range metric S_R (3.22) at ω_D = {DESIGN_SPEED_RAD_S:g} rad/s, Table 3.2 drive at 24 V, 45 kHz",
             "1", Target(value=1.0, tolerance=1e-9),
             "stated, not read off the figure: 'At the nominal EPS voltage of 24 V, the range limitation issue is not "
             "present', i.e. S_R = 1 exactly (ω_MAX ≥ ω_D, (3.16)); the tolerance is float rounding", metric(0)),
