@@ -31,7 +31,7 @@ from regenlab_schema import DriveParams
 from .energy import power_signals
 from .errors import ParameterError
 
-__all__ = ["CHANNELS", "POINTS", "TIME_BASES", "StrideSignals", "average", "resample", "stride_percent",
+__all__ = ["CHANNELS", "POINTS", "TIME_BASES", "StrideSignals", "averages", "resample", "stride_percent",
            "toe_off_percents"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -118,20 +118,20 @@ def _instants(records: Sequence[Mapping[str, Any]], time_base: str, toe_off_perc
 
 
 def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], channels: Sequence[str], *,
-             time_base: str = "stride", toe_off_percent: float | None = None) -> dict[str, FloatArray]:
-    """(stride, POINTS) values of each channel at each stride's normalised instants, linearly
-    interpolated between the log samples around each instant (as `numpy.interp` would over
-    the whole log); records[j] is a stride of the trial whose `StrideSignals` is signals[j].
-    A channel some trial lacks is left out."""
+             time_base: str = "stride", toe_off_percent: float | None = None) -> tuple[tuple[str, ...], FloatArray]:
+    """The channels kept and their (channel, stride, POINTS) values at each stride's normalised
+    instants, linearly interpolated between the log samples around each instant (as
+    `numpy.interp` would over the whole log); records[j] is a stride of the trial whose
+    `StrideSignals` is signals[j].  A channel some trial lacks is left out."""
     rows_of: dict[int, list[int]] = {}
     owners: dict[int, Any] = {}
     for row, owner in enumerate(signals):
         rows_of.setdefault(id(owner), []).append(row)
         owners[id(owner)] = owner
-    kept = [name for name in channels if all(owner.has(name) for owner in owners.values())]
-    out = {name: np.empty((len(records), POINTS), dtype=np.float64) for name in kept}
+    kept = tuple(name for name in channels if all(owner.has(name) for owner in owners.values()))
+    block = np.empty((len(kept), len(records), POINTS), dtype=np.float64)
     if not records or not kept:
-        return out
+        return kept, block
     instants = _instants(records, time_base, toe_off_percent)
     for key, rows in rows_of.items():
         owner, picked = owners[key], np.asarray(rows)
@@ -140,10 +140,11 @@ def resample(records: Sequence[Mapping[str, Any]], signals: Sequence[Any], chann
         before = np.clip(np.searchsorted(t, wanted, side="right") - 1, 0, t.shape[0] - 2)
         weight = (wanted - t[before]) / (t[before + 1] - t[before])
         around = owner.at(kept, np.concatenate([before, before + 1]))  # the samples on either side, in one read
-        for name, values in around.items():
+        for k, name in enumerate(kept):
+            values = around[name]
             low, high = values[: before.shape[0]], values[before.shape[0]:]
-            out[name][picked] = (low + weight * (high - low)).reshape(len(rows), POINTS)
-    return out
+            block[k, picked] = (low + weight * (high - low)).reshape(len(rows), POINTS)
+    return kept, block
 
 
 def _finite_list(values: FloatArray) -> list[float | None]:
@@ -152,12 +153,15 @@ def _finite_list(values: FloatArray) -> list[float | None]:
     return [value if math.isfinite(value) else None for value in values.tolist()]
 
 
-def average(resampled: FloatArray) -> dict[str, Any]:
-    """The average stride of (stride, POINTS) values: {"mean": [...], "sd": [...] or None}
-    (sd with ddof = 1, None below two strides; a NaN instant is null)."""
-    n = resampled.shape[0]
+def averages(names: Sequence[str], block: FloatArray) -> dict[str, dict[str, Any]]:
+    """The average stride of every channel of a (channel, stride, POINTS) block, by channel
+    name: {"mean": [...], "sd": [...] or None} (sd with ddof = 1, None below two strides; a NaN
+    instant is null)."""
+    n = block.shape[1]
     if n == 0:
-        return {"mean": [None] * POINTS, "sd": None}
-    mean = resampled.mean(axis=0)
-    sd = _finite_list(resampled.std(axis=0, ddof=1)) if n > 1 else None
-    return {"mean": _finite_list(mean), "sd": sd}
+        return {name: {"mean": [None] * POINTS, "sd": None} for name in names}
+    mean = block.mean(axis=1)
+    deviation = block - mean[:, None, :]
+    sd = np.sqrt(np.einsum("csp,csp->cp", deviation, deviation) / (n - 1)) if n > 1 else None
+    return {name: {"mean": _finite_list(mean[k]), "sd": None if sd is None else _finite_list(sd[k])}
+            for k, name in enumerate(names)}

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
-from operator import itemgetter
 from typing import Any
 
 import numpy as np
@@ -79,24 +78,15 @@ def field_info(name: str) -> dict[str, str]:
 
 def value_table(records: Sequence[Mapping[str, Any]], names: Sequence[str]) -> FloatArray:
     """(stride, field) float64 table of stride records (JSON form); a null value is NaN."""
-    top = [name for name in names if "." not in name]
-    phases: dict[str, list[str]] = {}
-    for name in names:
-        if "." in name:
-            phase, _, field = name.partition(".")
-            phases.setdefault(phase, []).append(field)
-    getters = [(None, itemgetter(*top))] + [(phase, itemgetter(*fields)) for phase, fields in phases.items()]
+    phases = {name.partition(".")[0] for name in names if "." in name}
+    of_phase = {phase: [record["phases"][phase] for record in records] for phase in phases}
 
-    def row(record: Mapping[str, Any]) -> list[Any]:
-        values: list[Any] = []
-        for phase, get in getters:
-            got = get(record if phase is None else record["phases"][phase])
-            values.extend(got if isinstance(got, tuple) else (got,))
-        return values
+    def column(name: str) -> list[Any]:
+        phase, _, field = name.rpartition(".")
+        return [item[field] for item in (of_phase[phase] if phase else records)]
 
-    order = top + [f"{phase}.{field}" for phase, fields in phases.items() for field in fields]
-    table = np.array([row(record) for record in records], dtype=np.float64).reshape(len(records), len(order))
-    return table[:, [order.index(name) for name in names]]  # None became NaN
+    table = np.array([column(name) for name in names], dtype=np.float64)  # None becomes NaN
+    return table.T.reshape(len(records), len(names))
 
 
 def _finite(value: float) -> float | None:
@@ -174,14 +164,15 @@ def _differences(tables: Mapping[str, FloatArray], bins: Mapping[str, Mapping[fl
     return rows
 
 
-def _average_group(group: StrideGroup, resampled: Mapping[str, FloatArray], percents: FloatArray,
+def _average_group(group: StrideGroup, channels: tuple[str, ...], block: FloatArray, percents: FloatArray,
                    rows: npt.NDArray[np.intp] | None, toe_off: float | None) -> dict[str, Any]:
-    """The average stride of the group's strides in `rows` (all of them if None)."""
+    """The average stride of the group's strides in `rows` (all of them if None) from the
+    group's (channel, stride, POINTS) block."""
     picked = slice(None) if rows is None else rows
     n = len(group.records) if rows is None else int(rows.shape[0])
     shown_toe_off = toe_off if toe_off is not None else (_finite(float(percents[picked].mean())) if n else None)
     return {"n": n, "toe_off_percent": shown_toe_off,
-            "channels": {name: average_stride.average(values[picked]) for name, values in resampled.items()}}
+            "channels": average_stride.averages(channels, block[:, picked])}
 
 
 def _average_strides(groups: Mapping[str, StrideGroup], bins: Mapping[str, Mapping[float, npt.NDArray[np.intp]]],
@@ -194,12 +185,13 @@ def _average_strides(groups: Mapping[str, StrideGroup], bins: Mapping[str, Mappi
     out = {}
     for name, group in groups.items():
         signals = [trial.signals for trial in group.trials_of_records]
-        resampled = ({} if any(owner is None for owner in signals) else
-                     average_stride.resample(group.records, signals, average_stride.CHANNELS, time_base=time_base,
-                                             toe_off_percent=toe_off))
-        out[name] = {"overall": _average_group(group, resampled, percents[name], None, toe_off),
+        channels, block = (((), np.empty((0, len(group.records), average_stride.POINTS)))
+                           if any(owner is None for owner in signals) else
+                           average_stride.resample(group.records, signals, average_stride.CHANNELS,
+                                                   time_base=time_base, toe_off_percent=toe_off))
+        out[name] = {"overall": _average_group(group, channels, block, percents[name], None, toe_off),
                      "speed_bins": [{"speed_bin_m_s": centre,
-                                     **_average_group(group, resampled, percents[name], rows, toe_off)}
+                                     **_average_group(group, channels, block, percents[name], rows, toe_off)}
                                     for centre, rows in bins[name].items()]}
     return {"time_base": time_base, "stride_percent": average_stride.stride_percent().tolist(), "groups": out}
 
