@@ -2,7 +2,8 @@
 
 A 10-minute 500 Hz trial (300,000 samples: every required field and a few optional ones,
 synthetic gait-like values) is written per-sample (zstd, chunked) and as its block twin.
-Each figure is the median of 3 runs.  Run: `python benchmarks/bench_read.py`.
+Each time is the median of 7 runs, ours and the bare iteration's taken in turn (so a VM
+that slows down midway slows both alike).  Run: `python benchmarks/bench_read.py`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from regenlab_core.samples import REQUIRED_FIELDS, TrialSamples
 
 RATE_HZ = 500
 DURATION_S = 600
-RUNS = 3
+RUNS = 7
 
 
 def synthetic_trial(n: int = RATE_HZ * DURATION_S) -> TrialSamples:
@@ -42,13 +43,15 @@ def synthetic_trial(n: int = RATE_HZ * DURATION_S) -> TrialSamples:
     return TrialSamples(t_s=t_s, signals=signals)
 
 
-def _median_s(action: Callable[[], Any]) -> float:
-    times = []
+def _paired_medians_s(ours: Callable[[], Any], peer: Callable[[], Any]) -> tuple[float, float]:
+    """Median wall time of each action over RUNS runs, the two run in turn."""
+    times: tuple[list[float], list[float]] = ([], [])
     for _ in range(RUNS):
-        start = time.perf_counter()
-        action()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        for action, spent in zip((ours, peer), times):
+            start = time.perf_counter()
+            action()
+            spent.append(time.perf_counter() - start)
+    return statistics.median(times[0]), statistics.median(times[1])
 
 
 def _bare_iteration(path: Path) -> None:
@@ -67,8 +70,7 @@ def _peak_mib(action: Callable[[], Any]) -> float:
 
 
 def _figures(label: str, path: Path) -> list[dict[str, Any]]:
-    ours = _median_s(lambda: read_trial(path))
-    bare = _median_s(lambda: _bare_iteration(path))
+    ours, bare = _paired_medians_s(lambda: read_trial(path), lambda: _bare_iteration(path))
     peak = _peak_mib(lambda: read_trial(path))
     size_mib = path.stat().st_size / 2**20
     return [
