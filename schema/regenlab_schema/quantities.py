@@ -131,3 +131,12 @@ SpeedBinWidthMS = Bounds(0.01, 2.0, "m/s").annotated()  #: width of a walking-sp
 # --- predictions on recorded strides ----------------------------------------------------
 
 KneeVelocityLimitRadS = Bounds(0.0, 100.0, "rad/s", low_open=True).annotated()  #: a knee speed limit, |θ̇_K|
+
+# --- optimal regeneration (dissertation Appendix I) -------------------------------------
+
+HorizonS = Bounds(1e-3, 60.0, "s").annotated()  #: T, the fixed optimisation window of (5.15)
+ShaftVelocityRadS = Bounds(-1e5, 1e5, "rad/s").annotated()  #: q̇ of (5.10)-(5.11), signed
+ShaftAngleRad = Bounds(-1e4, 1e4, "rad").annotated()  #: q, signed
+ExternalTorqueNm = Bounds(-1000.0, 1000.0, "N·m").annotated()  #: τ of (5.11), the backdriving effort, signed
+PositionGoalWeight = Bounds(0.0, 1e6, "J/rad²").annotated()  #: σ1 of (5.21)
+VelocityGoalWeight = Bounds(0.0, 1e6, "J·s²/rad²").annotated()  #: σ2 of (5.21)

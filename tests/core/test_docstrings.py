@@ -44,6 +44,8 @@ PHYSICS_MODULES = (
     "regenlab_core.pwm.metrics",
     "regenlab_core.pwm.surfaces",
     "regenlab_core.pwm.switching",
+    "regenlab_core.optimal",
+    "regenlab_core.optimal.servo",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {
@@ -55,6 +57,7 @@ NOT_PHYSICS = {
     "regenlab_core.logio": "reading and writing logs (MCAP, CSV) in the log contract",
     "regenlab_core.model_files": "parameter sets read from JSON files",
     "regenlab_core.pwm.cli": "the `drive` commands: arguments in, what the pwm modules compute out",
+    "regenlab_core.optimal.cli": "the `optimal` commands: arguments in, what the optimal modules compute out",
     "regenlab_core.reference_gait": "Winter's published gait data as a Fourier fit (tools/fit_reference_gait.py), "
                                     "no equation of either source",
     "regenlab_core.report": "text tables of analysis and simulation results",

@@ -222,8 +222,10 @@ def build_parser(registrars: Sequence[Registrar] = ()) -> argparse.ArgumentParse
 def register_core_commands(commands: argparse._SubParsersAction) -> None:
     """analyze, compare, identify, predict, simulate, generate-trial and fidelity: everything that runs with no server.
 
-    Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli.
+    Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli and the
+    `optimal` group (optimal regeneration: servo) from optimal.cli.
     """
+    from .optimal.cli import register_optimal_commands
     from .pwm.cli import register_drive_commands
 
     analyze = commands.add_parser("analyze", help="per-stride energy of a trial log (MCAP or CSV)")
@@ -310,6 +312,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     fidelity.add_argument("--json", action="store_true", help="print {figures, passed, failed, profile, params}")
     fidelity.set_defaults(run=cmd_fidelity)
     register_drive_commands(commands)
+    register_optimal_commands(commands)
 
 
 def main(argv: Sequence[str] | None = None, registrars: Sequence[Registrar] = ()) -> int:

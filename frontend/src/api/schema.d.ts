@@ -494,6 +494,29 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/optimal/servo": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Servo
+         * @description The optimal damping B*(t) (5.19) of the mass-damper on a DC motor of Fig 5.14 over the
+         *     horizon T, the current, velocity and position under it, the constant behaviours B_MPT (5.12),
+         *     B_EFF (5.13) and B_E, the regenerated energy (5.15), the cost with kinematic goals (5.21)
+         *     and the eigenvalues (5.20).
+         */
+        get: operations["optimal-servo"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -2179,6 +2202,67 @@ export interface components {
             include_coulomb_friction: boolean;
         };
         /**
+         * ServoSolution
+         * @description The optimal trajectory of a `ServoProblem` and the constant behaviours it is set against.
+         */
+        ServoSolution: {
+            /**
+             * T S
+             * @description time from the start of the horizon [s]
+             */
+            t_s: number[];
+            /**
+             * Damping Nms Rad
+             * @description B*(t) of (5.19), the optimal emulated damping; null where q̇ = 0 [N·m·s/rad]
+             */
+            damping_nms_rad: (number | null)[];
+            /**
+             * Current A
+             * @description i*(t) of (5.18) [A]
+             */
+            current_a: number[];
+            /**
+             * Velocity Rad S
+             * @description q̇(t) under i* [rad/s]
+             */
+            velocity_rad_s: number[];
+            /**
+             * Position Rad
+             * @description q(t) under i* [rad]
+             */
+            position_rad: number[];
+            /**
+             * B Mpt
+             * @description B_MPT = k²/(2R), maximum power transfer, (5.12) [N·m·s/rad]
+             */
+            b_mpt: number;
+            /**
+             * B Eff
+             * @description B_EFF = √(b² + B_E·b) − b, peak efficiency, (5.13) [N·m·s/rad]
+             */
+            b_eff: number;
+            /**
+             * B E
+             * @description B_E = k²/R, the short-circuit damping; regeneration for 0 < B < B_E [N·m·s/rad]
+             */
+            b_e: number;
+            /**
+             * Energy J
+             * @description E of (5.15): electrical energy, negative = regenerated [J]
+             */
+            energy_j: number;
+            /**
+             * Cost J
+             * @description J of (5.21): E plus the kinematic-goal terms [J]
+             */
+            cost_j: number;
+            /**
+             * Eigenvalues
+             * @description λ = ±(√b/I)·√(k_M² + b) of (5.20) [1/s]
+             */
+            eigenvalues: number[];
+        };
+        /**
          * SpeedBinStats
          * @description Every compared field over the strides of one walking-speed bin.
          */
@@ -3807,6 +3891,60 @@ export interface operations {
                 content: {
                     "application/json": components["schemas"]["FidelityReportOut"];
                 };
+            };
+        };
+    };
+    "optimal-servo": {
+        parameters: {
+            query: {
+                /** @description I: inertia reflected to the motor shaft, (5.11) [kg·m²] */
+                inertia_kg_m2: number;
+                /** @description b: viscous friction, (5.11) [N·m·s/rad] */
+                friction_nms_rad: number;
+                /** @description k: motor torque constant [N·m/A] */
+                torque_constant_nm_per_a: number;
+                /** @description R: winding resistance, (5.10) [Ω] */
+                resistance_ohm: number;
+                /** @description T: the fixed optimisation horizon of (5.15) [s] */
+                horizon_s: number;
+                /** @description q̇(0): initial velocity [rad/s] */
+                velocity0_rad_s: number;
+                /** @description q(0): initial position [rad] */
+                position0_rad?: number;
+                /** @description τ: constant backdriving torque, (5.11) [N·m] */
+                torque_nm?: number;
+                /** @description q_DES: terminal position goal, (5.21) [rad] */
+                position_goal_rad?: number;
+                /** @description σ1: weight of the position goal, (5.21) [J/rad²] */
+                position_weight?: number;
+                /** @description q̇_DES: terminal velocity goal, (5.21) [rad/s] */
+                velocity_goal_rad_s?: number;
+                /** @description σ2: weight of the velocity goal, (5.21) [J·s²/rad²] */
+                velocity_weight?: number;
+                /** @description samples of the trajectory, t = 0 … T */
+                points?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ServoSolution"];
+                };
+            };
+            /** @description a parameter is missing or outside its range (the problem names it) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
             };
         };
     };

@@ -1,0 +1,1 @@
+"""Optimal regeneration: the dissertation's Appendix I (the generic servo problem, `servo`)."""

@@ -1,0 +1,72 @@
+"""`regenlab optimal servo`: the Appendix I problem from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import orjson
+from pydantic import ValidationError
+
+from regenlab_schema.optimal import ServoProblem
+
+from ..errors import RegenLabError
+
+#: command-line option → ServoProblem field
+OPTIONS = {
+    "--inertia": "inertia_kg_m2", "--friction": "friction_nms_rad", "--torque-constant": "torque_constant_nm_per_a",
+    "--resistance": "resistance_ohm", "--horizon": "horizon_s", "--velocity0": "velocity0_rad_s",
+    "--position0": "position0_rad", "--torque": "torque_nm", "--position-goal": "position_goal_rad",
+    "--position-weight": "position_weight", "--velocity-goal": "velocity_goal_rad_s",
+    "--velocity-weight": "velocity_weight", "--points": "points",
+}
+_REQUIRED = ("--inertia", "--friction", "--torque-constant", "--resistance", "--horizon", "--velocity0")
+
+
+class ServoInputError(RegenLabError):
+    """An option of `regenlab optimal servo` is out of its range; the message names it."""
+
+
+def servo_problem(args: argparse.Namespace) -> ServoProblem:
+    """The ServoProblem of the given options; a bad value names its option and range."""
+    given = {field: getattr(args, field) for field in OPTIONS.values() if getattr(args, field) is not None}
+    try:
+        return ServoProblem(**given)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        option = next(name for name, field in OPTIONS.items() if field == first["loc"][0])
+        raise ServoInputError(f"{option}: {first['msg']}") from None
+
+
+def cmd_servo(args: argparse.Namespace) -> int:
+    """The optimal damping B*(t) of (5.19) and the energy it regenerates, (5.15)–(5.22)."""
+    from .servo import solve_servo
+
+    problem = servo_problem(args)
+    solution = solve_servo(problem)
+    if args.json:
+        sys.stdout.buffer.write(orjson.dumps(solution, option=orjson.OPT_INDENT_2) + b"\n")
+        return 0
+    damping = solution["damping_nms_rad"]
+    print(f"B_MPT = {solution['b_mpt']:.6g}, B_EFF = {solution['b_eff']:.6g}, B_E = {solution['b_e']:.6g} N·m·s/rad; "
+          f"λ = ±{solution['eigenvalues'][1]:.6g} 1/s")
+    print(f"B*(0) = {damping[0]:.6g} → B*(T) = {damping[-1]:.6g} N·m·s/rad over T = {problem.horizon_s:g} s; "
+          f"E = {solution['energy_j']:.6g} J (negative: regenerated), J = {solution['cost_j']:.6g} J")
+    return 0
+
+
+def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
+    """The `optimal` group: `servo` (Appendix I)."""
+    optimal = commands.add_parser("optimal", help="optimal regeneration (dissertation Appendices I-II)")
+    group = optimal.add_subparsers(dest="optimal_command", required=True, metavar="PROBLEM")
+    servo = group.add_parser("servo", help="optimal damping B*(t) of the generic servo problem (Appendix I)",
+                             description="The mass-damper on a DC motor of Fig 5.14, (5.10)-(5.11), its regeneration "
+                                         "over a fixed horizon maximised by Pontryagin's principle (5.15)-(5.22).")
+    helps = {field: info.description for field, info in ServoProblem.model_fields.items()}
+    for option, field in OPTIONS.items():
+        kind = int if field == "points" else float
+        servo.add_argument(option, dest=field, type=kind, required=option in _REQUIRED, metavar="N" if kind is int
+                           else "X", help=helps[field])
+    servo.add_argument("--json", action="store_true",
+                       help="print {t_s, damping_nms_rad, b_mpt, b_eff, energy_j, eigenvalues, ...}")
+    servo.set_defaults(run=cmd_servo)
