@@ -10,7 +10,7 @@ same MOSFET bridge design).  All quantities are SI and every field name carries 
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Literal, get_args
 
 from pydantic import ConfigDict, Field, model_validator
 
@@ -87,4 +87,18 @@ _TABLE_4_1 = PwmDriveParams(
 
 PwmDrivePreset = Literal["table3.2", "table4.1"]
 PWM_DRIVE_PRESETS: dict[str, PwmDriveParams] = {"table3.2": _TABLE_3_2, "table4.1": _TABLE_4_1}
+
+IDEAL_DRIVE = "ideal"  #: the knee's motor as an ideal damper: the saturated command realised exactly
+#: What drives a simulated knee, by name: the ideal damper or a passive PWM preset (`--drive`, the API's `drive`).
+KneeDriveName = Literal["ideal", "table3.2", "table4.1"]
+KNEE_DRIVE_NAMES: tuple[str, ...] = get_args(KneeDriveName)
+if KNEE_DRIVE_NAMES != (IDEAL_DRIVE, *PWM_DRIVE_PRESETS):
+    raise RuntimeError("KneeDriveName must list the ideal drive and every PWM preset, in order")
+
+
+def knee_drive_preset(name: str) -> PwmDriveParams | None:
+    """The passive PWM drive a knee drive name stands for; None for the ideal damper."""
+    if name not in KNEE_DRIVE_NAMES:
+        raise ValueError(f"unknown drive {name!r}; one of {', '.join(KNEE_DRIVE_NAMES)}")
+    return None if name == IDEAL_DRIVE else PWM_DRIVE_PRESETS[name]
 

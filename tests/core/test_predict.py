@@ -17,12 +17,12 @@ from regenlab_core.analysis import analyze
 from regenlab_core.cli import main
 from regenlab_core.errors import LogFormatError, ParameterError
 from regenlab_core.logio import McapLayout, read_trial, write_mcap
-from regenlab_core.predict import predict_trial
+from regenlab_core.predict import predict_basis, predict_trial, prediction_basis
 from regenlab_core.samples import TrialSamples
 from regenlab_core.simulate import simulate_swing_reference
 from regenlab_core.synthetic import TrialSpec, generate_trial
 from regenlab_schema import ControllerParams
-from regenlab_schema.prediction import PredictionLimits
+from regenlab_schema.prediction import PredictionLimits, PredictionRecord
 
 TABLE_5_3 = ControllerParams()
 # Every configuration at every speed: two strides of each, in turn
@@ -83,7 +83,7 @@ def test_the_recorded_parameters_predict_the_recorded_trial(folder: Path) -> Non
         assert mine["electrical_j"] == pytest.approx(_swing_electrical_j(theirs), rel=0.05)
     summary = predicted["summary"]
     assert summary["n_strides"] == 18
-    assert summary["recorded_electrical_j_mean"] == pytest.approx(np.mean([_swing_electrical_j(s) for s in measured.strides]))
+    assert summary["recorded_mean_electrical_j"] == pytest.approx(np.mean([_swing_electrical_j(s) for s in measured.strides]))
 
 
 def test_more_swing_flexion_damping_lowers_peak_flexion_on_every_stride(folder: Path) -> None:
@@ -162,6 +162,7 @@ def test_predict_json_is_the_cores_prediction(folder: Path, tmp_path: Path, caps
     assert {"index", "peak_flexion_rad", "terminal_velocity_rad_s", "swing_duration_s", "phases", "knee_angle_rad",
             "damping_knee_nms_rad", "t_s"} <= set(printed["strides"][0])
     assert set(printed["strides"][0]["phases"]) == {"swing_flexion", "swing_extension"}
+    assert PredictionRecord.model_validate(printed, strict=True).model_dump() == printed
     assert main(["predict", str(log), "--parameters", str(parameters)]) == 0
     table = capsys.readouterr().out
     assert "18 strides; swing electrical energy predicted" in table
@@ -191,3 +192,20 @@ def test_simulate_and_generate_take_a_partial_parameters_file(tmp_path: Path, ca
     assert main(["generate-trial", "--out", str(out), *spec, "--parameters", str(parameters)]) == 0
     truth = json.loads(out.with_name("delta.truth.json").read_text())
     assert truth["params"]["extension_delta_m_nms_rad_per_m_s"] == pytest.approx(0.5 * TABLE_5_3.extension_delta_m_nms_rad_per_m_s)
+
+
+def test_the_basis_of_stored_records_predicts_what_predict_trial_does(folder: Path) -> None:
+    """The service's seam: the stride records as stored (JSON) and the log's numeric columns give
+    the same swings, bit for bit, as the samples and their analysis."""
+    recorded = read_trial(_trial_log(None, "per_sample", folder))
+    stored = json.loads(json.dumps(analyze(recorded).to_dict()["strides"]))
+    numeric = {"t_s": recorded.t_s, **{name: column for name, column in recorded.signals.items()
+                                        if column.dtype.kind == "f"}}
+    basis = prediction_basis(numeric, stored, recorded.device)
+    assert [swing.index for swing in basis.swings] == list(range(18))
+    changed = _changed("gamma1 +30 %")
+    for configuration in (None, "optimized_swing"):
+        assert predict_basis(basis, changed, configuration=configuration) == predict_trial(
+            recorded, changed, configuration=configuration)
+    with pytest.raises(LogFormatError, match="no complete stride"):
+        prediction_basis(numeric, [], recorded.device)

@@ -13,13 +13,15 @@ from pathlib import Path
 
 import orjson
 
-from regenlab_schema import ControllerParams, DeviceProfile
+from regenlab_schema import ControllerParams, DeviceProfile, PwmDriveParams
+from regenlab_schema.pwm_drive import KNEE_DRIVE_NAMES, knee_drive_preset
 
 from .errors import RegenLabError
 
 EXIT_INPUT_ERROR = 2
 
 Command = Callable[[argparse.Namespace], int]
+DRIVE_METAVAR = "|".join((*KNEE_DRIVE_NAMES, "FILE"))
 
 
 def _load_device(path: str | None) -> DeviceProfile | None:
@@ -34,6 +36,14 @@ def _load_parameters(path: str | None) -> ControllerParams:
     from .model_files import load_model_file
 
     return ControllerParams() if path is None else load_model_file(ControllerParams, path, "parameters file")
+
+
+def _load_drive(spec: str) -> PwmDriveParams | None:
+    """`--drive`: a knee drive name (`KNEE_DRIVE_NAMES`: the ideal damper or a PWM preset) or a
+    `PwmDriveParams` JSON file; None for the ideal damper."""
+    from .pwm.cli import load_motor
+
+    return knee_drive_preset(spec) if spec in KNEE_DRIVE_NAMES else load_motor(spec)
 
 
 def _print_json(value: object) -> None:
@@ -69,13 +79,12 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """`regenlab simulate`: swing phases of the reference gait under each configuration, with the
     ideal damper or a passive PWM drive (`--drive`)."""
-    from .pwm.cli import load_motor
     from .report import friction_line, simulation_table, simulation_to_dict
     from .simulate import simulate_swing_reference
 
     device = _load_device(args.device) or DeviceProfile()
     params = _load_parameters(args.parameters)
-    drive_model = None if args.drive == "ideal" else load_motor(args.drive)
+    drive_model = _load_drive(args.drive)
     rows = []
     for speed in args.speeds:
         for configuration in args.configurations:
@@ -123,11 +132,10 @@ def cmd_predict(args: argparse.Namespace) -> int:
     parameters, driven by the stride's own recorded inputs."""
     from .logio import read_trial
     from .predict import predict_trial
-    from .pwm.cli import load_motor
     from .report import prediction_table
 
     samples = read_trial(args.log, device=_load_device(args.device), name=str(args.log))
-    drive_model = None if args.drive == "ideal" else load_motor(args.drive)
+    drive_model = _load_drive(args.drive)
     result = predict_trial(samples, _load_parameters(args.parameters), configuration=args.configuration,
                            drive_model=drive_model)
     if args.json:
@@ -250,7 +258,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     predict.add_argument("--parameters", metavar="FILE", help=PARAMETERS_HELP)
     predict.add_argument("--configuration", metavar="baseline|optimized_swing|optimized_stance_swing",
                          help="simulate every stride under this configuration (default: each stride's recorded one)")
-    predict.add_argument("--drive", default="ideal", metavar="ideal|table3.2|table4.1|FILE",
+    predict.add_argument("--drive", default="ideal", metavar=DRIVE_METAVAR,
                          help="motor drive: the ideal damper (default), a passive PWM preset, or a regenlab.pwm_drive JSON file")
     predict.add_argument("--device", help="device profile JSON (overrides the log's regenlab.device record)")
     predict.add_argument("--json", action="store_true", help="print {strides, summary, warnings} as JSON")
@@ -279,7 +287,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     simulate.add_argument(
         "--drive",
         default="ideal",
-        metavar="ideal|table3.2|table4.1|FILE",
+        metavar=DRIVE_METAVAR,
         help="motor drive: the ideal damper (default), a passive PWM preset, or a regenlab.pwm_drive JSON file",
     )
     simulate.add_argument("--json", action="store_true", help="print JSON")

@@ -189,8 +189,8 @@ def prediction_table(result: dict[str, Any]) -> str:
                      f"{phases['swing_flexion']['electrical_j']:>12.3f} {phases['swing_extension']['electrical_j']:>11.3f} "
                      f"{stride['electrical_j']:>13.3f}  {stride['saturated_samples']}")
     summary = result["summary"]
-    lines.append(f"{summary['n_strides']} strides; swing electrical energy predicted {_fmt(summary['electrical_j_mean'])} J, "
-                 f"recorded {_fmt(summary['recorded_electrical_j_mean'])} J (means)")
+    lines.append(f"{summary['n_strides']} strides; swing electrical energy predicted {_fmt(summary['mean_electrical_j'])} J, "
+                 f"recorded {_fmt(summary['recorded_mean_electrical_j'])} J (means)")
     lines.extend(f"warning: {warning}" for warning in result["warnings"])
     return "\n".join(lines) + "\n"
 
