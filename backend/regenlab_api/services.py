@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from .auth_cache import TokenCache
 from .login_throttle import LoginThrottle
 from .config import Settings
+from .prediction_cache import PredictionBases
 from .response_cache import ResponseCache
 
 
@@ -32,6 +33,7 @@ class Services:
     session_factory: sessionmaker[Session]
     job_runner: JobRunner | None = None
     response_cache: ResponseCache = field(default_factory=ResponseCache)
+    prediction_bases: PredictionBases = field(default_factory=PredictionBases)
     extras: dict[str, object] = field(default_factory=dict)
     token_cache: TokenCache = field(init=False)
     login_throttle: LoginThrottle = field(init=False)

@@ -38,6 +38,7 @@ BODIES: dict[tuple[str, str], dict[str, Any]] = {
     ("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 81},
     ("POST", "/api/devices"): {"name": "knee {n}"},
     ("PATCH", "/api/devices/{device_id}"): {"name": "renamed"},
+    ("POST", "/api/trials/{trial_id}/predict"): {"parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}},
     ("POST", "/api/drive/surface"): {"omega_points": 4, "duty_points": 4, "boundary_points": 4, "speed_points": 4},
     ("POST", "/api/drive/emulation"): {"scenario": {"duration_s": 0.05, "step_time_s": None}, "locus_points": 10,
                                        "max_points": 100},

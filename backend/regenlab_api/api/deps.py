@@ -13,6 +13,7 @@ from starlette.concurrency import run_in_threadpool
 from .. import crud, security
 from ..auth_cache import AuthenticatedUser
 from ..blobs import BlobStore
+from ..models import Trial
 from ..permissions import PUBLIC, SIGNED_IN, Permission, RouteRule, allows, refusal
 from ..problems import Problem, not_found
 from ..services import Services
@@ -159,6 +160,13 @@ CanManageUsers = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_u
 
 _KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "users": "user",
          "parameter_sets": "parameter set"}
+
+
+def not_analysed(field: str, trial: Trial, purpose: str) -> Problem:
+    """The 409 of a trial whose analysis has not succeeded (yet), naming the request field and
+    what only analysed trials can be (`purpose`: "compared", "predicted on")."""
+    return Problem(409, "Conflict", f"{field}: trial {trial.id!r} ({trial.filename}) is {trial.status.value}; only "
+                   f"analysed trials can be {purpose}", code="trial_not_analyzed", field=field)
 
 
 def get_owned(session: Session, model: type[T], object_id: str, user: AuthenticatedUser) -> T:

@@ -127,6 +127,40 @@ export const FIELDS = {
     electrical_j: { label: "electrical energy", symbol: "E_E", unit: "J", type: "number", description: "Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]" },
     battery_j: { label: "battery energy", symbol: "E_B", unit: "J", type: "number", description: "Battery energy, integral of V·I; charging negative [J]" },
   },
+  PredictedPhaseEnergies: {
+    joint_mech_j: { label: "joint energy", symbol: "E_K", unit: "J", type: "number", description: "Joint mechanical energy E_K, integral of P_K = τ_K·θ̇_K (5.1) [J]" },
+    motor_mech_j: { label: "motor energy", symbol: "E_M", unit: "J", type: "number", description: "Motor mechanical energy E_M, integral of P_M = n(θ_K)·k·i·θ̇_K [J]" },
+    electrical_j: { label: "electrical energy", symbol: "E_E", unit: "J", type: "number", description: "Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]" },
+  },
+  PredictedStride: {
+    index: { label: "stride", symbol: "#", unit: "1", type: "integer", description: "Stride number within the trial, from 0 [1]" },
+    peak_flexion_rad: { label: "peak flexion", symbol: "θ_K,max", unit: "rad", type: "number", description: "Predicted peak swing knee flexion [rad]" },
+    terminal_velocity_rad_s: { label: "terminal swing velocity", symbol: "θ̇_K,HS", unit: "rad/s", type: "number", description: "Predicted knee angular velocity at the end of swing extension: the impact on the extension stop, or at heel strike [rad/s]" },
+    swing_duration_s: { label: "swing duration", symbol: "T_sw", unit: "s", type: "number", description: "Toe-off to heel strike, as recorded [s]" },
+    electrical_j: { label: "swing electrical energy", symbol: "E_E", unit: "J", type: "number", description: "Predicted electrical energy of swing flexion plus swing extension (5.3); regeneration negative [J]" },
+    saturated_samples: { label: "saturated samples", symbol: "n_sat", unit: "1", type: "integer", description: "Samples at which the command exceeds the passive drive's limit (k·n)²/R and is saturated [1]" },
+    t_s: { label: "time", symbol: "t", unit: "s", type: "number", list: true, description: "Sample times of the simulated swing, in the log's time [s]" },
+    knee_angle_rad: { label: "knee angle", symbol: "θ_K", unit: "rad", type: "number", list: true, description: "Predicted knee angle θ_K at each sample [rad]" },
+    damping_knee_nms_rad: { label: "knee damping", symbol: "b_K", unit: "N·m·s/rad", type: "number", list: true, description: "Knee damping applied at each sample: the command after saturation [N·m·s/rad]" },
+    commanded_damping_nms_rad: { label: "commanded damping", symbol: "b*", unit: "N·m·s/rad", type: "number", list: true, description: "Knee damping the control law commands at each sample, before saturation [N·m·s/rad]" },
+  },
+  PredictedSwingPhases: {
+    swing_flexion: { label: "swing flexion", symbol: "", unit: "1", description: "Swing flexion: toe-off to peak swing flexion" },
+    swing_extension: { label: "swing extension", symbol: "", unit: "1", description: "Swing extension: peak swing flexion to heel strike" },
+  },
+  PredictionLimits: {
+    peak_flexion_min_rad: { label: "lowest peak swing flexion", symbol: "θ_peak,min", unit: "rad", type: "number", description: "Lowest predicted peak swing flexion without a warning [rad] (55°)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 0.9599310885968813 },
+    peak_flexion_max_rad: { label: "highest peak swing flexion", symbol: "θ_peak,max", unit: "rad", type: "number", description: "Highest predicted peak swing flexion without a warning [rad] (75°)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 1.3089969389957472 },
+    terminal_velocity_max_rad_s: { label: "highest terminal extension speed", symbol: "|θ̇_K|max", unit: "rad/s", type: "number", description: "Highest knee speed at the end of swing extension (the impact on the extension stop) without a warning [rad/s] (250 °/s)", exclusiveMinimum: 0.0, maximum: 100.0, default: 4.363323129985824 },
+  },
+  PredictionSummary: {
+    n_strides: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides predicted on [1]" },
+    mean_electrical_j: { label: "mean swing electrical energy", symbol: "E_E", unit: "J", type: "number", nullable: true, description: "Mean predicted swing electrical energy; null without strides [J]" },
+    recorded_mean_electrical_j: { label: "recorded mean swing electrical energy", symbol: "E_E", unit: "J", type: "number", nullable: true, description: "Mean recorded swing electrical energy of the same strides; null without strides [J]" },
+    mean_peak_flexion_rad: { label: "mean peak flexion", symbol: "θ_K,max", unit: "rad", type: "number", nullable: true, description: "Mean predicted peak swing flexion [rad]" },
+    recorded_mean_peak_flexion_rad: { label: "recorded mean peak flexion", symbol: "θ_K,max", unit: "rad", type: "number", nullable: true, description: "Mean recorded peak swing flexion [rad]" },
+    n_saturated_strides: { label: "saturated strides", symbol: "n_sat", unit: "1", type: "integer", description: "Strides with at least one saturated sample [1]" },
+  },
   PwmDriveParams: {
     torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
     winding_resistance_ohm: { label: "winding resistance", symbol: "R_W", unit: "Ω", type: "number", description: "Motor winding resistance R [Ω] (Tables 3.2 and 5.2)", minimum: 0.001, maximum: 100.0, default: 0.323 },
@@ -219,6 +253,11 @@ export const FIELDS = {
   readonly PatientIn: Fields<Schemas["PatientIn"]>;
   readonly PatientPatch: Fields<Schemas["PatientPatch"]>;
   readonly PhaseEnergyRecord: Fields<Schemas["PhaseEnergyRecord"]>;
+  readonly PredictedPhaseEnergies: Fields<Schemas["PredictedPhaseEnergies"]>;
+  readonly PredictedStride: Fields<Schemas["PredictedStride"]>;
+  readonly PredictedSwingPhases: Fields<Schemas["PredictedSwingPhases"]>;
+  readonly PredictionLimits: Fields<Schemas["PredictionLimits"]>;
+  readonly PredictionSummary: Fields<Schemas["PredictionSummary"]>;
   readonly PwmDriveParams: Fields<Schemas["PwmDriveParams-Input"]>;
   readonly RigIn: Fields<Schemas["RigIn-Input"]>;
   readonly ScenarioIn: Fields<Schemas["ScenarioIn-Input"]>;

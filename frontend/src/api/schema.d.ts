@@ -326,6 +326,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/trials/{trial_id}/predict": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Predict
+         * @description Predict the trial's swings under `parameters` (see `PredictionRecord`); each stride keeps
+         *     its recorded controller unless `configuration` names one.
+         */
+        post: operations["predictions-predict"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/jobs/{job_id}": {
         parameters: {
             query?: never;
@@ -891,6 +912,84 @@ export interface components {
              * @default 0.00025862068965517237
              */
             duty_delay_s: number;
+        };
+        /**
+         * ControllerParams
+         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
+         */
+        ControllerParams: {
+            /**
+             * Axial Force F0 N
+             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
+             * @default 20
+             */
+            axial_force_f0_n?: number;
+            /**
+             * Axial Force F1 N
+             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
+             * @default 400
+             */
+            axial_force_f1_n?: number;
+            /**
+             * Stance Beta0
+             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
+             * @default 0
+             */
+            stance_beta0?: number;
+            /**
+             * Stance Beta1 S Per M
+             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
+             * @default 1
+             */
+            stance_beta1_s_per_m?: number;
+            /**
+             * Flexion Gamma0 Nms Rad
+             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
+             * @default -0.6
+             */
+            flexion_gamma0_nms_rad?: number;
+            /**
+             * Flexion Gamma1 Nms Rad Per M S
+             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
+             * @default 0.9
+             */
+            flexion_gamma1_nms_rad_per_m_s?: number;
+            /**
+             * Extension Delta M Nms Rad Per M S
+             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
+             * @default 1
+             */
+            extension_delta_m_nms_rad_per_m_s?: number;
+            /**
+             * Extension Delta0 Rad
+             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
+             * @default 0.5235987755982988
+             */
+            extension_delta0_rad?: number;
+            /**
+             * Extension Delta1 Rad Per M S
+             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
+             * @default -0.3490658503988659
+             */
+            extension_delta1_rad_per_m_s?: number;
+            /**
+             * Baseline Extension Onset Knee Angle Rad
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)
+             * @default 0.4363323129985824
+             */
+            baseline_extension_onset_knee_angle_rad?: number;
+            /**
+             * Baseline Extension Time Constant S
+             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
+             * @default 0.02
+             */
+            baseline_extension_time_constant_s?: number;
+            /**
+             * Baseline Extension Terminal Damping Nms Rad
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.1
+             */
+            baseline_extension_terminal_damping_nms_rad?: number;
         };
         /**
          * ControllerSummary
@@ -1841,6 +1940,206 @@ export interface components {
             fit_current_max_a: number | null;
         };
         /**
+         * PredictedPhaseEnergies
+         * @description Energies of one simulated swing phase, accounted as a measured stride's (5.1)–(5.3).
+         */
+        PredictedPhaseEnergies: {
+            /**
+             * Joint Mech J
+             * @description Joint mechanical energy E_K, integral of P_K = τ_K·θ̇_K (5.1) [J]
+             */
+            joint_mech_j: number;
+            /**
+             * Motor Mech J
+             * @description Motor mechanical energy E_M, integral of P_M = n(θ_K)·k·i·θ̇_K [J]
+             */
+            motor_mech_j: number;
+            /**
+             * Electrical J
+             * @description Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]
+             */
+            electrical_j: number;
+        };
+        /**
+         * PredictedStride
+         * @description One recorded stride's swing re-simulated under other control-law parameters: (5.4) driven
+         *     by the stride's own thigh motion, state at toe-off and walking speed.
+         */
+        PredictedStride: {
+            /**
+             * Index
+             * @description Stride number within the trial, from 0 [1]
+             */
+            index: number;
+            /**
+             * Configuration
+             * @description Controller configuration simulated: the given one, or the stride's recorded controller (text, no unit)
+             */
+            configuration: string;
+            /**
+             * Flags
+             * @description The recorded stride's quality flags (text, no unit)
+             */
+            flags: string[];
+            /**
+             * Peak Flexion Rad
+             * @description Predicted peak swing knee flexion [rad]
+             */
+            peak_flexion_rad: number;
+            /**
+             * Terminal Velocity Rad S
+             * @description Predicted knee angular velocity at the end of swing extension: the impact on the extension stop, or at heel strike [rad/s]
+             */
+            terminal_velocity_rad_s: number;
+            /**
+             * Swing Duration S
+             * @description Toe-off to heel strike, as recorded [s]
+             */
+            swing_duration_s: number;
+            /**
+             * Electrical J
+             * @description Predicted electrical energy of swing flexion plus swing extension (5.3); regeneration negative [J]
+             */
+            electrical_j: number;
+            /**
+             * Saturated Samples
+             * @description Samples at which the command exceeds the passive drive's limit (k·n)²/R and is saturated [1]
+             */
+            saturated_samples: number;
+            /** @description Energies per swing phase (units per field) */
+            phases: components["schemas"]["PredictedSwingPhases"];
+            /**
+             * T S
+             * @description Sample times of the simulated swing, in the log's time [s]
+             */
+            t_s: number[];
+            /**
+             * Knee Angle Rad
+             * @description Predicted knee angle θ_K at each sample [rad]
+             */
+            knee_angle_rad: number[];
+            /**
+             * Damping Knee Nms Rad
+             * @description Knee damping applied at each sample: the command after saturation [N·m·s/rad]
+             */
+            damping_knee_nms_rad: number[];
+            /**
+             * Commanded Damping Nms Rad
+             * @description Knee damping the control law commands at each sample, before saturation [N·m·s/rad]
+             */
+            commanded_damping_nms_rad: number[];
+        };
+        /**
+         * PredictedSwingPhases
+         * @description The two swing phases of a predicted stride (Table 5.1).
+         */
+        PredictedSwingPhases: {
+            /** @description Swing flexion: toe-off to peak swing flexion */
+            swing_flexion: components["schemas"]["PredictedPhaseEnergies"];
+            /** @description Swing extension: peak swing flexion to heel strike */
+            swing_extension: components["schemas"]["PredictedPhaseEnergies"];
+        };
+        /**
+         * PredictionIn
+         * @description Control-law parameters to predict the trial's recorded swings under, and how.
+         */
+        PredictionIn: {
+            /** @description Control-law parameters; fields left out keep Table 5.3's values */
+            parameters?: components["schemas"]["ControllerParams"];
+            /**
+             * Configuration
+             * @description Simulate every stride under this configuration; null: each stride under the controller it was recorded with
+             */
+            configuration?: ("baseline" | "optimized_swing" | "optimized_stance_swing") | null;
+            /**
+             * Drive
+             * @description The knee's motor: the ideal damper, or braked by passive PWM with the drive of Table 3.2 or Table 4.1
+             * @default ideal
+             * @enum {string}
+             */
+            drive?: "ideal" | "table3.2" | "table4.1";
+            /** @description Peak-flexion window and terminal-velocity limit of the warnings */
+            limits?: components["schemas"]["PredictionLimits"];
+        };
+        /**
+         * PredictionLimits
+         * @description Limits a predicted swing is checked against; a stride outside them is a warning, not an error.
+         */
+        PredictionLimits: {
+            /**
+             * Peak Flexion Min Rad
+             * @description Lowest predicted peak swing flexion without a warning [rad] (55°)
+             * @default 0.9599310885968813
+             */
+            peak_flexion_min_rad?: number;
+            /**
+             * Peak Flexion Max Rad
+             * @description Highest predicted peak swing flexion without a warning [rad] (75°)
+             * @default 1.3089969389957472
+             */
+            peak_flexion_max_rad?: number;
+            /**
+             * Terminal Velocity Max Rad S
+             * @description Highest knee speed at the end of swing extension (the impact on the extension stop) without a warning [rad/s] (250 °/s)
+             * @default 4.363323129985824
+             */
+            terminal_velocity_max_rad_s?: number;
+        };
+        /**
+         * PredictionRecord
+         * @description Every recorded swing of a trial re-simulated under other control-law parameters.
+         */
+        PredictionRecord: {
+            /**
+             * Strides
+             * @description Every complete stride of the trial, in time order
+             */
+            strides: components["schemas"]["PredictedStride"][];
+            /** @description Predicted against recorded means */
+            summary: components["schemas"]["PredictionSummary"];
+            /**
+             * Warnings
+             * @description Saturation, and peak flexion or terminal extension velocity outside the limits, each naming its stride (text, no unit)
+             */
+            warnings: string[];
+        };
+        /**
+         * PredictionSummary
+         * @description Predicted against recorded means over the strides predicted on.
+         */
+        PredictionSummary: {
+            /**
+             * N Strides
+             * @description Strides predicted on [1]
+             */
+            n_strides: number;
+            /**
+             * Mean Electrical J
+             * @description Mean predicted swing electrical energy; null without strides [J]
+             */
+            mean_electrical_j: number | null;
+            /**
+             * Recorded Mean Electrical J
+             * @description Mean recorded swing electrical energy of the same strides; null without strides [J]
+             */
+            recorded_mean_electrical_j: number | null;
+            /**
+             * Mean Peak Flexion Rad
+             * @description Mean predicted peak swing flexion [rad]
+             */
+            mean_peak_flexion_rad: number | null;
+            /**
+             * Recorded Mean Peak Flexion Rad
+             * @description Mean recorded peak swing flexion [rad]
+             */
+            recorded_mean_peak_flexion_rad: number | null;
+            /**
+             * N Saturated Strides
+             * @description Strides with at least one saturated sample [1]
+             */
+            n_saturated_strides: number;
+        };
+        /**
          * PwmDriveParams
          * @description Motor, bridge, supply and gear of a passively switched drive (Table 3.1 symbols).
          */
@@ -2720,84 +3019,6 @@ export interface components {
             /** Max Rad S */
             max_rad_s: number;
         };
-        /**
-         * ControllerParams
-         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
-         */
-        ControllerParams: {
-            /**
-             * Axial Force F0 N
-             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
-             * @default 20
-             */
-            axial_force_f0_n?: number;
-            /**
-             * Axial Force F1 N
-             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
-             * @default 400
-             */
-            axial_force_f1_n?: number;
-            /**
-             * Stance Beta0
-             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
-             * @default 0
-             */
-            stance_beta0?: number;
-            /**
-             * Stance Beta1 S Per M
-             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
-             * @default 1
-             */
-            stance_beta1_s_per_m?: number;
-            /**
-             * Flexion Gamma0 Nms Rad
-             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
-             * @default -0.6
-             */
-            flexion_gamma0_nms_rad?: number;
-            /**
-             * Flexion Gamma1 Nms Rad Per M S
-             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
-             * @default 0.9
-             */
-            flexion_gamma1_nms_rad_per_m_s?: number;
-            /**
-             * Extension Delta M Nms Rad Per M S
-             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
-             * @default 1
-             */
-            extension_delta_m_nms_rad_per_m_s?: number;
-            /**
-             * Extension Delta0 Rad
-             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
-             * @default 0.5235987755982988
-             */
-            extension_delta0_rad?: number;
-            /**
-             * Extension Delta1 Rad Per M S
-             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
-             * @default -0.3490658503988659
-             */
-            extension_delta1_rad_per_m_s?: number;
-            /**
-             * Baseline Extension Onset Knee Angle Rad
-             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)
-             * @default 0.4363323129985824
-             */
-            baseline_extension_onset_knee_angle_rad?: number;
-            /**
-             * Baseline Extension Time Constant S
-             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
-             * @default 0.02
-             */
-            baseline_extension_time_constant_s?: number;
-            /**
-             * Baseline Extension Terminal Damping Nms Rad
-             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)
-             * @default 1.1
-             */
-            baseline_extension_terminal_damping_nms_rad?: number;
-        };
     };
     responses: never;
     parameters: never;
@@ -3527,6 +3748,62 @@ export interface operations {
                 };
             };
             /** @description the decoded columns of a log cannot be stored */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "predictions-predict": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                trial_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PredictionIn"];
+            };
+        };
+        responses: {
+            /** @description Every complete stride's swing under the parameters: predicted kinematics, damping and energies per swing phase, the predicted-against-recorded summary and the warnings */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PredictionRecord"];
+                };
+            };
+            /** @description no such trial in the caller's clinic */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the trial is not analysed yet */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description the decoded columns of the log cannot be stored */
             503: {
                 headers: {
                     [name: string]: unknown;

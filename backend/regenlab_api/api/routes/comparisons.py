@@ -33,7 +33,7 @@ from ...models import Trial, TrialStatus
 from ...problems import Problem, invalid_request
 from ...services import Services
 from ...trial_store import trial_ref, trial_store
-from ..deps import CanCompute, ServicesDep, SessionDep, get_owned
+from ..deps import CanCompute, ServicesDep, SessionDep, get_owned, not_analysed
 
 router = APIRouter(prefix="/comparisons", tags=["comparisons"])
 
@@ -47,11 +47,6 @@ class _Stored:
     records: list[dict[str, Any]]
 
 
-def _not_analysed(field: str, trial: Trial) -> Problem:
-    return Problem(409, "Conflict", f"{field}: trial {trial.id!r} ({trial.filename}) is {trial.status.value}; only "
-                   "analysed trials can be compared", code="trial_not_analyzed", field=field)
-
-
 def _stored_trials(session: Session, user: AuthenticatedUser, body: ComparisonIn) -> dict[str, _Stored]:
     """Every trial of both groups, once: the caller's clinic's (404 otherwise), analysed (409
     otherwise), the trials of a group of one patient (422 otherwise)."""
@@ -63,7 +58,7 @@ def _stored_trials(session: Session, user: AuthenticatedUser, body: ComparisonIn
             if trial_id not in found:
                 trial = get_owned(session, Trial, trial_id, user)
                 if trial.status is not TrialStatus.analyzed:
-                    raise _not_analysed(f"{name}.trial_ids.{k}", trial)
+                    raise not_analysed(f"{name}.trial_ids.{k}", trial, "compared")
                 rows = crud.stride_json_rows(session, trial_id=trial_id, clinic_id=user.clinic_id) or []
                 records = orjson.loads(b"[" + ",".join(rows).encode() + b"]")
                 found[trial_id] = _Stored(trial=trial, ref=trial_ref(session, trial), records=records)
