@@ -1,7 +1,8 @@
 """The OpenAPI document: FastAPI's, plus the contract models that no route carries yet.
 
-A parameter set the UI draws a form for before any route takes it (`ControllerParams`, for
-the controller tuning form) still belongs in the document the UI's types and field metadata
+A parameter set the UI draws a form for before any route takes it as a body (`ControllerParams`,
+for the controller tuning form; `ServoProblem`, which `GET /api/optimal/servo` takes as its query,
+where FastAPI lists the fields as parameters without the model's labels) still belongs in the document the UI's types and field metadata
 are generated from (`frontend/src/api/schema.d.ts`, `fields.ts`).  Its schema goes under
 `components.schemas` with its bounds and `x-label`, `x-symbol`, `x-unit`, exactly as a route
 taking it would put it there; once a route does, FastAPI's own entry stands.
@@ -16,8 +17,9 @@ from pydantic import BaseModel
 from pydantic.json_schema import models_json_schema
 
 from regenlab_schema import ControllerParams
+from regenlab_schema.optimal import ServoProblem
 
-CONTRACT_MODELS: tuple[type[BaseModel], ...] = (ControllerParams,)
+CONTRACT_MODELS: tuple[type[BaseModel], ...] = (ControllerParams, ServoProblem)
 _REF_TEMPLATE = "#/components/schemas/{model}"
 
 

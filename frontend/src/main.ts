@@ -7,6 +7,7 @@ import { loginUrl, parseRoute } from "./lib/route";
 import { renderCompare } from "./pages/compare";
 import { renderDrive } from "./pages/drive";
 import { renderFidelity } from "./pages/fidelity";
+import { renderOptimal } from "./pages/optimal";
 import { renderLogin } from "./pages/login";
 import type { Cleanup, PageContext } from "./pages/page";
 import { renderTrial } from "./pages/trial";
@@ -30,6 +31,7 @@ function renderNav(): void {
   nav.append(el("a", { href: "/trials", "data-link": true }, "Trials"),
     el("a", { href: "/compare", "data-link": true, "data-testid": "nav-compare" }, "Compare"),
     el("a", { href: "/drive", "data-link": true, "data-testid": "nav-drive" }, "Drive designer"),
+    el("a", { href: "/optimal", "data-link": true, "data-testid": "nav-optimal" }, "Optimal"),
     el("a", { href: "/fidelity", "data-link": true, "data-testid": "nav-fidelity" }, "Fidelity"), el("span", { class: "muted", "data-testid": "user-email" }, userEmail), out);
 }
 
@@ -66,6 +68,7 @@ async function render(): Promise<void> {
   else if (route.page === "drive") cleanup = renderDrive(app, route.search);
   else if (route.page === "compare") cleanup = renderCompare(app, route.search, ctx.navigate);
   else if (route.page === "fidelity") cleanup = renderFidelity(app);
+  else if (route.page === "optimal") cleanup = renderOptimal(app, route.search);
   else app.append(el("h1", {}, "Not found"), el("p", {}, `No page at ${route.path}. `, el("a", { href: "/trials", "data-link": true }, "Go to the trials.")));
 }
 

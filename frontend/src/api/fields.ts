@@ -187,6 +187,21 @@ export const FIELDS = {
     step_time_s: { label: "step time", symbol: "t_step", unit: "s", type: "number", nullable: true, description: "Time of the B step [s]; null: no step", exclusiveMinimum: 0.0, maximum: 3.0, default: 1.0 },
     duration_s: { label: "duration", symbol: "T", unit: "s", type: "number", description: "Simulated time [s]", exclusiveMinimum: 0.0, maximum: 3.0, default: 2.0 },
   },
+  ServoProblem: {
+    inertia_kg_m2: { label: "inertia", symbol: "I", unit: "kg·m²", type: "number", description: "I: inertia reflected to the motor shaft, (5.11) [kg·m²]", minimum: 0.0001, maximum: 50.0 },
+    friction_nms_rad: { label: "viscous friction", symbol: "b", unit: "N·m·s/rad", type: "number", description: "b: viscous friction, (5.11) [N·m·s/rad]", minimum: 0.0, maximum: 10.0 },
+    torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "k: motor torque constant [N·m/A]", minimum: 0.0001, maximum: 10.0 },
+    resistance_ohm: { label: "winding resistance", symbol: "R", unit: "Ω", type: "number", description: "R: winding resistance, (5.10) [Ω]", minimum: 0.001, maximum: 100.0 },
+    horizon_s: { label: "horizon", symbol: "T", unit: "s", type: "number", description: "T: the fixed optimisation horizon of (5.15) [s]", minimum: 0.001, maximum: 60.0 },
+    velocity0_rad_s: { label: "initial velocity", symbol: "q̇0", unit: "rad/s", type: "number", description: "q̇(0): initial velocity [rad/s]", minimum: -100000.0, maximum: 100000.0 },
+    position0_rad: { label: "initial position", symbol: "q0", unit: "rad", type: "number", description: "q(0): initial position [rad]", minimum: -10000.0, maximum: 10000.0, default: 0.0 },
+    torque_nm: { label: "backdriving torque", symbol: "τ", unit: "N·m", type: "number", description: "τ: constant backdriving torque, (5.11) [N·m]", minimum: -1000.0, maximum: 1000.0, default: 0.0 },
+    position_goal_rad: { label: "position goal", symbol: "q_DES", unit: "rad", type: "number", description: "q_DES: terminal position goal, (5.21) [rad]", minimum: -10000.0, maximum: 10000.0, default: 0.0 },
+    position_weight: { label: "position goal weight", symbol: "σ1", unit: "J/rad²", type: "number", description: "σ1: weight of the position goal, (5.21) [J/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
+    velocity_goal_rad_s: { label: "velocity goal", symbol: "q̇_DES", unit: "rad/s", type: "number", description: "q̇_DES: terminal velocity goal, (5.21) [rad/s]", minimum: -100000.0, maximum: 100000.0, default: 0.0 },
+    velocity_weight: { label: "velocity goal weight", symbol: "σ2", unit: "J·s²/rad²", type: "number", description: "σ2: weight of the velocity goal, (5.21) [J·s²/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
+    points: { label: "points", symbol: "N", unit: "1", type: "integer", description: "samples of the trajectory, t = 0 … T", minimum: 2, maximum: 10001, default: 201 },
+  },
   SpeedBinStats: {
     n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides [1]" },
     speed_bin_m_s: { label: "walking-speed bin", symbol: "w", unit: "m/s", type: "number", description: "Centre of the bin [m/s]: speeds within half a bin width of it" },
@@ -261,6 +276,7 @@ export const FIELDS = {
   readonly PwmDriveParams: Fields<Schemas["PwmDriveParams-Input"]>;
   readonly RigIn: Fields<Schemas["RigIn-Input"]>;
   readonly ScenarioIn: Fields<Schemas["ScenarioIn-Input"]>;
+  readonly ServoProblem: Fields<Schemas["ServoProblem"]>;
   readonly SpeedBinStats: Fields<Schemas["SpeedBinStats"]>;
   readonly StridePhases: Fields<Schemas["StridePhases"]>;
   readonly StrideRecord: Fields<Schemas["StrideRecord"]>;

@@ -3103,6 +3103,84 @@ export interface components {
             /** Max Rad S */
             max_rad_s: number;
         };
+        /**
+         * ServoProblem
+         * @description I, b, k, R of Fig 5.14, the horizon, the initial state, τ and the goals of (5.21).
+         */
+        ServoProblem: {
+            /**
+             * Inertia Kg M2
+             * @description I: inertia reflected to the motor shaft, (5.11) [kg·m²]
+             */
+            inertia_kg_m2: number;
+            /**
+             * Friction Nms Rad
+             * @description b: viscous friction, (5.11) [N·m·s/rad]
+             */
+            friction_nms_rad: number;
+            /**
+             * Torque Constant Nm Per A
+             * @description k: motor torque constant [N·m/A]
+             */
+            torque_constant_nm_per_a: number;
+            /**
+             * Resistance Ohm
+             * @description R: winding resistance, (5.10) [Ω]
+             */
+            resistance_ohm: number;
+            /**
+             * Horizon S
+             * @description T: the fixed optimisation horizon of (5.15) [s]
+             */
+            horizon_s: number;
+            /**
+             * Velocity0 Rad S
+             * @description q̇(0): initial velocity [rad/s]
+             */
+            velocity0_rad_s: number;
+            /**
+             * Position0 Rad
+             * @description q(0): initial position [rad]
+             * @default 0
+             */
+            position0_rad?: number;
+            /**
+             * Torque Nm
+             * @description τ: constant backdriving torque, (5.11) [N·m]
+             * @default 0
+             */
+            torque_nm?: number;
+            /**
+             * Position Goal Rad
+             * @description q_DES: terminal position goal, (5.21) [rad]
+             * @default 0
+             */
+            position_goal_rad?: number;
+            /**
+             * Position Weight
+             * @description σ1: weight of the position goal, (5.21) [J/rad²]
+             * @default 0
+             */
+            position_weight?: number;
+            /**
+             * Velocity Goal Rad S
+             * @description q̇_DES: terminal velocity goal, (5.21) [rad/s]
+             * @default 0
+             */
+            velocity_goal_rad_s?: number;
+            /**
+             * Velocity Weight
+             * @description σ2: weight of the velocity goal, (5.21) [J·s²/rad²]
+             * @default 0
+             */
+            velocity_weight?: number;
+            /**
+             * Points
+             * @description samples of the trajectory, t = 0 … T
+             * @default 201
+             */
+            points?: number;
+        };
     };
     responses: never;
     parameters: never;

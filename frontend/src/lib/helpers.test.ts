@@ -71,6 +71,7 @@ describe("routes", () => {
     expect(parseRoute("/trials/42")).toEqual({ page: "trial", id: "42" });
     expect(parseRoute("/login", "?next=%2Ftrials%2F7")).toEqual({ page: "login", next: "/trials/7" });
     expect(parseRoute("/fidelity/")).toEqual({ page: "fidelity" });
+    expect(parseRoute("/optimal", "?horizon_s=2")).toEqual({ page: "optimal", search: "?horizon_s=2" });
     expect(parseRoute("/nope")).toEqual({ page: "not_found", path: "/nope" });
   });
   it("never redirects off site after login", () => {

@@ -7,6 +7,7 @@ export type Route =
   | { page: "drive"; search: string }
   | { page: "compare"; search: string }
   | { page: "fidelity" }
+  | { page: "optimal"; search: string }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -19,6 +20,7 @@ export function parseRoute(pathname: string, search = ""): Route {
   if (path === "/drive") return { page: "drive", search };
   if (path === "/compare") return { page: "compare", search };
   if (path === "/fidelity") return { page: "fidelity" };
+  if (path === "/optimal") return { page: "optimal", search };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
