@@ -46,6 +46,7 @@ PHYSICS_MODULES = (
     "regenlab_core.pwm.switching",
     "regenlab_core.optimal",
     "regenlab_core.optimal.servo",
+    "regenlab_core.optimal.swing",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

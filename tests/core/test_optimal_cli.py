@@ -42,3 +42,15 @@ def test_a_value_out_of_range_names_its_option() -> None:
     done = _run(*[("-2" if arg == "0.5" else arg) for arg in ARGS])
     assert done.returncode == 2
     assert "--horizon: -2.0 is outside the allowed range [0.001, 60] s" in done.stderr
+
+
+def test_optimal_swing_prints_the_cores_solution() -> None:
+    from regenlab_core.optimal.swing import reference_phase, solve_swing_phase
+
+    done = subprocess.run([sys.executable, "-m", "regenlab_core.cli", "optimal", "swing", "--speed", "1.2", "--phase",
+                           "swing_extension", "--json"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    printed = orjson.loads(done.stdout)
+    expected = solve_swing_phase(reference_phase(1.2, "swing_extension")).to_dict()
+    assert printed == orjson.loads(orjson.dumps(expected))
+    assert printed["boundary_error"] <= 1e-4 and printed["energy_j"] < 0

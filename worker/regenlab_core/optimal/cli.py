@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 import orjson
@@ -55,8 +56,30 @@ def cmd_servo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_swing(args: argparse.Namespace) -> int:
+    """The optimal current of one swing phase on the reference gait, by shooting (Appendix II)."""
+    from ..model_files import load_model_file
+    from .swing import reference_phase, solve_swing_phase
+
+    from regenlab_schema import DeviceProfile
+
+    device = DeviceProfile() if args.device is None else load_model_file(
+        DeviceProfile, args.device, "device profile", read=DeviceProfile.read_stored_json)
+    solution = solve_swing_phase(reference_phase(args.speed, args.phase), device)
+    payload = solution.to_dict()
+    if args.json:
+        sys.stdout.buffer.write(orjson.dumps(payload, option=orjson.OPT_INDENT_2) + b"\n")
+        return 0
+    print(f"{args.phase} at {args.speed:g} m/s over {payload['horizon_s']:.3f} s: E = {payload['energy_j']:.4f} J "
+          f"(negative: regenerated), J = {payload['cost_j']:.4f} J; θ_K(T) = "
+          f"{math.degrees(payload['terminal_knee_angle_rad']):.2f}° (goal {math.degrees(payload['knee_angle_goal_rad']):.2f}°), "
+          f"θ̇_K(T) = {math.degrees(payload['terminal_knee_velocity_rad_s']):.1f} °/s; boundary error "
+          f"{payload['boundary_error']:.2g} after {payload['iterations']} integrations")
+    return 0
+
+
 def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
-    """The `optimal` group: `servo` (Appendix I)."""
+    """The `optimal` group: `servo` (Appendix I) and `swing` (Appendix II)."""
     optimal = commands.add_parser("optimal", help="optimal regeneration (dissertation Appendices I-II)")
     group = optimal.add_subparsers(dest="optimal_command", required=True, metavar="PROBLEM")
     servo = group.add_parser("servo", help="optimal damping B*(t) of the generic servo problem (Appendix I)",
@@ -70,3 +93,12 @@ def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
     servo.add_argument("--json", action="store_true",
                        help="print {t_s, damping_nms_rad, b_mpt, b_eff, energy_j, eigenvalues, ...}")
     servo.set_defaults(run=cmd_servo)
+    swing = group.add_parser("swing", help="optimal current of a swing phase on the reference gait (Appendix II)",
+                             description="Swing flexion or extension on the reference gait, (5.23)-(5.30) solved by "
+                                         "shooting with Table 5.4's weights and section 5.3.3's goals.")
+    swing.add_argument("--speed", type=float, default=1.0, help="walking speed of the reference gait [m/s]")
+    swing.add_argument("--phase", choices=["swing_flexion", "swing_extension"], default="swing_flexion")
+    swing.add_argument("--device", help="device profile JSON (default: the default, calibrated profile)")
+    swing.add_argument("--json", action="store_true",
+                       help="print {t_s, knee_angle_rad, current_a, knee_damping_nms_rad, energy_j, cost_j, ...}")
+    swing.set_defaults(run=cmd_swing)
