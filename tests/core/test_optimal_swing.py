@@ -12,6 +12,7 @@ import pytest
 from regenlab_core import knee_physics as kp
 from regenlab_core.optimal.servo import ShootingError
 from regenlab_core.optimal.swing import (
+    OPTIMAL,
     PHASES,
     SHOOTING_TOLERANCE,
     TABLE_5_4_WEIGHTS,
@@ -20,6 +21,7 @@ from regenlab_core.optimal.swing import (
     constant_damping_phase,
     reference_phase,
     solve_swing_phase,
+    transcribe_swing_phase,
 )
 from regenlab_core.simulate import simulate_swing_reference
 from regenlab_schema import DeviceProfile
@@ -75,7 +77,7 @@ def test_the_current_minimises_the_hamiltonian(optima: dict) -> None:
     solution = optima[(1.0, "swing_extension")]
     problem = solution.problem
     drive, leg = _constants(DEVICE)
-    states = _run(problem, DEVICE, np.array(solution.costates0), 0.0, True)[0]
+    states = _run(problem, DEVICE, np.array(solution.costates0), OPTIMAL)[0]
     grid = np.linspace(-20.0, 20.0, 4001)
     for j in range(0, problem.t_s.shape[0], 25):
         args = (problem.thigh_angle_rad[j], problem.thigh_velocity_rad_s[j], problem.knee_accel_x_m_s2[j],
@@ -87,6 +89,18 @@ def test_the_current_minimises_the_hamiltonian(optima: dict) -> None:
 
         best = hamiltonian(solution.current_a[j])
         assert best <= min(hamiltonian(i) for i in grid) + 1e-9 * max(1.0, abs(best))
+
+
+@pytest.mark.parametrize("speed", SPEEDS)
+@pytest.mark.parametrize("phase", PHASES)
+def test_direct_transcription_agrees_with_the_shooting(optima: dict, speed: float, phase: str) -> None:
+    """The independent method (a piecewise-constant current on 20 segments, L-BFGS-B, no co-states):
+    within 2 % in regenerated energy and 1° in terminal angle, and never a lower cost."""
+    shot = optima[(speed, phase)]
+    transcribed = transcribe_swing_phase(shot.problem, DEVICE, segments=20)
+    assert transcribed.energy_j == pytest.approx(shot.energy_j, rel=0.02)
+    assert abs(math.degrees(transcribed.knee_angle_rad[-1] - shot.knee_angle_rad[-1])) < 1.0
+    assert transcribed.cost_j >= shot.cost_j - 1e-9
 
 
 def test_a_shooting_that_does_not_converge_says_so_with_its_residual() -> None:

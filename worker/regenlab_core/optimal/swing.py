@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize
 
 from regenlab_schema import DeviceProfile
 
@@ -36,7 +36,7 @@ from ..reference_gait import reference_stride
 from .servo import ShootingError
 
 __all__ = ["PHASES", "TABLE_5_4_WEIGHTS", "SwingPhaseProblem", "SwingPhaseSolution", "constant_damping_phase",
-           "reference_phase", "solve_swing_phase"]
+           "reference_phase", "solve_swing_phase", "transcribe_swing_phase"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -107,18 +107,24 @@ def _optimal_current(n: float, knee_vel: float, p2: float, drive: kp.DriveConsta
     return best_i
 
 
+OPTIMAL, CONSTANT_DAMPING, PRESCRIBED_CURRENT = 0, 1, 2  #: what drives the motor in `_integrate`
+
+
 @numba.njit(cache=True, inline="always")
-def _rates(y: FloatArray, thigh: float, thigh_vel: float, ax: float, ay: float, damping: float, optimal: bool,
+def _rates(y: FloatArray, thigh: float, thigh_vel: float, ax: float, ay: float, mode: int, value: float,
            drive: kp.DriveConstants, leg: kp.LegConstants) -> tuple[float, float, float, float, float, float]:
     """(θ̇_S, θ̈_S, ṗ1, ṗ2, P_E) and i: under i* of (5.30) with (5.27)–(5.28), or under the current
-    realising a constant knee damping (co-states then left at rest)."""
+    realising a constant knee damping `value`, or the current `value` (co-states then left at rest)."""
     knee = thigh - y[0]
     knee_vel = thigh_vel - y[1]
     n = kp.transmission_ratio(knee, drive.alpha0, drive.alpha1_per_rad, drive.alpha2_per_rad2)
+    optimal = mode == OPTIMAL
     if optimal:
         current = _optimal_current(n, knee_vel, y[3], drive, leg)
+    elif mode == CONSTANT_DAMPING:
+        current = kp.current_for_knee_damping(n, knee_vel, value, drive.torque_constant_nm_per_a)
     else:
-        current = kp.current_for_knee_damping(n, knee_vel, damping, drive.torque_constant_nm_per_a)
+        current = value
     part = kp.swing_partials(y[0], y[1], current, thigh, thigh_vel, ax, ay, drive, leg)
     if not optimal:
         return y[1], part.shank_accel_rad_s2, 0.0, 0.0, part.electrical_power_w, current
@@ -129,10 +135,11 @@ def _rates(y: FloatArray, thigh: float, thigh_vel: float, ax: float, ay: float, 
 
 @numba.njit(cache=True)
 def _integrate(state0: FloatArray, dt: float, thigh: FloatArray, thigh_vel: FloatArray, ax: FloatArray,
-               ay: FloatArray, damping: float, optimal: bool, drive: kp.DriveConstants,
+               ay: FloatArray, mode: int, values: FloatArray, drive: kp.DriveConstants,
                leg: kp.LegConstants) -> tuple[FloatArray, FloatArray, FloatArray]:
     """RK4 of (θ_S, θ̇_S, p1, p2) on the inputs' grid (inputs at the half step interpolated
-    linearly): the states, the current and P_E at every sample, and ∫P_E dt."""
+    linearly; `values[j]`, the damping or current of `mode`, held over step j): the states, the
+    current and P_E at every sample, and ∫P_E dt."""
     steps = thigh.shape[0]
     states = np.empty((steps, 4))
     currents = np.empty(steps)
@@ -142,7 +149,8 @@ def _integrate(state0: FloatArray, dt: float, thigh: FloatArray, thigh_vel: Floa
     k = np.empty((4, 5))
     for j in range(steps):
         states[j] = y
-        r = _rates(y, thigh[j], thigh_vel[j], ax[j], ay[j], damping, optimal, drive, leg)
+        value = values[j]
+        r = _rates(y, thigh[j], thigh_vel[j], ax[j], ay[j], mode, value, drive, leg)
         currents[j], powers[j] = r[5], r[4]
         if j == steps - 1:
             break
@@ -154,9 +162,9 @@ def _integrate(state0: FloatArray, dt: float, thigh: FloatArray, thigh_vel: Floa
             weight = 0.5 if stage < 3 else 1.0
             trial = y + weight * dt * k[stage - 1, :4]
             if stage < 3:
-                r2 = _rates(trial, half[0], half[1], half[2], half[3], damping, optimal, drive, leg)
+                r2 = _rates(trial, half[0], half[1], half[2], half[3], mode, value, drive, leg)
             else:
-                r2 = _rates(trial, thigh[j + 1], thigh_vel[j + 1], ax[j + 1], ay[j + 1], damping, optimal, drive, leg)
+                r2 = _rates(trial, thigh[j + 1], thigh_vel[j + 1], ax[j + 1], ay[j + 1], mode, value, drive, leg)
             for m in range(5):
                 k[stage, m] = r2[m]
         y = y + dt / 6.0 * (k[0, :4] + 2.0 * k[1, :4] + 2.0 * k[2, :4] + k[3, :4])
@@ -205,15 +213,16 @@ def _constants(device: DeviceProfile) -> tuple[kp.DriveConstants, kp.LegConstant
     return kp.drive_constants(device.drive, 0.0), kp.leg_constants(device.leg, STANDARD_GRAVITY_M_S2)
 
 
-def _run(problem: SwingPhaseProblem, device: DeviceProfile, costates: FloatArray, damping: float,
-         optimal: bool) -> tuple[FloatArray, FloatArray, FloatArray, float]:
+def _run(problem: SwingPhaseProblem, device: DeviceProfile, costates: FloatArray, mode: int,
+         values: FloatArray | float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     drive, leg = _constants(device)
     shank0 = problem.thigh_angle_rad[0] - problem.initial_knee_angle_rad
     shank_vel0 = problem.thigh_velocity_rad_s[0] - problem.initial_knee_velocity_rad_s
     state0 = np.array([shank0, shank_vel0, costates[0], costates[1]])
     dt = float(problem.t_s[1] - problem.t_s[0])
+    schedule = np.broadcast_to(np.asarray(values, dtype=np.float64), problem.t_s.shape).copy()
     states, currents, powers = _integrate(state0, dt, problem.thigh_angle_rad, problem.thigh_velocity_rad_s,
-                                          problem.knee_accel_x_m_s2, problem.knee_accel_y_m_s2, damping, optimal,
+                                          problem.knee_accel_x_m_s2, problem.knee_accel_y_m_s2, mode, schedule,
                                           drive, leg)
     return states, currents[:-1], powers, float(currents[-1])
 
@@ -244,7 +253,7 @@ def _solution(problem: SwingPhaseProblem, device: DeviceProfile, states: FloatAr
 def constant_damping_phase(problem: SwingPhaseProblem, device: DeviceProfile,
                            knee_damping_nms_rad: float) -> SwingPhaseSolution:
     """The phase under a constant knee damping B realised by the motor (i = −B·θ̇_K/(n·k), (5.1))."""
-    states, currents, powers, energy = _run(problem, device, np.zeros(2), knee_damping_nms_rad, False)
+    states, currents, powers, energy = _run(problem, device, np.zeros(2), CONSTANT_DAMPING, knee_damping_nms_rad)
     return _solution(problem, device, states, currents, powers, energy)
 
 
@@ -258,13 +267,13 @@ def solve_swing_phase(problem: SwingPhaseProblem, device: DeviceProfile = Device
     scale = np.array([max(problem.position_weight, 1.0), 1.0 / device.leg.inertia_about_knee_kg_m2])
 
     def residual(x: FloatArray) -> FloatArray:
-        states = _run(problem, device, x / scale, 0.0, True)[0]
+        states = _run(problem, device, x / scale, OPTIMAL)[0]
         return _terminal_errors(problem, states)[2]
 
     found = least_squares(residual, np.zeros(2), method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
                           max_nfev=200)
     costates = found.x / scale
-    states, currents, powers, energy = _run(problem, device, costates, 0.0, True)
+    states, currents, powers, energy = _run(problem, device, costates, OPTIMAL)
     error = float(np.sum(_terminal_errors(problem, states)[2] ** 2))
     if not error <= tolerance:
         raise ShootingError(error, f"shooting did not meet the boundary conditions (5.29) of {problem.phase} at "
@@ -274,3 +283,23 @@ def solve_swing_phase(problem: SwingPhaseProblem, device: DeviceProfile = Device
                      float(costates[1])), boundary_error=error, iterations=int(found.nfev))
 
 
+
+
+def transcribe_swing_phase(problem: SwingPhaseProblem, device: DeviceProfile = DeviceProfile(),
+                           segments: int = 40) -> SwingPhaseSolution:
+    """The same problem by direct transcription, the independent cross-check of the shooting:
+    the current piecewise constant on `segments` equal parts of the horizon, J of (5.23)
+    minimised over those values by L-BFGS-B (scipy) from i = 0, each J the same RK4 integration
+    of (5.4)/(5.1) under the prescribed current.  No co-state enters."""
+    if not 1 <= segments <= problem.t_s.shape[0]:
+        raise ParameterError("segments", f"must be in [1, {problem.t_s.shape[0]}], got {segments!r}")
+    owner = np.minimum((np.arange(problem.t_s.shape[0]) * segments) // (problem.t_s.shape[0] - 1), segments - 1)
+
+    def cost(values: FloatArray) -> float:
+        states, currents, powers, energy = _run(problem, device, np.zeros(2), PRESCRIBED_CURRENT, values[owner])
+        return _solution(problem, device, states, currents, powers, energy).cost_j
+
+    found = minimize(cost, np.zeros(segments), method="L-BFGS-B", options={"maxiter": 2000, "maxfun": 200_000,
+                                                                            "ftol": 1e-13, "gtol": 1e-9})
+    states, currents, powers, energy = _run(problem, device, np.zeros(2), PRESCRIBED_CURRENT, found.x[owner])
+    return _solution(problem, device, states, currents, powers, energy, iterations=int(found.nfev))
