@@ -47,6 +47,7 @@ PHYSICS_MODULES = (
     "regenlab_core.optimal",
     "regenlab_core.optimal.servo",
     "regenlab_core.optimal.swing",
+    "regenlab_core.optimal.suggest",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

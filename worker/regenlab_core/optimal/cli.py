@@ -78,8 +78,43 @@ def cmd_swing(args: argparse.Namespace) -> int:
     return 0
 
 
+def _speeds(text: str) -> list[float]:
+    try:
+        return [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated walking speeds, got {text!r}") from None
+
+
+def cmd_suggest(args: argparse.Namespace) -> int:
+    """Control-law parameters fitted to the optimal swing at each speed, and what they would change."""
+    from ..model_files import load_model_file
+    from .suggest import suggest_parameters
+
+    from regenlab_schema import ControllerParams, DeviceProfile
+
+    device = DeviceProfile() if args.device is None else load_model_file(
+        DeviceProfile, args.device, "device profile", read=DeviceProfile.read_stored_json)
+    current = ControllerParams() if args.parameters is None else load_model_file(
+        ControllerParams, args.parameters, "parameters file")
+    result = suggest_parameters(args.speeds, device, current)
+    if args.json:
+        sys.stdout.buffer.write(orjson.dumps(result, option=orjson.OPT_INDENT_2) + b"\n")
+        return 0
+    fitted = ("flexion_gamma0_nms_rad", "flexion_gamma1_nms_rad_per_m_s", "extension_delta_m_nms_rad_per_m_s",
+              "extension_delta0_rad", "extension_delta1_rad_per_m_s")
+    print("suggested: " + ", ".join(f"{name} = {result['parameters'][name]:.4g}" for name in fitted))
+    print(f"{'w [m/s]':>8} {'swing regeneration [J]: baseline':>33} {'current':>8} {'suggested':>10} "
+          f"{'peak [°]':>9} {'impact [°/s]':>13}")
+    for row in result["per_speed"]:
+        b, c, g = row["baseline"], row["current"], row["suggested"]
+        print(f"{row['walking_speed_m_s']:>8.2f} {-b['swing_electrical_j']:>33.3f} {-c['swing_electrical_j']:>8.3f} "
+              f"{-g['swing_electrical_j']:>10.3f} {math.degrees(g['peak_flexion_rad']):>9.1f} "
+              f"{math.degrees(g['terminal_knee_velocity_rad_s']):>13.1f}")
+    return 0
+
+
 def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
-    """The `optimal` group: `servo` (Appendix I) and `swing` (Appendix II)."""
+    """The `optimal` group: `servo` (Appendix I) and `swing` (Appendix II); and `suggest`."""
     optimal = commands.add_parser("optimal", help="optimal regeneration (dissertation Appendices I-II)")
     group = optimal.add_subparsers(dest="optimal_command", required=True, metavar="PROBLEM")
     servo = group.add_parser("servo", help="optimal damping B*(t) of the generic servo problem (Appendix I)",
@@ -102,3 +137,12 @@ def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
     swing.add_argument("--json", action="store_true",
                        help="print {t_s, knee_angle_rad, current_a, knee_damping_nms_rad, energy_j, cost_j, ...}")
     swing.set_defaults(run=cmd_swing)
+    suggest = commands.add_parser("suggest", help="control-law parameters fitted to the optimal swing (Appendix II)",
+                                  description="Laws (5.7)/(5.8) and (5.9) fitted to the optimal swing of the reference "
+                                              "gait at each speed, simulated beside the baseline and the current ones.")
+    suggest.add_argument("--speeds", type=_speeds, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
+    suggest.add_argument("--device", help="device profile JSON (default: the default, calibrated profile)")
+    suggest.add_argument("--parameters", metavar="FILE",
+                         help="the current control-law parameters (ControllerParams fields; default Table 5.3)")
+    suggest.add_argument("--json", action="store_true", help="print {parameters, per_speed}")
+    suggest.set_defaults(run=cmd_suggest)

@@ -1,0 +1,107 @@
+"""Suggested control-law parameters: the real-time laws fitted to Appendix II's optimal swing.
+
+For each walking speed the optimal current of swing flexion and of swing extension
+(`swing.solve_swing_phase`, on the reference gait) emulates a knee damping B*(t) = −n·k·i*/θ̇_K.
+The laws are fitted to those profiles across the speeds:
+
+- swing flexion, (5.8) with (5.7): a motor damping held from toe-off, b_mot = (γ0 + γ1·w)/n(θ_K,TO)²;
+  per speed the mean of B*/n² over the phase, carried to the knee at toe-off, then γ0, γ1 by least
+  squares over the speeds;
+- swing extension, (5.9): δ_M, δ0, δ1 by least squares of δ_M·w·sat((θ_on − θ_K)/θ_on) against B*
+  over every extension sample of every speed, θ_on = θ_K(peak) − δ1·w − δ0.
+
+The stance-flexion law (5.5) (β0, β1) is not part of Appendix II's swing problem and keeps its
+values.  The suggestion is then simulated (`simulate_swing_reference`, configuration
+optimized_swing) beside the baseline laws and the current parameters, per speed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import least_squares
+
+from regenlab_schema import ControllerParams, DeviceProfile
+
+from .. import drive as drive_model
+from ..simulate import simulate_swing_reference
+from .swing import PHASES, SwingPhaseSolution, reference_phase, solve_swing_phase
+
+FloatArray = npt.NDArray[np.float64]
+
+SPEEDS_M_S = (0.8, 1.0, 1.2)
+
+
+def _flexion_knee_damping(solution: SwingPhaseSolution, device: DeviceProfile) -> float:
+    """The constant motor damping of (5.8) that B*(t) averages to over swing flexion, at the knee at toe-off."""
+    n = drive_model.transmission_ratio(solution.knee_angle_rad, device.drive)
+    motor = solution.knee_damping_nms_rad / n**2
+    kept = np.isfinite(motor) & (solution.knee_velocity_rad_s > 0.0)
+    return float(np.mean(motor[kept]) * n[0] ** 2)
+
+
+def _extension_law(x: FloatArray, knee: FloatArray, peak: FloatArray, speed: FloatArray) -> FloatArray:
+    """(5.9): δ_M·w·sat((θ_on − θ_K)/θ_on, 0, ∞), θ_on = θ_peak − δ1·w − δ0, for x = (δ_M, δ0, δ1)."""
+    onset = peak - x[2] * speed - x[1]
+    ramp = np.where(onset > 0.0, np.maximum((onset - knee) / np.where(onset > 0.0, onset, 1.0), 0.0), 0.0)
+    return x[0] * speed * ramp
+
+
+def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerParams) -> FloatArray:
+    knee, peak, speed, target = [], [], [], []
+    for solution in solutions:
+        kept = np.isfinite(solution.knee_damping_nms_rad) & (solution.knee_velocity_rad_s < 0.0)
+        knee.append(solution.knee_angle_rad[kept])
+        target.append(solution.knee_damping_nms_rad[kept])
+        peak.append(np.full(int(kept.sum()), solution.problem.initial_knee_angle_rad))
+        speed.append(np.full(int(kept.sum()), solution.problem.walking_speed_m_s))
+    knee_a, peak_a, speed_a, target_a = (np.concatenate(part) for part in (knee, peak, speed, target))
+    x0 = np.array([start.extension_delta_m_nms_rad_per_m_s, start.extension_delta0_rad,
+                   start.extension_delta1_rad_per_m_s])
+    found = least_squares(lambda x: _extension_law(x, knee_a, peak_a, speed_a) - target_a, x0,
+                          bounds=([0.0, -np.pi, -np.pi], [100.0, np.pi, np.pi]))
+    return found.x
+
+
+def _swing_figures(speed: float, configuration: str, device: DeviceProfile, params: ControllerParams) -> dict[str, float]:
+    result = simulate_swing_reference(speed, configuration, device, params)
+    return {"swing_flexion_electrical_j": float(np.asarray(result.swing_flexion.electrical_j)[0]),
+            "swing_extension_electrical_j": float(np.asarray(result.swing_extension.electrical_j)[0]),
+            "swing_electrical_j": float(np.asarray(result.swing.electrical_j)[0]),
+            "peak_flexion_rad": float(result.peak_flexion_rad[0]),
+            "terminal_knee_velocity_rad_s": float(result.terminal_knee_velocity_rad_s[0]),
+            "terminal_knee_angle_rad": float(result.terminal_knee_angle_rad[0])}
+
+
+def suggest_parameters(speeds_m_s: Sequence[float] = SPEEDS_M_S, device: DeviceProfile = DeviceProfile(),
+                       current: ControllerParams = ControllerParams()) -> dict[str, Any]:
+    """Laws (5.8)/(5.7) and (5.9) fitted to the optimal swing at each speed (module docstring):
+    {"parameters": the suggested ControllerParams, "per_speed": [the optimum's energies, and the
+    swing simulated under the suggestion, the current parameters and the baseline laws]}."""
+    optima = {(speed, phase): solve_swing_phase(reference_phase(speed, phase), device)
+              for speed in speeds_m_s for phase in PHASES}
+    flexion = np.array([_flexion_knee_damping(optima[(speed, "swing_flexion")], device) for speed in speeds_m_s])
+    gamma1, gamma0 = np.polyfit(np.asarray(speeds_m_s, dtype=np.float64), flexion, 1) if len(speeds_m_s) > 1 else \
+        (0.0, float(flexion[0]))
+    delta_m, delta0, delta1 = _fit_extension([optima[(speed, "swing_extension")] for speed in speeds_m_s], current)
+    suggested = ControllerParams(**{**current.model_dump(), "flexion_gamma0_nms_rad": float(gamma0),
+                                    "flexion_gamma1_nms_rad_per_m_s": float(gamma1),
+                                    "extension_delta_m_nms_rad_per_m_s": float(delta_m),
+                                    "extension_delta0_rad": float(delta0), "extension_delta1_rad_per_m_s": float(delta1)})
+    per_speed = []
+    for speed in speeds_m_s:
+        per_speed.append({
+            "walking_speed_m_s": speed,
+            "optimal": {phase: {"electrical_j": optima[(speed, phase)].energy_j,
+                                "terminal_knee_angle_rad": float(optima[(speed, phase)].knee_angle_rad[-1]),
+                                "terminal_knee_velocity_rad_s": float(optima[(speed, phase)].knee_velocity_rad_s[-1])}
+                        for phase in PHASES},
+            "flexion_knee_damping_nms_rad": float(flexion[list(speeds_m_s).index(speed)]),
+            "suggested": _swing_figures(speed, "optimized_swing", device, suggested),
+            "current": _swing_figures(speed, "optimized_swing", device, current),
+            "baseline": _swing_figures(speed, "baseline", device, current),
+        })
+    return {"parameters": suggested.model_dump(), "per_speed": per_speed}
