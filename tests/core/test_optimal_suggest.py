@@ -62,3 +62,25 @@ def test_the_impact_is_within_20_deg_s_of_the_baselines(suggestion: dict, speed:
     row = _row(suggestion, speed)
     difference = row["suggested"]["terminal_knee_velocity_rad_s"] - row["baseline"]["terminal_knee_velocity_rad_s"]
     assert abs(math.degrees(difference)) <= 20.0
+
+
+def test_a_suggestion_from_a_trials_own_strides_beats_the_baseline_on_them() -> None:
+    from regenlab_core.analysis import analyze
+    from regenlab_core.optimal.suggest import suggest_for_strides
+    from regenlab_core.predict import prediction_basis
+    from regenlab_core.synthetic import TrialSpec, generate_trial
+
+    samples = generate_trial(TrialSpec(speeds_m_s=(0.8, 1.0, 1.2), strides_per_speed=3, configurations=("baseline",),
+                                       seed=3)).samples
+    strides = [stride.to_dict() for stride in analyze(samples).strides]
+    assert len(strides) == 9
+    columns = {"t_s": samples.t_s, **{k: v for k, v in samples.signals.items() if v.dtype != object}}
+    calls: list[tuple[int, int]] = []
+    result = suggest_for_strides(prediction_basis(columns, strides, samples.device),
+                                 progress=lambda done, total: calls.append((done, total)))
+    assert result["strides_used"] == 9 and result["strides_failed"] == []
+    assert calls == [(k, 9) for k in range(1, 10)]
+    suggested, baseline = result["predicted"]["suggested"], result["predicted"]["baseline"]
+    assert -suggested["mean_electrical_j"] >= 1.10 * -baseline["mean_electrical_j"]
+    assert abs(math.degrees(suggested["mean_peak_flexion_rad"] - baseline["mean_peak_flexion_rad"])) <= 3.0
+    assert suggested["n_saturated_strides"] == 0

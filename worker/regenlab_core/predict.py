@@ -55,6 +55,8 @@ class RecordedSwing:
     flags: tuple[str, ...]
     recorded_electrical_j: float  #: swing flexion + swing extension E_E of the analysis (5.3)
     recorded_peak_flexion_rad: float
+    recorded_knee_angle_rad: FloatArray  #: the logged knee angle over the swing, on `inputs.t_s`
+    recorded_knee_velocity_rad_s: FloatArray
 
 
 @dataclass(frozen=True)
@@ -127,7 +129,8 @@ def prediction_basis(columns: Columns, stride_records: Sequence[Mapping[str, Any
         swings.append(RecordedSwing(
             index=int(record["index"]), controller=str(record["controller"]), inputs=inputs, t_toe_off_s=float(t[first]),
             flags=tuple(record["flags"]), recorded_electrical_j=_swing_electrical_j(record),
-            recorded_peak_flexion_rad=float(record["peak_flexion_rad"])))
+            recorded_peak_flexion_rad=float(record["peak_flexion_rad"]),
+            recorded_knee_angle_rad=np.array(knee_angle[window]), recorded_knee_velocity_rad_s=np.array(knee_velocity[window])))
     return PredictionBasis(device=device, swings=tuple(swings))
 
 

@@ -11,13 +11,15 @@ The laws are fitted to those profiles across the speeds:
   over every extension sample of every speed, θ_on = θ_K(peak) − δ1·w − δ0.
 
 The stance-flexion law (5.5) (β0, β1) is not part of Appendix II's swing problem and keeps its
-values.  The suggestion is then simulated (`simulate_swing_reference`, configuration
-optimized_swing) beside the baseline laws and the current parameters, per speed.
+values.  On the reference gait (`suggest_parameters`) the suggestion is then simulated
+(`simulate_swing_reference`, configuration optimized_swing) beside the baseline laws and the
+current parameters, per speed; on a trial's recorded strides (`suggest_for_strides`) it is
+predicted on those strides (`predict.predict_basis`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,8 +29,11 @@ from scipy.optimize import least_squares
 from regenlab_schema import ControllerParams, DeviceProfile
 
 from .. import drive as drive_model
+from ..errors import ParameterError
+from ..predict import PredictionBasis, predict_basis
 from ..simulate import simulate_swing_reference
-from .swing import PHASES, SwingPhaseSolution, reference_phase, solve_swing_phase
+from .servo import ShootingError
+from .swing import PHASES, SwingPhaseSolution, recorded_phases, reference_phase, solve_swing_phase
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -76,32 +81,74 @@ def _swing_figures(speed: float, configuration: str, device: DeviceProfile, para
             "terminal_knee_angle_rad": float(result.terminal_knee_angle_rad[0])}
 
 
+def fit_laws(optima: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], device: DeviceProfile,
+             current: ControllerParams) -> ControllerParams:
+    """`current` with (5.7)/(5.8)'s γ0, γ1 and (5.9)'s δ_M, δ0, δ1 fitted to optimal (flexion,
+    extension) pairs of any speeds (module docstring); one speed alone fits γ1 = 0."""
+    speeds = np.array([flexion.problem.walking_speed_m_s for flexion, _ in optima], dtype=np.float64)
+    flexion = np.array([_flexion_knee_damping(solution, device) for solution, _ in optima])
+    if np.ptp(speeds) > 0.0:
+        gamma1, gamma0 = np.polyfit(speeds, flexion, 1)
+    else:
+        gamma1, gamma0 = 0.0, float(np.mean(flexion))
+    delta_m, delta0, delta1 = _fit_extension([extension for _, extension in optima], current)
+    return ControllerParams(**{**current.model_dump(), "flexion_gamma0_nms_rad": float(gamma0),
+                               "flexion_gamma1_nms_rad_per_m_s": float(gamma1),
+                               "extension_delta_m_nms_rad_per_m_s": float(delta_m),
+                               "extension_delta0_rad": float(delta0), "extension_delta1_rad_per_m_s": float(delta1)})
+
+
 def suggest_parameters(speeds_m_s: Sequence[float] = SPEEDS_M_S, device: DeviceProfile = DeviceProfile(),
                        current: ControllerParams = ControllerParams()) -> dict[str, Any]:
-    """Laws (5.8)/(5.7) and (5.9) fitted to the optimal swing at each speed (module docstring):
-    {"parameters": the suggested ControllerParams, "per_speed": [the optimum's energies, and the
-    swing simulated under the suggestion, the current parameters and the baseline laws]}."""
+    """Laws (5.8)/(5.7) and (5.9) fitted to the optimal swing of the reference gait at each speed
+    (`fit_laws`): {"parameters": the suggested ControllerParams, "per_speed": [the optimum's
+    energies, and the swing simulated under the suggestion, the current parameters and the
+    baseline laws]}."""
     optima = {(speed, phase): solve_swing_phase(reference_phase(speed, phase), device)
               for speed in speeds_m_s for phase in PHASES}
-    flexion = np.array([_flexion_knee_damping(optima[(speed, "swing_flexion")], device) for speed in speeds_m_s])
-    gamma1, gamma0 = np.polyfit(np.asarray(speeds_m_s, dtype=np.float64), flexion, 1) if len(speeds_m_s) > 1 else \
-        (0.0, float(flexion[0]))
-    delta_m, delta0, delta1 = _fit_extension([optima[(speed, "swing_extension")] for speed in speeds_m_s], current)
-    suggested = ControllerParams(**{**current.model_dump(), "flexion_gamma0_nms_rad": float(gamma0),
-                                    "flexion_gamma1_nms_rad_per_m_s": float(gamma1),
-                                    "extension_delta_m_nms_rad_per_m_s": float(delta_m),
-                                    "extension_delta0_rad": float(delta0), "extension_delta1_rad_per_m_s": float(delta1)})
+    pairs = [(optima[(speed, "swing_flexion")], optima[(speed, "swing_extension")]) for speed in speeds_m_s]
+    suggested = fit_laws(pairs, device, current)
     per_speed = []
-    for speed in speeds_m_s:
+    for speed, (flexion, _) in zip(speeds_m_s, pairs):
         per_speed.append({
             "walking_speed_m_s": speed,
             "optimal": {phase: {"electrical_j": optima[(speed, phase)].energy_j,
                                 "terminal_knee_angle_rad": float(optima[(speed, phase)].knee_angle_rad[-1]),
                                 "terminal_knee_velocity_rad_s": float(optima[(speed, phase)].knee_velocity_rad_s[-1])}
                         for phase in PHASES},
-            "flexion_knee_damping_nms_rad": float(flexion[list(speeds_m_s).index(speed)]),
+            "flexion_knee_damping_nms_rad": _flexion_knee_damping(flexion, device),
             "suggested": _swing_figures(speed, "optimized_swing", device, suggested),
             "current": _swing_figures(speed, "optimized_swing", device, current),
             "baseline": _swing_figures(speed, "baseline", device, current),
         })
     return {"parameters": suggested.model_dump(), "per_speed": per_speed}
+
+
+def suggest_for_strides(basis: PredictionBasis, current: ControllerParams = ControllerParams(),
+                        progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """The fit of (5.7)/(5.8) and (5.9) to the optimal swing of each of a trial's recorded strides (`recorded_phases`:
+    its own thigh motion, knee-joint acceleration and knee state), then the suggestion predicted on
+    those strides (`predict.predict_basis`) beside the current parameters and the baseline laws:
+    {"parameters", "strides_used", "strides_failed": [{"index", "phase", "error"}], "predicted":
+    {"suggested", "current", "baseline"} (each a prediction's summary)}.  `progress(done, total)`
+    is called after each stride."""
+    pairs, failed = [], []
+    for done, swing in enumerate(basis.swings, start=1):
+        try:
+            flexion, extension = recorded_phases(swing)
+            pairs.append((solve_swing_phase(flexion, basis.device), solve_swing_phase(extension, basis.device)))
+        except (ShootingError, ParameterError) as error:
+            failed.append({"index": swing.index, "error": str(error)})
+        if progress is not None:
+            progress(done, len(basis.swings))
+    if not pairs:
+        raise ParameterError("strides", "no recorded stride's optimal swing could be solved: "
+                             + "; ".join(item["error"] for item in failed[:3]))
+    suggested = fit_laws(pairs, basis.device, current)
+    predicted = {
+        "suggested": predict_basis(basis, suggested, configuration="optimized_swing")["summary"],
+        "current": predict_basis(basis, current, configuration="optimized_swing")["summary"],
+        "baseline": predict_basis(basis, current, configuration="baseline")["summary"],
+    }
+    return {"parameters": suggested.model_dump(), "strides_used": len(pairs), "strides_failed": failed,
+            "predicted": predicted}

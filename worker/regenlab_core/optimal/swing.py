@@ -32,11 +32,12 @@ from regenlab_schema import DeviceProfile
 from .. import knee_physics as kp
 from ..errors import ParameterError
 from ..leg import STANDARD_GRAVITY_M_S2
+from ..predict import RecordedSwing
 from ..reference_gait import reference_stride
 from .servo import ShootingError
 
 __all__ = ["PHASES", "TABLE_5_4_WEIGHTS", "SwingPhaseProblem", "SwingPhaseSolution", "constant_damping_phase",
-           "reference_phase", "solve_swing_phase", "transcribe_swing_phase"]
+           "recorded_phases", "reference_phase", "solve_swing_phase", "transcribe_swing_phase"]
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -86,6 +87,36 @@ def reference_phase(walking_speed_m_s: float, phase: str) -> SwingPhaseProblem:
         initial_knee_velocity_rad_s=0.0 if phase == "swing_extension" else float(ref.knee_velocity_rad_s[toe_off]),
         knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
         velocity_weight=weights[1], walking_speed_m_s=walking_speed_m_s)
+
+
+def recorded_phases(swing: RecordedSwing) -> tuple[SwingPhaseProblem, SwingPhaseProblem]:
+    """Swing flexion and swing extension of one recorded stride (a `predict.prediction_basis`
+    swing): the exogenous inputs of (5.4), its own thigh motion, knee-joint acceleration and knee
+    state, split at its recorded peak flexion; goals as `reference_phase`'s (section 5.3.3), the
+    stride's own peak for swing flexion."""
+    t = np.asarray(swing.inputs.t_s, dtype=np.float64)
+    if t.shape[0] < 5 or not np.allclose(np.diff(t), t[1] - t[0], rtol=1e-3):
+        raise ParameterError("t_s", f"stride {swing.index}: its swing needs a uniform grid of at least 5 samples")
+    peak = int(np.argmax(swing.recorded_knee_angle_rad))
+    if not 2 <= peak <= t.shape[0] - 3:
+        raise ParameterError("knee_angle_rad", f"stride {swing.index}: its swing has no peak flexion inside it")
+    speed = float(swing.inputs.walking_speed_m_s)
+
+    def phase(name: str, window: slice, goal: tuple[float, float]) -> SwingPhaseProblem:
+        weights = TABLE_5_4_WEIGHTS[name]
+        return SwingPhaseProblem(
+            phase=name, t_s=t[window] - t[window][0], thigh_angle_rad=np.asarray(swing.inputs.thigh_angle_rad)[window],
+            thigh_velocity_rad_s=np.asarray(swing.inputs.thigh_velocity_rad_s)[window],
+            knee_accel_x_m_s2=np.asarray(swing.inputs.knee_accel_x_m_s2)[window],
+            knee_accel_y_m_s2=np.asarray(swing.inputs.knee_accel_y_m_s2)[window],
+            initial_knee_angle_rad=float(swing.recorded_knee_angle_rad[window][0]),
+            initial_knee_velocity_rad_s=float(swing.recorded_knee_velocity_rad_s[window][0]),
+            knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
+            velocity_weight=weights[1], walking_speed_m_s=speed)
+
+    flexion = phase("swing_flexion", slice(0, peak + 1), (float(swing.recorded_knee_angle_rad[peak]), 0.0))
+    extension = phase("swing_extension", slice(peak, t.shape[0]), (0.0, -TERMINAL_EXTENSION_SPEED_RAD_S))
+    return flexion, extension
 
 
 @numba.njit(cache=True, inline="always")
