@@ -79,6 +79,26 @@ def test_a_parameter_sets_numbers_carry_their_range_beside_label_and_unit(model:
             assert {"minimum", "exclusiveMinimum"} & set(prop), name
 
 
+def test_every_control_parameter_has_a_clinical_range_inside_its_bounds_around_its_default() -> None:
+    from regenlab_schema.control import CLINICAL_RANGE, clinical_range, outside_clinical_range
+    from regenlab_schema.quantities import bounds_of
+
+    hints = typing.get_type_hints(ControllerParams, include_extras=True)
+    properties = ControllerParams.model_json_schema()["properties"]
+    assert outside_clinical_range(ControllerParams()) == []  # Table 5.3 is a clinical set
+    for name, prop in properties.items():
+        low, high = prop[CLINICAL_RANGE]
+        physical, clinical = bounds_of(hints[name]), clinical_range(name)
+        assert (clinical.low, clinical.high, clinical.unit) == (low, high, prop[UNIT]), name
+        assert low < high and low in physical and high in physical, name
+        assert (physical.low, physical.high) != (low, high), f"{name}: the clinical range is the physical one"
+        assert low <= prop["default"] <= high, name
+        assert prop["description"] and "\n" not in prop["description"], name
+    just_outside = ControllerParams(flexion_gamma1_nms_rad_per_m_s=clinical_range("flexion_gamma1_nms_rad_per_m_s").high
+                                    + 1e-9)
+    assert [name for name, _value, _range in outside_clinical_range(just_outside)] == ["flexion_gamma1_nms_rad_per_m_s"]
+
+
 @pytest.mark.parametrize(("name", "unit"), [
     ("torque_constant_nm_per_a", "N·m/A"), ("winding_resistance_ohm", "Ω"), ("inductance_h", "H"),
     ("pwm_frequency_hz", "Hz"), ("omega_rad_s", "rad/s"), ("extension_delta1_rad_per_m_s", "rad/(m/s)"),

@@ -36,6 +36,7 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/drive/emulation"): "computed from the request body alone (test_drive_api)",
     ("POST", "/api/drive/lookup-table"): "computed from the request body alone (test_drive_api)",
     ("GET", "/api/fidelity"): "the dissertation's figures with the defaults, no clinic objects (test_fidelity_api)",
+    ("GET", "/api/parameter-schema"): "the ControllerParams schema, no clinic objects (test_parameter_sets)",
 }
 BODIES = {("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0}}
 _PARAM = re.compile(r"\{(\w+)\}")

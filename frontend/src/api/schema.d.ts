@@ -225,6 +225,26 @@ export interface paths {
         patch: operations["devices-update_device"];
         trace?: never;
     };
+    "/api/parameter-schema": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Parameter Schema
+         * @description The control-law parameters' JSON Schema (`x-clinical-range`: [low, high] in the field's unit).
+         */
+        get: operations["parameter-sets-get_parameter_schema"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/trials": {
         parameters: {
             query?: never;
@@ -3313,6 +3333,28 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-get_parameter_schema": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description ControllerParams as a JSON Schema with units, defaults, physical bounds and clinical ranges */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": {
+                        [key: string]: unknown;
+                    };
                 };
             };
         };
