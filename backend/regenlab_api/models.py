@@ -143,18 +143,64 @@ class Stride(Base):
     record: Mapped[dict[str, Any]] = mapped_column(JSON)
 
 
+class RevisionStatus(str, enum.Enum):
+    draft = "draft"
+    approved = "approved"
+
+
 class ParameterSet(Base):
-    """A controller parameter set revision (contents defined with clinician tuning)."""
+    """One revision of a patient's controller parameters (`ControllerParams`, complete).  Its
+    parameters never change: a change is a new revision, numbered 1, 2, ... per patient.  Only
+    its status moves, once, from draft to approved, with the checks that allowed it.  Rows from
+    before revisions (migration 0008) have no patient and belong to no history."""
 
     __tablename__ = "parameter_sets"
-    __table_args__ = (UniqueConstraint("clinic_id", "name", "revision"),)
+    __table_args__ = (UniqueConstraint("patient_id", "revision", name="uq_parameter_sets_patient_id_revision"),)
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
     clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), index=True)
-    name: Mapped[str] = mapped_column(String(200))
+    patient_id: Mapped[str | None] = mapped_column(ForeignKey("patients.id", ondelete="CASCADE"), index=True)
+    device_id: Mapped[str | None] = mapped_column(ForeignKey("devices.id", ondelete="SET NULL"))
+    parent_id: Mapped[str | None] = mapped_column(ForeignKey("parameter_sets.id", ondelete="SET NULL"))
+    label: Mapped[str] = mapped_column(String(200))
+    comment: Mapped[str] = mapped_column(Text, default="", server_default="")
     revision: Mapped[int] = mapped_column(Integer, default=1)
     params: Mapped[dict[str, Any]] = mapped_column(JSON)
+    imported_from: Mapped[str | None] = mapped_column(String(64))  #: the revision id an imported export named
+    status: Mapped[str] = mapped_column(String(16), default=RevisionStatus.draft.value,
+                                        server_default=RevisionStatus.draft.value)
     created_by: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
     created_at: Mapped[dt.datetime] = mapped_column(default=utc_now)
+    approved_by: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    approved_at: Mapped[dt.datetime | None] = mapped_column()
+    approval_checks: Mapped[list[Any] | None] = mapped_column(JSON)  #: the checks that passed at approval
+
+
+class ClinicPolicyRow(Base):
+    """A clinic's policy (`regenlab_schema.policy.ClinicPolicy`); no row: the defaults."""
+
+    __tablename__ = "clinic_policies"
+    clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), primary_key=True)
+    policy: Mapped[dict[str, Any]] = mapped_column(JSON)
+    updated_by: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    updated_at: Mapped[dt.datetime] = mapped_column(default=utc_now)
+
+
+class AuditEvent(Base):
+    """One action on a clinic's parameter sets or policy: who, when, what, on which object, and
+    the object before and after.  Append-only: written in the transaction of the action, never
+    changed or deleted by RegenLab (`audit` refuses an update or delete through the ORM)."""
+
+    __tablename__ = "audit_events"
+    id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
+    clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), index=True)
+    actor_id: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
+    actor_email: Mapped[str] = mapped_column(String(320))  #: kept when the account goes
+    at: Mapped[dt.datetime] = mapped_column(default=utc_now)
+    action: Mapped[str] = mapped_column(String(64))
+    object_type: Mapped[str] = mapped_column(String(64))
+    object_id: Mapped[str] = mapped_column(String(64))
+    before: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    after: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
 class Job(Base):

@@ -131,3 +131,4 @@ SpeedBinWidthMS = Bounds(0.01, 2.0, "m/s").annotated()  #: width of a walking-sp
 # --- predictions on recorded strides ----------------------------------------------------
 
 KneeVelocityLimitRadS = Bounds(0.0, 100.0, "rad/s", low_open=True).annotated()  #: a knee speed limit, |θ̇_K|
+SwingDurationS = Bounds(0.05, 5.0, "s").annotated()  #: toe-off to heel strike of one stride

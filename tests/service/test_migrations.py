@@ -196,3 +196,36 @@ def test_layout_2_profiles_keep_their_meaning_in_layout_3_and_the_downgrade_keep
     assert {key: value for key, value in again.items() if key != "layout_3"} == upgraded
     assert DeviceProfile.model_validate(again["layout_3"]) == DeviceProfile()
     engine.dispose()
+
+
+@pytest.mark.parametrize("database_url", ["sqlite", "postgresql"], indirect=True)
+def test_parameter_sets_from_before_revisions_keep_their_values_as_drafts_without_a_patient(
+        settings: Settings) -> None:
+    """A row of revision 0007 (no route wrote one) keeps its values through 0008, named `label`,
+    a draft of no patient; the downgrade gives it back and drops the revisions 0007 cannot hold."""
+    engine = make_engine(settings)
+    _migrate(engine, "upgrade", "0007")
+    now = dt.datetime.now(dt.UTC)
+    with engine.begin() as connection:
+        connection.execute(text("INSERT INTO clinics (id, name, created_at) VALUES ('c1', 'North', CURRENT_TIMESTAMP)"))
+        for row_id in ("p1", "p2"):  # two rows of one name: 0008's per-patient numbering must admit them
+            connection.execute(insert(_PARAMETER_SETS).values(id=row_id, clinic_id="c1", name="tuned",
+                                                              revision=int(row_id[1]), params={"a": 1},
+                                                              created_at=now))
+    upgrade_to_head(engine)
+    with engine.connect() as connection:
+        rows = connection.execute(text("SELECT id, label, revision, params, status, patient_id, comment "
+                                       "FROM parameter_sets ORDER BY id")).all()
+    assert [(r[0], r[1], r[2], json.loads(r[3]) if isinstance(r[3], str) else r[3], r[4], r[5], r[6]) for r in rows] \
+        == [("p1", "tuned", 1, {"a": 1}, "draft", None, ""), ("p2", "tuned", 2, {"a": 1}, "draft", None, "")]
+    with engine.begin() as connection:
+        connection.execute(text("INSERT INTO patients (id, clinic_id, code, body_mass_kg, side, created_at) "
+                                "VALUES ('pa', 'c1', 'P-1', 80, 'left', CURRENT_TIMESTAMP)"))
+        connection.execute(text("INSERT INTO parameter_sets (id, clinic_id, patient_id, label, revision, params, "
+                                "created_at) VALUES ('r1', 'c1', 'pa', 'tuned', 1, '{}', CURRENT_TIMESTAMP)"))
+    _migrate(engine, "downgrade", "0007")
+    with engine.connect() as connection:
+        assert set(connection.execute(select(_PARAMETER_SETS.c.id, _PARAMETER_SETS.c.name)).all()) == \
+            {("p1", "tuned"), ("p2", "tuned")}
+    upgrade_to_head(engine)
+    engine.dispose()
