@@ -8,12 +8,15 @@ route that is neither makes this test fail until it is listed.
 from __future__ import annotations
 
 import re
+from typing import Any
 
 from fastapi import APIRouter, FastAPI
 from fastapi.routing import APIRoute, iter_route_contexts
 from fastapi.testclient import TestClient
 
 from regenlab_api.services import Services
+from regenlab_schema import ControllerParams
+from regenlab_schema.parameter_export import DeviceParameterExport, parameters_sha256
 from service_support import Account, TrialLog, make_account, upload
 
 PUBLIC = {("GET", "/api/health"): "liveness probe", ("POST", "/api/auth/token"): "obtains credentials",
@@ -37,8 +40,26 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/drive/lookup-table"): "computed from the request body alone (test_drive_api)",
     ("GET", "/api/fidelity"): "the dissertation's figures with the defaults, no clinic objects (test_fidelity_api)",
     ("GET", "/api/parameter-schema"): "the ControllerParams schema, no clinic objects (test_parameter_sets)",
+    ("GET", "/api/clinic/policy"): "the caller's clinic's policy only (test_parameter_sets)",
+    ("PUT", "/api/clinic/policy"): "changes the caller's clinic's policy only (test_parameter_sets)",
+    ("GET", "/api/audit"): "the caller's clinic's events only (test_parameter_sets)",
 }
-BODIES = {("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0}}
+
+
+def device_export_of(params: ControllerParams) -> dict[str, Any]:
+    """A well-formed device export of `params` (as an import's body)."""
+    return DeviceParameterExport(revision_id="0" * 32, revision=1, label="from the knee", parameters=params,
+                                 checksum_sha256=parameters_sha256(params)).model_dump(mode="json")
+
+
+BODIES: dict[tuple[str, str], Any] = {
+    ("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0},
+    ("POST", "/api/patients/{patient_id}/parameter-sets"): {"label": "tuned", "parameters": {}},
+    ("POST", "/api/patients/{patient_id}/parameter-sets/import"): device_export_of(ControllerParams()),
+}
+# What the own clinic's call answers where it is not a success, and why.
+OWN_CLINIC_REFUSALS = {("POST", "/api/parameter-sets/{parameter_set_id}/approve"):
+                       (409, "_clinic_b_objects approved it already, so that its device export answers")}
 _PARAM = re.compile(r"\{(\w+)\}")
 
 
@@ -68,8 +89,13 @@ def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog) -> 
                           headers=bob.headers).json()
     device = client.post("/api/devices", json={"name": "B knee"}, headers=bob.headers).json()
     uploaded = upload(client, bob, trial_log.content, patient_id=patient["id"], device_id=device["id"]).json()
+    first = client.post(f"/api/patients/{patient['id']}/parameter-sets", json={"label": "first", "parameters": {}},
+                        headers=bob.headers).json()
+    revision = client.post(f"/api/patients/{patient['id']}/parameter-sets", headers=bob.headers, json={
+        "label": "second", "parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}, "parent_id": first["id"]}).json()
+    assert client.post(f"/api/parameter-sets/{revision['id']}/approve", headers=bob.headers).status_code == 200
     return {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
-            "jobs": uploaded["job_id"], "users": bob.user_id}
+            "jobs": uploaded["job_id"], "users": bob.user_id, "parameter-sets": revision["id"]}
 
 
 def _fill(path: str, object_id: str) -> str:
@@ -95,7 +121,9 @@ def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: Te
     objects = _clinic_b_objects(client, bob, trial_log)
     covered, unlisted = routes_with_ids(app, set(objects))
     assert unlisted == [], "list these routes in ROUTES_WITHOUT_IDS or give their resource an object"
-    assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}")} <= set(covered)
+    assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}"),
+            ("GET", "/api/parameter-sets/{parameter_set_id}/device-export"),
+            ("POST", "/api/patients/{patient_id}/parameter-sets/import")} <= set(covered)
     for method, path in covered:
         resource = path.split("/")[2]
         response = client.request(method, _fill(path, objects[resource]), headers=alice.headers,
@@ -105,7 +133,8 @@ def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: Te
         # The same id works for its own clinic (streams are only opened, not read to their end).
         with client.stream("GET" if method == "DELETE" else method, _fill(path, objects[resource]),
                            headers=bob_admin.headers, json=BODIES.get((method, path), {})) as own:
-            assert own.status_code < 400, (method, path, own.status_code)
+            expected, _why = OWN_CLINIC_REFUSALS.get((method, path), (None, ""))
+            assert own.status_code < 400 or own.status_code == expected, (method, path, own.status_code)
     # The objects survived alice's attempts (DELETE included).
     for resource in ("patients", "devices", "trials"):
         assert client.get(f"/api/{resource}/{objects[resource]}", headers=bob.headers).status_code == 200
@@ -117,7 +146,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets/{widget_id}", lambda widget_id: {}, methods=["GET"])
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
-    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users"})
+    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users", "parameter-sets"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 

@@ -20,12 +20,13 @@ from fastapi.testclient import TestClient
 
 from regenlab_api import crud
 from regenlab_api.db import session_scope
-from regenlab_api.models import Job, JobState, Patient
+from regenlab_api.models import Job, JobState, ParameterSet, Patient
 from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGNED_IN, Permission
 from regenlab_api.models import Role
 from regenlab_api.services import Services
-from regenlab_schema import DeviceProfile
+from regenlab_schema import ControllerParams, DeviceProfile
 from service_support import Account, TrialLog, make_account, upload
+from test_clinic_isolation import device_export_of
 
 ROLES = ("researcher", "clinician", "admin")
 _PARAM = re.compile(r"\{(\w+)\}")
@@ -43,6 +44,10 @@ BODIES: dict[tuple[str, str], dict[str, Any]] = {
                                        "max_points": 100},
     ("POST", "/api/drive/lookup-table"): {"current_max_a": 1.5, "n_current": 8, "velocity_max_rad_s": 900.0,
                                           "n_velocity": 8},
+    ("POST", "/api/patients/{patient_id}/parameter-sets"): {"label": "rev {n}",
+                                                            "parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}},
+    ("POST", "/api/patients/{patient_id}/parameter-sets/import"): device_export_of(ControllerParams()),
+    ("PUT", "/api/clinic/policy"): {"two_person_approval": False},
 }
 
 # What the role matrix says, written out once more by hand so that the test does not merely
@@ -93,6 +98,14 @@ class Objects:
                 clinic = crud.clinic_of(session, clinic_id)
                 return crud.create_user(session, clinic=clinic, email=f"target-{self.count}-{clinic_id}@x.example",
                                         password="a long password", role="researcher").id
+            if name == "parameter_set_id":
+                patient = crud.create_patient(session, clinic_id=clinic_id, code=f"R-{self.count}", body_mass_kg=70,
+                                              side="left")
+                revision = ParameterSet(clinic_id=clinic_id, patient_id=patient.id, label="draft", revision=1,
+                                        params=ControllerParams().model_dump(mode="json"))
+                session.add(revision)
+                session.flush()
+                return revision.id
             if name == "job_id":
                 job = Job(clinic_id=clinic_id, kind="analyze_trial", trial_id=self.trial_id, state=JobState.queued)
                 session.add(job)

@@ -156,6 +156,9 @@ CanManagePatients = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manag
 CanManageDevices = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_devices])]
 CanManageJobs = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_jobs])]
 CanManageUsers = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_users])]
+CanSaveRevisions = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.save_revisions])]
+CanApprove = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.approve])]
+CanManagePolicy = Annotated[AuthenticatedUser, Depends(_NEEDS[Permission.manage_policy])]
 
 _KIND = {"patients": "patient", "devices": "device", "trials": "trial", "jobs": "job", "users": "user",
          "parameter_sets": "parameter set"}

@@ -46,6 +46,10 @@ export const FIELDS = {
   AverageStrides: {
     stride_percent: { label: "time in stride", symbol: "t", unit: "1", type: "number", list: true, description: "The normalised instants, 0 to 100 % of the stride [1]" },
   },
+  ClinicPolicy: {
+    swing_duration_min_s: { label: "shortest swing", symbol: "t_sw,min", unit: "s", type: "number", description: "Shortest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.3 },
+    swing_duration_max_s: { label: "longest swing", symbol: "t_sw,max", unit: "s", type: "number", description: "Longest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.7 },
+  },
   ComparisonGroup: {
     n_selected: { label: "strides selected", symbol: "N", unit: "1", type: "integer", description: "Strides of the trials (and controller) before any exclusion [1]" },
     n_discarded_after_switch: { label: "strides discarded after a switch", symbol: "N_d", unit: "1", type: "integer", description: "Strides discarded after a controller switch [1]" },
@@ -127,6 +131,11 @@ export const FIELDS = {
     electrical_j: { label: "electrical energy", symbol: "E_E", unit: "J", type: "number", description: "Motor electrical energy E_E, integral of P_E (5.3); regeneration negative [J]" },
     battery_j: { label: "battery energy", symbol: "E_B", unit: "J", type: "number", description: "Battery energy, integral of V·I; charging negative [J]" },
   },
+  PredictionLimits: {
+    peak_flexion_min_rad: { label: "lowest peak swing flexion", symbol: "θ_peak,min", unit: "rad", type: "number", description: "Lowest predicted peak swing flexion without a warning [rad] (55°)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 0.9599310885968813 },
+    peak_flexion_max_rad: { label: "highest peak swing flexion", symbol: "θ_peak,max", unit: "rad", type: "number", description: "Highest predicted peak swing flexion without a warning [rad] (75°)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 1.3089969389957472 },
+    terminal_velocity_max_rad_s: { label: "highest terminal extension speed", symbol: "|θ̇_K|max", unit: "rad/s", type: "number", description: "Highest knee speed at the end of swing extension (the impact on the extension stop) without a warning [rad/s] (250 °/s)", exclusiveMinimum: 0.0, maximum: 100.0, default: 4.363323129985824 },
+  },
   PwmDriveParams: {
     torque_constant_nm_per_a: { label: "torque constant", symbol: "k", unit: "N·m/A", type: "number", description: "Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)", minimum: 0.0001, maximum: 10.0, default: 0.0105 },
     winding_resistance_ohm: { label: "winding resistance", symbol: "R_W", unit: "Ω", type: "number", description: "Motor winding resistance R [Ω] (Tables 3.2 and 5.2)", minimum: 0.001, maximum: 100.0, default: 0.323 },
@@ -205,11 +214,12 @@ export const FIELDS = {
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
   readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;
   readonly AverageStrides: Fields<Schemas["AverageStrides"]>;
+  readonly ClinicPolicy: Fields<Schemas["ClinicPolicy-Input"]>;
   readonly ComparisonGroup: Fields<Schemas["ComparisonGroup"]>;
   readonly ComparisonIn: Fields<Schemas["ComparisonIn"]>;
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
-  readonly ControllerParams: Fields<Schemas["ControllerParams"]>;
+  readonly ControllerParams: Fields<Schemas["ControllerParams-Input"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile"]>;
   readonly DriveParams: Fields<Schemas["DriveParams"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;
@@ -219,6 +229,7 @@ export const FIELDS = {
   readonly PatientIn: Fields<Schemas["PatientIn"]>;
   readonly PatientPatch: Fields<Schemas["PatientPatch"]>;
   readonly PhaseEnergyRecord: Fields<Schemas["PhaseEnergyRecord"]>;
+  readonly PredictionLimits: Fields<Schemas["PredictionLimits"]>;
   readonly PwmDriveParams: Fields<Schemas["PwmDriveParams-Input"]>;
   readonly RigIn: Fields<Schemas["RigIn-Input"]>;
   readonly ScenarioIn: Fields<Schemas["ScenarioIn-Input"]>;

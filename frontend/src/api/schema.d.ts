@@ -245,6 +245,171 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/patients/{patient_id}/parameter-sets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Parameter Sets
+         * @description The patient's revisions, newest first.
+         */
+        get: operations["parameter-sets-list_parameter_sets"];
+        put?: never;
+        /**
+         * Create Parameter Set
+         * @description A new draft revision; `parameters` may be partial (the rest take their defaults).
+         */
+        post: operations["parameter-sets-create_parameter_set"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/patients/{patient_id}/parameter-sets/import": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Import Parameter Set
+         * @description A new draft revision with exactly the parameters of a device export (its checksum checked).
+         */
+        post: operations["parameter-sets-import_parameter_set"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/parameter-sets/{parameter_set_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Parameter Set */
+        get: operations["parameter-sets-get_parameter_set"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/parameter-sets/{parameter_set_id}/diff": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Diff Parameter Set
+         * @description `changed`: exactly the fields whose values differ, each {"from": against's, "to": this one's}.
+         */
+        get: operations["parameter-sets-diff_parameter_set"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/parameter-sets/{parameter_set_id}/approve": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Approve Parameter Set
+         * @description Approve a draft when every automatic check passes (see `revisions.approval_checks`).
+         */
+        post: operations["parameter-sets-approve_parameter_set"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/parameter-sets/{parameter_set_id}/device-export": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Export Parameter Set
+         * @description The approved revision in the device format, with the SHA-256 of its canonical parameters.
+         */
+        get: operations["parameter-sets-export_parameter_set"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/clinic/policy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Clinic Policy
+         * @description The caller's clinic's approval policy (the defaults until an admin sets it).
+         */
+        get: operations["parameter-sets-get_clinic_policy"];
+        /**
+         * Put Clinic Policy
+         * @description Replace the clinic's policy as a whole (audited with before and after).
+         */
+        put: operations["parameter-sets-put_clinic_policy"];
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/audit": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Audit Events
+         * @description The clinic's audit trail, newest first, `limit` events from `offset`.
+         */
+        get: operations["parameter-sets-list_audit_events"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/trials": {
         parameters: {
             query?: never;
@@ -559,6 +724,75 @@ export interface components {
                 [key: string]: components["schemas"]["ControllerSummary"];
             };
         };
+        /** ApprovalCheck */
+        ApprovalCheck: {
+            /**
+             * Check
+             * @enum {string}
+             */
+            check: "clinical_ranges" | "passive_drive_limit" | "peak_flexion" | "terminal_velocity" | "swing_duration" | "two_person_approval";
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "passed" | "failed" | "not_applicable";
+            /** Detail */
+            detail: string;
+            /**
+             * Strides
+             * @description Indices of the strides that failed it
+             */
+            strides?: number[];
+        };
+        /** AuditEventOut */
+        AuditEventOut: {
+            /** Id */
+            id: number;
+            /**
+             * At
+             * Format: date-time
+             */
+            at: string;
+            /** Actor Id */
+            actor_id: string | null;
+            /** Actor Email */
+            actor_email: string;
+            /** Action */
+            action: string;
+            /** Object Type */
+            object_type: string;
+            /** Object Id */
+            object_id: string;
+            /** Before */
+            before: {
+                [key: string]: unknown;
+            } | null;
+            /** After */
+            after: {
+                [key: string]: unknown;
+            } | null;
+        };
+        /** AuditPageOut */
+        AuditPageOut: {
+            /**
+             * Events
+             * @description Newest first
+             */
+            events: components["schemas"]["AuditEventOut"][];
+            /** Total */
+            total: number;
+            /** Limit */
+            limit: number;
+            /** Offset */
+            offset: number;
+        };
+        /** AuthorOut */
+        AuthorOut: {
+            /** Id */
+            id: string;
+            /** Email */
+            email: string;
+        };
         /**
          * AverageStride
          * @description The average stride of a set of strides, channel by channel.
@@ -679,6 +913,65 @@ export interface components {
             id: string;
             /** Name */
             name: string;
+        };
+        /**
+         * ClinicPolicy
+         * @description What approving a revision needs in one clinic (the defaults until an admin sets it).
+         */
+        "ClinicPolicy-Input": {
+            /**
+             * Two Person Approval
+             * @description The approver of a revision must not be its author
+             * @default false
+             */
+            two_person_approval?: boolean;
+            /** @description Peak swing flexion window and terminal extension speed limit of the predicted swings */
+            prediction_limits?: components["schemas"]["PredictionLimits"];
+            /**
+             * Swing Duration Min S
+             * @description Shortest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)
+             * @default 0.3
+             */
+            swing_duration_min_s?: number;
+            /**
+             * Swing Duration Max S
+             * @description Longest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)
+             * @default 0.7
+             */
+            swing_duration_max_s?: number;
+        };
+        /**
+         * ClinicPolicy
+         * @description What approving a revision needs in one clinic (the defaults until an admin sets it).
+         */
+        "ClinicPolicy-Output": {
+            /**
+             * Two Person Approval
+             * @description The approver of a revision must not be its author
+             * @default false
+             */
+            two_person_approval: boolean;
+            /** @description Peak swing flexion window and terminal extension speed limit of the predicted swings */
+            prediction_limits: components["schemas"]["PredictionLimits"];
+            /**
+             * Swing Duration Min S
+             * @description Shortest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)
+             * @default 0.3
+             */
+            swing_duration_min_s: number;
+            /**
+             * Swing Duration Max S
+             * @description Longest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)
+             * @default 0.7
+             */
+            swing_duration_max_s: number;
+        };
+        /** ClinicPolicyOut */
+        ClinicPolicyOut: {
+            policy: components["schemas"]["ClinicPolicy-Output"];
+            updated_by: components["schemas"]["AuthorOut"] | null;
+            /** Updated At */
+            updated_at: string | null;
         };
         /**
          * ComparisonGroup
@@ -913,6 +1206,162 @@ export interface components {
             duty_delay_s: number;
         };
         /**
+         * ControllerParams
+         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
+         */
+        "ControllerParams-Input": {
+            /**
+             * Axial Force F0 N
+             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
+             * @default 20
+             */
+            axial_force_f0_n?: number;
+            /**
+             * Axial Force F1 N
+             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
+             * @default 400
+             */
+            axial_force_f1_n?: number;
+            /**
+             * Stance Beta0
+             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
+             * @default 0
+             */
+            stance_beta0?: number;
+            /**
+             * Stance Beta1 S Per M
+             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
+             * @default 1
+             */
+            stance_beta1_s_per_m?: number;
+            /**
+             * Flexion Gamma0 Nms Rad
+             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
+             * @default -0.6
+             */
+            flexion_gamma0_nms_rad?: number;
+            /**
+             * Flexion Gamma1 Nms Rad Per M S
+             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
+             * @default 0.9
+             */
+            flexion_gamma1_nms_rad_per_m_s?: number;
+            /**
+             * Extension Delta M Nms Rad Per M S
+             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
+             * @default 1
+             */
+            extension_delta_m_nms_rad_per_m_s?: number;
+            /**
+             * Extension Delta0 Rad
+             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
+             * @default 0.5235987755982988
+             */
+            extension_delta0_rad?: number;
+            /**
+             * Extension Delta1 Rad Per M S
+             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
+             * @default -0.3490658503988659
+             */
+            extension_delta1_rad_per_m_s?: number;
+            /**
+             * Baseline Extension Onset Knee Angle Rad
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)
+             * @default 0.4363323129985824
+             */
+            baseline_extension_onset_knee_angle_rad?: number;
+            /**
+             * Baseline Extension Time Constant S
+             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
+             * @default 0.02
+             */
+            baseline_extension_time_constant_s?: number;
+            /**
+             * Baseline Extension Terminal Damping Nms Rad
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.1
+             */
+            baseline_extension_terminal_damping_nms_rad?: number;
+        };
+        /**
+         * ControllerParams
+         * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
+         */
+        "ControllerParams-Output": {
+            /**
+             * Axial Force F0 N
+             * @description F0: toe-off axial load threshold, (5.6) [N] (Table 5.3)
+             * @default 20
+             */
+            axial_force_f0_n: number;
+            /**
+             * Axial Force F1 N
+             * @description F1: full stance-flexion load, (5.6) [N] (Table 5.3)
+             * @default 400
+             */
+            axial_force_f1_n: number;
+            /**
+             * Stance Beta0
+             * @description β0: offset of the stance MPT fraction, (5.5) [-] (Table 5.3)
+             * @default 0
+             */
+            stance_beta0: number;
+            /**
+             * Stance Beta1 S Per M
+             * @description β1: speed gain of the stance MPT fraction, (5.5) [(m/s)⁻¹]
+             * @default 1
+             */
+            stance_beta1_s_per_m: number;
+            /**
+             * Flexion Gamma0 Nms Rad
+             * @description γ0: baseline flexion damping offset, (5.7) [N·m·s/rad]
+             * @default -0.6
+             */
+            flexion_gamma0_nms_rad: number;
+            /**
+             * Flexion Gamma1 Nms Rad Per M S
+             * @description γ1: baseline flexion damping speed gain, (5.7) [(N·m·s/rad)/(m/s)]
+             * @default 0.9
+             */
+            flexion_gamma1_nms_rad_per_m_s: number;
+            /**
+             * Extension Delta M Nms Rad Per M S
+             * @description δ_M: terminal extension damping per walking speed, (5.9) [(N·m·s/rad)/(m/s)]
+             * @default 1
+             */
+            extension_delta_m_nms_rad_per_m_s: number;
+            /**
+             * Extension Delta0 Rad
+             * @description δ0: extension onset offset below peak flexion, (5.9) [rad] (30°)
+             * @default 0.5235987755982988
+             */
+            extension_delta0_rad: number;
+            /**
+             * Extension Delta1 Rad Per M S
+             * @description δ1: extension onset speed gain, (5.9) [rad/(m/s)] (−20°/(m/s))
+             * @default -0.3490658503988659
+             */
+            extension_delta1_rad_per_m_s: number;
+            /**
+             * Baseline Extension Onset Knee Angle Rad
+             * @description Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)
+             * @default 0.4363323129985824
+             */
+            baseline_extension_onset_knee_angle_rad: number;
+            /**
+             * Baseline Extension Time Constant S
+             * @description Baseline swing extension: time constant of the first-order rise of damping [s]
+             * @default 0.02
+             */
+            baseline_extension_time_constant_s: number;
+            /**
+             * Baseline Extension Terminal Damping Nms Rad
+             * @description Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)
+             * @default 1.1
+             */
+            baseline_extension_terminal_damping_nms_rad: number;
+        };
+        /**
          * ControllerSummary
          * @description The unflagged strides of one controller configuration: all of them, and by walking speed.
          */
@@ -993,6 +1442,78 @@ export interface components {
              */
             created_at: string;
         };
+        /**
+         * DeviceParameterExport
+         * @description One approved revision in the device format.
+         */
+        "DeviceParameterExport-Input": {
+            /**
+             * Format
+             * @default regenlab.controller-parameters
+             * @constant
+             */
+            format?: "regenlab.controller-parameters";
+            /**
+             * Format Version
+             * @default 1
+             * @constant
+             */
+            format_version?: 1;
+            /**
+             * Revision Id
+             * @description The exported revision's id
+             */
+            revision_id: string;
+            /**
+             * Revision
+             * @description The revision's number in its patient's history
+             */
+            revision: number;
+            /** Label */
+            label: string;
+            parameters: components["schemas"]["ControllerParams-Input"];
+            /**
+             * Checksum Sha256
+             * @description SHA-256 of the canonical parameters (lower-case hex)
+             */
+            checksum_sha256: string;
+        };
+        /**
+         * DeviceParameterExport
+         * @description One approved revision in the device format.
+         */
+        "DeviceParameterExport-Output": {
+            /**
+             * Format
+             * @default regenlab.controller-parameters
+             * @constant
+             */
+            format: "regenlab.controller-parameters";
+            /**
+             * Format Version
+             * @default 1
+             * @constant
+             */
+            format_version: 1;
+            /**
+             * Revision Id
+             * @description The exported revision's id
+             */
+            revision_id: string;
+            /**
+             * Revision
+             * @description The revision's number in its patient's history
+             */
+            revision: number;
+            /** Label */
+            label: string;
+            parameters: components["schemas"]["ControllerParams-Output"];
+            /**
+             * Checksum Sha256
+             * @description SHA-256 of the canonical parameters (lower-case hex)
+             */
+            checksum_sha256: string;
+        };
         /** DevicePatch */
         DevicePatch: {
             /** Name */
@@ -1026,6 +1547,26 @@ export interface components {
              * @default 1
              */
             walking_speed_scale_m_per_rad?: number;
+        };
+        /** DiffOut */
+        DiffOut: {
+            /**
+             * Id
+             * @description The revision diffed (the 'to' side)
+             */
+            id: string;
+            /**
+             * Against
+             * @description The revision it is compared with (the 'from' side)
+             */
+            against: string;
+            /**
+             * Changed
+             * @description Exactly the fields whose values differ
+             */
+            changed: {
+                [key: string]: components["schemas"]["FieldChange"];
+            };
         };
         /**
          * Difference
@@ -1474,6 +2015,13 @@ export interface components {
              */
             high: number | null;
         };
+        /** FieldChange */
+        FieldChange: {
+            /** From */
+            from: number;
+            /** To */
+            to: number;
+        };
         /**
          * FieldInfo
          * @description How a compared field is shown: label, symbol and SI unit, from the stride record's metadata.
@@ -1761,6 +2309,80 @@ export interface components {
             /** @description 50 Hz–200 kHz at the drive's supply voltage */
             pwm_frequency: components["schemas"]["MetricSweepOut"];
         };
+        /** ParameterSetIn */
+        ParameterSetIn: {
+            /** Label */
+            label: string;
+            /**
+             * Comment
+             * @default
+             */
+            comment?: string;
+            /**
+             * Parameters
+             * @description ControllerParams fields (GET /api/parameter-schema); those left out take their defaults, each value must be inside its x-clinical-range
+             */
+            parameters?: {
+                [key: string]: unknown;
+            };
+            /**
+             * Device Id
+             * @description The device the revision is for (this clinic's)
+             */
+            device_id?: string | null;
+            /**
+             * Parent Id
+             * @description The revision this one changes (the same patient's)
+             */
+            parent_id?: string | null;
+        };
+        /** ParameterSetOut */
+        ParameterSetOut: {
+            /** Id */
+            id: string;
+            /** Patient Id */
+            patient_id: string;
+            /**
+             * Revision
+             * @description 1, 2, ... in the patient's history
+             */
+            revision: number;
+            /** Label */
+            label: string;
+            /** Comment */
+            comment: string;
+            /** @description Complete: defaults filled in */
+            parameters: components["schemas"]["ControllerParams-Output"];
+            /** Device Id */
+            device_id: string | null;
+            /** Parent Id */
+            parent_id: string | null;
+            /**
+             * Imported From
+             * @description The revision id named by the export this was imported from
+             */
+            imported_from: string | null;
+            /** @description Who saved it (null once the account is gone) */
+            author: components["schemas"]["AuthorOut"] | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /**
+             * Status
+             * @enum {string}
+             */
+            status: "draft" | "approved";
+            approved_by: components["schemas"]["AuthorOut"] | null;
+            /** Approved At */
+            approved_at: string | null;
+            /**
+             * Approval Checks
+             * @description The checks that passed at approval
+             */
+            approval_checks: components["schemas"]["ApprovalCheck"][] | null;
+        };
         /** PatientIn */
         PatientIn: {
             /**
@@ -1859,6 +2481,30 @@ export interface components {
             fit_velocity_max_rad_s: number;
             /** Fit Current Max A */
             fit_current_max_a: number | null;
+        };
+        /**
+         * PredictionLimits
+         * @description Limits a predicted swing is checked against; a stride outside them is a warning, not an error.
+         */
+        PredictionLimits: {
+            /**
+             * Peak Flexion Min Rad
+             * @description Lowest predicted peak swing flexion without a warning [rad] (55°)
+             * @default 0.9599310885968813
+             */
+            peak_flexion_min_rad?: number;
+            /**
+             * Peak Flexion Max Rad
+             * @description Highest predicted peak swing flexion without a warning [rad] (75°)
+             * @default 1.3089969389957472
+             */
+            peak_flexion_max_rad?: number;
+            /**
+             * Terminal Velocity Max Rad S
+             * @description Highest knee speed at the end of swing extension (the impact on the extension stop) without a warning [rad/s] (250 °/s)
+             * @default 4.363323129985824
+             */
+            terminal_velocity_max_rad_s?: number;
         };
         /**
          * PwmDriveParams
@@ -3355,6 +4001,341 @@ export interface operations {
                     "application/json": {
                         [key: string]: unknown;
                     };
+                };
+            };
+        };
+    };
+    "parameter-sets-list_parameter_sets": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                patient_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ParameterSetOut"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-create_parameter_set": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                patient_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ParameterSetIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ParameterSetOut"];
+                };
+            };
+            /** @description the patient, device or parent is not one of the caller's clinic's */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a parameter unknown, or outside its physical or clinical range (`parameters.<name>`) */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "parameter-sets-import_parameter_set": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                patient_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["DeviceParameterExport-Input"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ParameterSetOut"];
+                };
+            };
+            /** @description the patient is not one of the caller's clinic's */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the checksum is not the parameters', or a parameter is outside its clinical range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "parameter-sets-get_parameter_set": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                parameter_set_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ParameterSetOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-diff_parameter_set": {
+        parameters: {
+            query?: {
+                /** @description The revision to compare with; default: the one this revision changes (its parent) */
+                against?: string | null;
+            };
+            header?: never;
+            path: {
+                parameter_set_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DiffOut"];
+                };
+            };
+            /** @description no `against` and no parent to compare with */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "parameter-sets-approve_parameter_set": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                parameter_set_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ParameterSetOut"];
+                };
+            };
+            /** @description already approved, or an automatic check failed (`reasons`, `checks`) */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-export_parameter_set": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                parameter_set_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceParameterExport-Output"];
+                };
+            };
+            /** @description the revision is not approved */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-get_clinic_policy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ClinicPolicyOut"];
+                };
+            };
+        };
+    };
+    "parameter-sets-put_clinic_policy": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ClinicPolicy-Input"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ClinicPolicyOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "parameter-sets-list_audit_events": {
+        parameters: {
+            query?: {
+                limit?: number;
+                offset?: number;
+            };
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["AuditPageOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
