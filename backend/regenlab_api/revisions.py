@@ -16,7 +16,8 @@ import math
 from typing import Any
 
 from pydantic import ValidationError
-from sqlalchemy import func, select
+from sqlalchemy import func, select, update
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from regenlab_core.predict import predict_trial
@@ -86,8 +87,33 @@ def create_revision(session: Session, *, user: AuthenticatedUser, patient_id: st
                        revision=next_revision_number(session, patient_id=patient_id), imported_from=imported_from,
                        status=RevisionStatus.draft.value, created_by=user.id)
     session.add(row)
-    session.flush()
+    try:
+        session.flush()
+    except IntegrityError:  # (patient_id, revision) is unique: another save took this number
+        session.rollback()
+        raise Problem(409, "Conflict", "another revision of this patient was saved at the same moment; save again",
+                      code="revision_taken") from None
     return row
+
+
+def mark_approved(session: Session, *, row: ParameterSet, approver: AuthenticatedUser,
+                  checks: list[dict[str, Any]]) -> dt.datetime:
+    """Draft → approved, only if it is still a draft (two approvals at once: one wins, the other is 409)."""
+    approved_at = dt.datetime.now(dt.UTC)
+    moved = session.execute(update(ParameterSet).where(ParameterSet.id == row.id,
+                                                       ParameterSet.status == RevisionStatus.draft.value)
+                            .values(status=RevisionStatus.approved.value, approved_by=approver.id,
+                                    approved_at=approved_at, approval_checks=checks)
+                            .execution_options(synchronize_session=False))
+    if moved.rowcount != 1:  # type: ignore[attr-defined]
+        session.rollback()
+        raise already_approved(row)
+    session.refresh(row)
+    return approved_at
+
+
+def already_approved(row: ParameterSet) -> Problem:
+    return Problem(409, "Conflict", f"revision {row.revision} is already approved", code="already_approved")
 
 
 def parameters_of(row: ParameterSet) -> ControllerParams:

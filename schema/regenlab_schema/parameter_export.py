@@ -39,7 +39,7 @@ class DeviceParameterExport(BaseModel):
     format: Literal["regenlab.controller-parameters"] = DEVICE_FORMAT
     format_version: Literal[1] = DEVICE_FORMAT_VERSION
     revision_id: str = Field(min_length=1, max_length=64, description="The exported revision's id")
-    revision: int = Field(ge=1, description="The revision's number in its patient's history")
+    revision: int = Field(ge=1, le=1_000_000, description="The revision's number in its patient's history")
     label: str = Field(max_length=200)
     parameters: ControllerParams
     checksum_sha256: str = Field(pattern=r"^[0-9a-f]{64}$",

@@ -330,3 +330,32 @@ def test_the_audit_trail_cannot_be_rewritten(client: TestClient, services: Servi
         with pytest.raises(AuditTrailIsAppendOnly):
             session.delete(session.scalars(select(AuditEvent)).one())
             session.flush()
+
+
+def test_two_saves_of_one_revision_number_or_two_approvals_at_once_leave_one(
+        client: TestClient, services: Services, alice: Account, monkeypatch: pytest.MonkeyPatch) -> None:
+    from regenlab_api import revisions
+    from regenlab_api.auth_cache import AuthenticatedUser
+    from regenlab_api.models import Role
+
+    patient_id = _patient(client, alice)
+    first = _save(client, alice, patient_id, {})
+    monkeypatch.setattr(revisions, "next_revision_number", lambda _session, *, patient_id: 1)  # a save that raced
+    taken = client.post(f"/api/patients/{patient_id}/parameter-sets", json={"label": "x", "parameters": CHANGED},
+                        headers=alice.headers)
+    assert taken.status_code == 409 and taken.json()["code"] == "revision_taken"
+    monkeypatch.undo()
+    assert [item["id"] for item in client.get(f"/api/patients/{patient_id}/parameter-sets",
+                                              headers=alice.headers).json()] == [first["id"]]
+    with services.session_factory() as session:
+        stale = session.get(ParameterSet, first["id"])  # read while still a draft
+        assert stale is not None and stale.status == "draft"
+        assert client.post(f"/api/parameter-sets/{first['id']}/approve", headers=alice.headers).status_code == 200
+        approver = AuthenticatedUser(id=alice.user_id, clinic_id=alice.clinic_id, email=alice.email,
+                                     role=Role.clinician)
+        with pytest.raises(Exception) as refused:
+            revisions.mark_approved(session, row=stale, approver=approver, checks=[])
+        assert getattr(refused.value, "code", None) == "already_approved"
+    with services.session_factory() as session:
+        events = session.scalars(select(AuditEvent.action)).all()
+    assert sorted(events) == ["parameter_set.approve", "parameter_set.create"]

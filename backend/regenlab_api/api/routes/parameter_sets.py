@@ -14,11 +14,9 @@ writes an audit event in its own transaction.
 
 from __future__ import annotations
 
-import datetime as dt
 from typing import Any
 
 from fastapi import APIRouter, Query
-from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from regenlab_schema import ControllerParams
@@ -59,15 +57,10 @@ def _out(session: Session, rows: list[ParameterSet]) -> list[dict[str, Any]]:
 
 
 def _saved(session: Session, user: AuthenticatedUser, row: ParameterSet, action: str) -> dict[str, Any]:
-    """Audit the new revision and commit both; a revision number taken meanwhile is a 409."""
+    """Audit the new revision and commit both."""
     after = revisions.revision_json(session, row)
     audit.record(session, user=user, action=action, object_type=_REVISION, object_id=row.id, before=None, after=after)
-    try:
-        session.commit()
-    except IntegrityError:
-        session.rollback()
-        raise Problem(409, "Conflict", "another revision of this patient was saved at the same moment; save again",
-                      code="revision_taken") from None
+    session.commit()
     return _out(session, [row])[0]
 
 
@@ -148,7 +141,7 @@ def approve_parameter_set(parameter_set_id: str, user: CanApprove, session: Sess
     """Approve a draft when every automatic check passes (see `revisions.approval_checks`)."""
     row = _owned_revision(session, parameter_set_id, user)
     if row.status == RevisionStatus.approved.value:
-        raise Problem(409, "Conflict", f"revision {row.revision} is already approved", code="already_approved")
+        raise revisions.already_approved(row)
     policy, _ = revisions.policy_of(session, clinic_id=user.clinic_id)
     checks = revisions.approval_checks(session, services.settings, row=row, approver=user, policy=policy)
     failed = [check for check in checks if check["status"] == "failed"]
@@ -157,9 +150,7 @@ def approve_parameter_set(parameter_set_id: str, user: CanApprove, session: Sess
         raise Problem(409, "Conflict", f"revision {row.revision} cannot be approved: " + "; ".join(reasons),
                       code="approval_refused", reasons=reasons, checks=checks)
     before = {"status": row.status}
-    row.status, row.approved_by, row.approval_checks = RevisionStatus.approved.value, user.id, checks
-    row.approved_at = approved_at = dt.datetime.now(dt.UTC)
-    session.flush()
+    approved_at = revisions.mark_approved(session, row=row, approver=user, checks=checks)
     audit.record(session, user=user, action="parameter_set.approve", object_type=_REVISION, object_id=row.id,
                  before=before, after={"status": row.status, "approved_by": user.id,
                                        "approved_at": approved_at.isoformat(), "approval_checks": checks})
