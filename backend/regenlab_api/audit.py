@@ -1,7 +1,8 @@
 """The audit trail: one append-only `AuditEvent` per create, import, approval, export and
 policy change, written in the same transaction as the action (`record` adds it to the caller's
-session; the route's commit stores both or neither).  The ORM refuses to change or delete an
-event, so no code path of RegenLab can rewrite the trail."""
+session; the route's commit stores both or neither).  The database's triggers (migration 0008)
+refuse any UPDATE or DELETE of an event, and the ORM refuses them before they reach it, with
+this module's error."""
 
 from __future__ import annotations
 

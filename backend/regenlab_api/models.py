@@ -187,14 +187,16 @@ class ClinicPolicyRow(Base):
 
 class AuditEvent(Base):
     """One action on a clinic's parameter sets or policy: who, when, what, on which object, and
-    the object before and after.  Append-only: written in the transaction of the action, never
-    changed or deleted by RegenLab (`audit` refuses an update or delete through the ORM)."""
+    the object before and after.  Append-only: written in the transaction of the action; the
+    database refuses any UPDATE or DELETE of a row (triggers of migration 0008) and so does the
+    ORM (`audit`).  So the actor is a plain id and email, not a key that a deleted account would
+    null, and a clinic with events cannot be deleted."""
 
     __tablename__ = "audit_events"
     id: Mapped[int] = mapped_column(Integer, primary_key=True, autoincrement=True)
-    clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), index=True)
-    actor_id: Mapped[str | None] = mapped_column(ForeignKey("users.id", ondelete="SET NULL"))
-    actor_email: Mapped[str] = mapped_column(String(320))  #: kept when the account goes
+    clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id"), index=True)
+    actor_id: Mapped[str] = mapped_column(String(32))
+    actor_email: Mapped[str] = mapped_column(String(320))
     at: Mapped[dt.datetime] = mapped_column(default=utc_now)
     action: Mapped[str] = mapped_column(String(64))
     object_type: Mapped[str] = mapped_column(String(64))

@@ -97,7 +97,7 @@ class ClinicPolicyOut(BaseModel):
 class AuditEventOut(_Out):
     id: int
     at: UtcDateTime
-    actor_id: str | None
+    actor_id: str
     actor_email: str
     action: str
     object_type: str

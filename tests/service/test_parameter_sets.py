@@ -359,3 +359,18 @@ def test_two_saves_of_one_revision_number_or_two_approvals_at_once_leave_one(
     with services.session_factory() as session:
         events = session.scalars(select(AuditEvent.action)).all()
     assert sorted(events) == ["parameter_set.approve", "parameter_set.create"]
+
+
+@pytest.mark.parametrize("statement", ["UPDATE audit_events SET action = 'nothing happened'",
+                                       "DELETE FROM audit_events"])
+def test_the_database_refuses_to_rewrite_the_audit_trail(client: TestClient, services: Services, alice: Account,
+                                                         statement: str) -> None:
+    from sqlalchemy import text
+    from sqlalchemy.exc import DBAPIError
+
+    _save(client, alice, _patient(client, alice), {})
+    with pytest.raises(DBAPIError, match="append-only"):
+        with services.engine.begin() as connection:
+            connection.execute(text(statement))
+    with services.session_factory() as session:
+        assert session.scalars(select(AuditEvent.action)).all() == ["parameter_set.create"]

@@ -754,7 +754,7 @@ export interface components {
              */
             at: string;
             /** Actor Id */
-            actor_id: string | null;
+            actor_id: string;
             /** Actor Email */
             actor_email: string;
             /** Action */

@@ -8,7 +8,8 @@ Create Date: 2027-01-15
 `name` becomes `label`; its revisions are numbered per patient (unique `patient_id, revision`
 instead of `clinic_id, name, revision`).  No route wrote the table before: a row from before
 keeps its values, with no patient and the status "draft".  `clinic_policies` holds each
-clinic's policy, `audit_events` the append-only record of actions.
+clinic's policy, `audit_events` the record of actions, made append-only by triggers that refuse
+any UPDATE or DELETE of its rows (on PostgreSQL and SQLite alike).
 
 The downgrade drops the new tables and deletes the revisions (rows with a patient), which
 layout 0007 has no place for; rows from before come back as they were.
@@ -28,6 +29,26 @@ _OLD_UNIQUE = ("clinic_id", "name", "revision")
 _NEW_UNIQUE = "uq_parameter_sets_patient_id_revision"
 # An unnamed constraint of 0001 gets this name when SQLite's batch mode copies the table.
 _NAMING = {"uq": "uq_%(table_name)s_%(column_0_N_name)s"}
+
+# The database itself refuses to change or delete an audit event, whatever the client.
+_APPEND_ONLY = {
+    "postgresql": [
+        "CREATE FUNCTION audit_events_append_only() RETURNS trigger LANGUAGE plpgsql AS $$ BEGIN "
+        "RAISE EXCEPTION 'audit_events is append-only: % refused', TG_OP; END $$",
+        "CREATE TRIGGER audit_events_append_only BEFORE UPDATE OR DELETE ON audit_events "
+        "FOR EACH ROW EXECUTE FUNCTION audit_events_append_only()",
+    ],
+    "sqlite": [
+        "CREATE TRIGGER audit_events_no_update BEFORE UPDATE ON audit_events "
+        "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: UPDATE refused'); END",
+        "CREATE TRIGGER audit_events_no_delete BEFORE DELETE ON audit_events "
+        "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: DELETE refused'); END",
+    ],
+}
+_APPEND_ONLY_DROPPED = {
+    "postgresql": ["DROP TRIGGER audit_events_append_only ON audit_events", "DROP FUNCTION audit_events_append_only()"],
+    "sqlite": ["DROP TRIGGER audit_events_no_update", "DROP TRIGGER audit_events_no_delete"],
+}
 
 
 def _unique_named(columns: tuple[str, ...]) -> str:
@@ -74,7 +95,7 @@ def upgrade() -> None:
         "audit_events",
         sa.Column("id", sa.Integer(), autoincrement=True, nullable=False),
         sa.Column("clinic_id", sa.String(32), nullable=False),
-        sa.Column("actor_id", sa.String(32), nullable=True),
+        sa.Column("actor_id", sa.String(32), nullable=False),
         sa.Column("actor_email", sa.String(320), nullable=False),
         sa.Column("at", sa.DateTime(timezone=True), nullable=False),
         sa.Column("action", sa.String(64), nullable=False),
@@ -82,15 +103,18 @@ def upgrade() -> None:
         sa.Column("object_id", sa.String(64), nullable=False),
         sa.Column("before", sa.JSON(), nullable=True),
         sa.Column("after", sa.JSON(), nullable=True),
-        sa.ForeignKeyConstraint(["clinic_id"], ["clinics.id"], ondelete="CASCADE"),
-        sa.ForeignKeyConstraint(["actor_id"], ["users.id"], ondelete="SET NULL"),
+        sa.ForeignKeyConstraint(["clinic_id"], ["clinics.id"]),
         sa.PrimaryKeyConstraint("id"),
     )
     with op.batch_alter_table("audit_events") as batch:
         batch.create_index("ix_audit_events_clinic_id", ["clinic_id"], unique=False)
+    for statement in _APPEND_ONLY[op.get_bind().dialect.name]:
+        op.execute(statement)
 
 
 def downgrade() -> None:
+    for statement in _APPEND_ONLY_DROPPED[op.get_bind().dialect.name]:
+        op.execute(statement)
     op.drop_table("audit_events")
     op.drop_table("clinic_policies")
     connection = op.get_bind()
