@@ -16,6 +16,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from .control import ControllerParams
+from .metadata import labelled
 
 DEVICE_FORMAT = "regenlab.controller-parameters"
 DEVICE_FORMAT_VERSION = 1
@@ -34,7 +35,9 @@ def parameters_sha256(params: ControllerParams) -> str:
 class DeviceParameterExport(BaseModel):
     """One approved revision in the device format."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True,
+                              json_schema_extra=labelled(format_version=("device format version", ""),
+                                                         revision=("revision number", "")))
 
     format: Literal["regenlab.controller-parameters"] = DEVICE_FORMAT
     format_version: Literal[1] = DEVICE_FORMAT_VERSION

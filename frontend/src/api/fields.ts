@@ -85,6 +85,10 @@ export const FIELDS = {
     baseline_extension_time_constant_s: { label: "baseline extension time constant", symbol: "T_ext", unit: "s", type: "number", description: "Baseline swing extension: time constant of the first-order rise of damping [s]", minimum: 0.001, maximum: 10.0, default: 0.02 },
     baseline_extension_terminal_damping_nms_rad: { label: "baseline extension terminal damping", symbol: "b_ext", unit: "N·m·s/rad", type: "number", description: "Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)", minimum: 0.0, maximum: 100.0, default: 1.1 },
   },
+  DeviceParameterExport: {
+    format_version: { label: "device format version", symbol: "", unit: "1", type: "integer", default: 1 },
+    revision: { label: "revision number", symbol: "", unit: "1", type: "integer", description: "The revision's number in its patient's history", minimum: 1.0, maximum: 1000000.0 },
+  },
   DeviceProfile: {
     schema_version: { label: "schema version", symbol: "", unit: "1", type: "integer", description: "Version of this profile's layout", default: 3 },
     patient_body_mass_kg: { label: "patient body mass", symbol: "m_B", unit: "kg", type: "number", description: "Patient body mass [kg]", minimum: 10.0, maximum: 400.0, default: 85.0 },
@@ -220,6 +224,7 @@ export const FIELDS = {
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
   readonly ControllerParams: Fields<Schemas["ControllerParams-Input"]>;
+  readonly DeviceParameterExport: Fields<Schemas["DeviceParameterExport-Input"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile"]>;
   readonly DriveParams: Fields<Schemas["DriveParams"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;

@@ -33,16 +33,16 @@ _NAMING = {"uq": "uq_%(table_name)s_%(column_0_N_name)s"}
 # The database itself refuses to change or delete an audit event, whatever the client.
 _APPEND_ONLY = {
     "postgresql": [
-        "CREATE FUNCTION audit_events_append_only() RETURNS trigger LANGUAGE plpgsql AS $$ BEGIN "
-        "RAISE EXCEPTION 'audit_events is append-only: % refused', TG_OP; END $$",
-        "CREATE TRIGGER audit_events_append_only BEFORE UPDATE OR DELETE ON audit_events "
-        "FOR EACH ROW EXECUTE FUNCTION audit_events_append_only()",
+        ("CREATE FUNCTION audit_events_append_only() RETURNS trigger LANGUAGE plpgsql AS $$ BEGIN "
+         "RAISE EXCEPTION 'audit_events is append-only: % refused', TG_OP; END $$"),
+        ("CREATE TRIGGER audit_events_append_only BEFORE UPDATE OR DELETE ON audit_events "
+         "FOR EACH ROW EXECUTE FUNCTION audit_events_append_only()"),
     ],
     "sqlite": [
-        "CREATE TRIGGER audit_events_no_update BEFORE UPDATE ON audit_events "
-        "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: UPDATE refused'); END",
-        "CREATE TRIGGER audit_events_no_delete BEFORE DELETE ON audit_events "
-        "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: DELETE refused'); END",
+        ("CREATE TRIGGER audit_events_no_update BEFORE UPDATE ON audit_events "
+         "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: UPDATE refused'); END"),
+        ("CREATE TRIGGER audit_events_no_delete BEFORE DELETE ON audit_events "
+         "BEGIN SELECT RAISE(ABORT, 'audit_events is append-only: DELETE refused'); END"),
     ],
 }
 _APPEND_ONLY_DROPPED = {
