@@ -374,3 +374,13 @@ def test_the_database_refuses_to_rewrite_the_audit_trail(client: TestClient, ser
             connection.execute(text(statement))
     with services.session_factory() as session:
         assert session.scalars(select(AuditEvent.action)).all() == ["parameter_set.create"]
+
+
+def test_an_imported_files_text_loses_invisible_characters(client: TestClient, alice: Account) -> None:
+    from test_clinic_isolation import device_export_of
+
+    patient_id = _patient(client, alice)
+    document = device_export_of(ControllerParams()) | {"label": "knee\x00 \u202eset", "revision_id": "ab\x00cd"}
+    imported = client.post(f"/api/patients/{patient_id}/parameter-sets/import", json=document, headers=alice.headers)
+    assert imported.status_code == 201, imported.text
+    assert imported.json()["label"] == "knee set" and imported.json()["imported_from"] == "abcd"

@@ -24,6 +24,7 @@ from regenlab_schema.parameter_export import DeviceParameterExport
 from regenlab_schema.policy import ClinicPolicy
 
 from ... import audit, revisions
+from ...display_text import clean_display_text
 from ...auth_cache import AuthenticatedUser
 from ...models import Device, ParameterSet, Patient, RevisionStatus
 from ...problems import Problem, invalid_request, not_found
@@ -99,10 +100,12 @@ def import_parameter_set(patient_id: str, body: DeviceParameterExport, user: Can
     patient = get_owned(session, Patient, patient_id, user)
     revisions.check_export_checksum(body)
     revisions.require_clinical(body.parameters)
+    exported_id = clean_display_text(body.revision_id)  # a file's text: nothing invisible (nor NUL) is stored
     row = revisions.create_revision(
-        session, user=user, patient_id=patient.id, label=body.label or f"imported revision {body.revision}",
-        comment=f"imported from the device export of revision {body.revision} ({body.revision_id})",
-        params=body.parameters, device_id=None, parent_id=None, imported_from=body.revision_id)
+        session, user=user, patient_id=patient.id,
+        label=clean_display_text(body.label) or f"imported revision {body.revision}",
+        comment=f"imported from the device export of revision {body.revision} ({exported_id})",
+        params=body.parameters, device_id=None, parent_id=None, imported_from=exported_id)
     return _saved(session, user, row, "parameter_set.import")
 
 
