@@ -369,9 +369,8 @@ def test_the_database_refuses_to_rewrite_the_audit_trail(client: TestClient, ser
     from sqlalchemy.exc import DBAPIError
 
     _save(client, alice, _patient(client, alice), {})
-    with pytest.raises(DBAPIError, match="append-only"):
-        with services.engine.begin() as connection:
-            connection.execute(text(statement))
+    with pytest.raises(DBAPIError, match="append-only"), services.engine.begin() as connection:
+        connection.execute(text(statement))
     with services.session_factory() as session:
         assert session.scalars(select(AuditEvent.action)).all() == ["parameter_set.create"]
 
