@@ -46,6 +46,10 @@ export const FIELDS = {
   AverageStrides: {
     stride_percent: { label: "time in stride", symbol: "t", unit: "1", type: "number", list: true, description: "The normalised instants, 0 to 100 % of the stride [1]" },
   },
+  ClinicPolicy: {
+    swing_duration_min_s: { label: "shortest swing", symbol: "t_sw,min", unit: "s", type: "number", description: "Shortest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.3 },
+    swing_duration_max_s: { label: "longest swing", symbol: "t_sw,max", unit: "s", type: "number", description: "Longest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.7 },
+  },
   ComparisonGroup: {
     n_selected: { label: "strides selected", symbol: "N", unit: "1", type: "integer", description: "Strides of the trials (and controller) before any exclusion [1]" },
     n_discarded_after_switch: { label: "strides discarded after a switch", symbol: "N_d", unit: "1", type: "integer", description: "Strides discarded after a controller switch [1]" },
@@ -80,6 +84,10 @@ export const FIELDS = {
     baseline_extension_onset_knee_angle_rad: { label: "baseline extension onset angle", symbol: "θ_on", unit: "rad", type: "number", description: "Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 0.4363323129985824 },
     baseline_extension_time_constant_s: { label: "baseline extension time constant", symbol: "T_ext", unit: "s", type: "number", description: "Baseline swing extension: time constant of the first-order rise of damping [s]", minimum: 0.001, maximum: 10.0, default: 0.02 },
     baseline_extension_terminal_damping_nms_rad: { label: "baseline extension terminal damping", symbol: "b_ext", unit: "N·m·s/rad", type: "number", description: "Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)", minimum: 0.0, maximum: 100.0, default: 1.1 },
+  },
+  DeviceParameterExport: {
+    format_version: { label: "device format version", symbol: "", unit: "1", type: "integer", default: 1 },
+    revision: { label: "revision number", symbol: "", unit: "1", type: "integer", description: "The revision's number in its patient's history", minimum: 1.0, maximum: 1000000.0 },
   },
   DeviceProfile: {
     schema_version: { label: "schema version", symbol: "", unit: "1", type: "integer", description: "Version of this profile's layout", default: 3 },
@@ -254,11 +262,13 @@ export const FIELDS = {
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
   readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;
   readonly AverageStrides: Fields<Schemas["AverageStrides"]>;
+  readonly ClinicPolicy: Fields<Schemas["ClinicPolicy-Input"]>;
   readonly ComparisonGroup: Fields<Schemas["ComparisonGroup"]>;
   readonly ComparisonIn: Fields<Schemas["ComparisonIn"]>;
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
-  readonly ControllerParams: Fields<Schemas["ControllerParams"]>;
+  readonly ControllerParams: Fields<Schemas["ControllerParams-Input"]>;
+  readonly DeviceParameterExport: Fields<Schemas["DeviceParameterExport-Input"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile"]>;
   readonly DriveParams: Fields<Schemas["DriveParams"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;
