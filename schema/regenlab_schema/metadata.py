@@ -34,6 +34,8 @@ SUFFIX_UNITS: dict[str, str] = {
     "nms_rad_per_m_s": "(N·m·s/rad)/(m/s)",
     "rad_per_m_s": "rad/(m/s)",
     "nms_rad": "N·m·s/rad",
+    "j_s2_per_rad2": "J·s²/rad²",
+    "j_per_rad2": "J/rad²",
     "a_s_per_rad": "A·s/rad",
     "nm_per_a": "N·m/A",
     "m_per_rad": "m/rad",

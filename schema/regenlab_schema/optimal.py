@@ -36,8 +36,8 @@ class ServoProblem(BaseModel):
         torque_constant_nm_per_a=("torque constant", "k"), resistance_ohm=("winding resistance", "R"),
         horizon_s=("horizon", "T"), velocity0_rad_s=("initial velocity", "q̇0"),
         position0_rad=("initial position", "q0"), torque_nm=("backdriving torque", "τ"),
-        position_goal_rad=("position goal", "q_DES"), position_weight=("position goal weight", "σ1"),
-        velocity_goal_rad_s=("velocity goal", "q̇_DES"), velocity_weight=("velocity goal weight", "σ2"),
+        position_goal_rad=("position goal", "q_DES"), position_weight_j_per_rad2=("position goal weight", "σ1"),
+        velocity_goal_rad_s=("velocity goal", "q̇_DES"), velocity_weight_j_s2_per_rad2=("velocity goal weight", "σ2"),
         points=("points", "N")))
 
     inertia_kg_m2: InertiaKgM2 = Field(..., description="I: inertia reflected to the motor shaft, (5.11) [kg·m²]")
@@ -49,9 +49,9 @@ class ServoProblem(BaseModel):
     position0_rad: ShaftAngleRad = Field(0.0, description="q(0): initial position [rad]")
     torque_nm: ExternalTorqueNm = Field(0.0, description="τ: constant backdriving torque, (5.11) [N·m]")
     position_goal_rad: ShaftAngleRad = Field(0.0, description="q_DES: terminal position goal, (5.21) [rad]")
-    position_weight: PositionGoalWeight = Field(0.0, description="σ1: weight of the position goal, (5.21) [J/rad²]")
+    position_weight_j_per_rad2: PositionGoalWeight = Field(0.0, description="σ1: weight of the position goal, (5.21) [J/rad²]")
     velocity_goal_rad_s: ShaftVelocityRadS = Field(0.0, description="q̇_DES: terminal velocity goal, (5.21) [rad/s]")
-    velocity_weight: VelocityGoalWeight = Field(0.0, description="σ2: weight of the velocity goal, (5.21) [J·s²/rad²]")
+    velocity_weight_j_s2_per_rad2: VelocityGoalWeight = Field(0.0, description="σ2: weight of the velocity goal, (5.21) [J·s²/rad²]")
     points: int = Field(201, ge=MIN_POINTS, le=MAX_POINTS, description="samples of the trajectory, t = 0 … T")
 
 

@@ -84,8 +84,8 @@ def test_b_star_at_the_start_tends_to_b_eff_as_the_horizon_grows() -> None:
 
 @pytest.mark.parametrize("changes", [
     {}, {"torque_nm": 0.02}, {"torque_nm": -0.01},
-    {"position_weight": 5e-2, "position_goal_rad": 40.0}, {"velocity_weight": 1e-5, "velocity_goal_rad_s": 50.0},
-    {"torque_nm": 0.01, "position_weight": 1e-2, "position_goal_rad": 80.0, "velocity_weight": 2e-5},
+    {"position_weight_j_per_rad2": 5e-2, "position_goal_rad": 40.0}, {"velocity_weight_j_s2_per_rad2": 1e-5, "velocity_goal_rad_s": 50.0},
+    {"torque_nm": 0.01, "position_weight_j_per_rad2": 1e-2, "position_goal_rad": 80.0, "velocity_weight_j_s2_per_rad2": 2e-5},
 ], ids=["homogeneous", "assisting", "resisting", "position-goal", "velocity-goal", "all"])
 def test_shooting_finds_the_exact_optimum(changes: dict[str, float]) -> None:
     problem = _problem(**changes)
@@ -97,8 +97,8 @@ def test_shooting_finds_the_exact_optimum(changes: dict[str, float]) -> None:
 
 
 @pytest.mark.parametrize("changes", [
-    {}, {"torque_nm": 0.02}, {"position_weight": 5e-2, "position_goal_rad": 40.0},
-    {"velocity_weight": 1e-5, "velocity_goal_rad_s": 50.0}, {"horizon_s": 0.05},
+    {}, {"torque_nm": 0.02}, {"position_weight_j_per_rad2": 5e-2, "position_goal_rad": 40.0},
+    {"velocity_weight_j_s2_per_rad2": 1e-5, "velocity_goal_rad_s": 50.0}, {"horizon_s": 0.05},
 ], ids=["homogeneous", "assisting", "position-goal", "velocity-goal", "short"])
 def test_the_optimum_beats_every_constant_damping(changes: dict[str, float]) -> None:
     problem = _problem(**changes)
@@ -132,8 +132,8 @@ def test_the_energy_is_the_integral_of_the_electrical_power_and_balances_the_mec
 
 def test_the_goals_move_b_star_where_fig_5_16_shows() -> None:
     base = solve_servo(_problem())
-    further = solve_servo(_problem(position_weight=5e-2, position_goal_rad=200.0))
-    faster = solve_servo(_problem(velocity_weight=1e-5, velocity_goal_rad_s=250.0))
+    further = solve_servo(_problem(position_weight_j_per_rad2=5e-2, position_goal_rad=200.0))
+    faster = solve_servo(_problem(velocity_weight_j_s2_per_rad2=1e-5, velocity_goal_rad_s=250.0))
     b_mpt = behaviours(_problem()).b_mpt
     # a position goal beyond where the homogeneous optimum stops: start below it, still end at B_MPT
     assert further["position_rad"][-1] > base["position_rad"][-1]

@@ -39,6 +39,7 @@ ROUTES_WITHOUT_IDS = {
     ("POST", "/api/drive/emulation"): "computed from the request body alone (test_drive_api)",
     ("POST", "/api/drive/lookup-table"): "computed from the request body alone (test_drive_api)",
     ("GET", "/api/fidelity"): "the dissertation's figures with the defaults, no clinic objects (test_fidelity_api)",
+    ("GET", "/api/optimal/servo"): "computed from the query alone, no clinic objects (test_optimal_api)",
     ("GET", "/api/parameter-schema"): "the ControllerParams schema, no clinic objects (test_parameter_sets)",
     ("GET", "/api/clinic/policy"): "the caller's clinic's policy only (test_parameter_sets)",
     ("PUT", "/api/clinic/policy"): "changes the caller's clinic's policy only (test_parameter_sets)",
@@ -59,7 +60,9 @@ BODIES: dict[tuple[str, str], Any] = {
 }
 # What the own clinic's call answers where it is not a success, and why.
 OWN_CLINIC_REFUSALS = {("POST", "/api/parameter-sets/{parameter_set_id}/approve"):
-                       (409, "_clinic_b_objects approved it already, so that its device export answers")}
+                       (409, "_clinic_b_objects approved it already, so that its device export answers"),
+                       ("POST", "/api/trials/{trial_id}/predict"):
+                       (409, "_clinic_b_objects' trial is uploaded, not analysed (test_predict_api predicts on one)")}
 _PARAM = re.compile(r"\{(\w+)\}")
 
 

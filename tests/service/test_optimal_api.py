@@ -17,7 +17,7 @@ QUERY = {"inertia_kg_m2": 2e-4, "friction_nms_rad": 1e-4, "torque_constant_nm_pe
 
 
 def test_the_route_answers_the_cores_solution(client: TestClient, alice: Account) -> None:
-    query = {**QUERY, "torque_nm": 0.01, "velocity_weight": 1e-5, "velocity_goal_rad_s": 250.0, "points": 51}
+    query = {**QUERY, "torque_nm": 0.01, "velocity_weight_j_s2_per_rad2": 1e-5, "velocity_goal_rad_s": 250.0, "points": 51}
     response = client.get("/api/optimal/servo", params=query, headers=alice.headers)
     assert response.status_code == 200, response.text
     body = response.json()

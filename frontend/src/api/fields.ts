@@ -205,9 +205,9 @@ export const FIELDS = {
     position0_rad: { label: "initial position", symbol: "q0", unit: "rad", type: "number", description: "q(0): initial position [rad]", minimum: -10000.0, maximum: 10000.0, default: 0.0 },
     torque_nm: { label: "backdriving torque", symbol: "τ", unit: "N·m", type: "number", description: "τ: constant backdriving torque, (5.11) [N·m]", minimum: -1000.0, maximum: 1000.0, default: 0.0 },
     position_goal_rad: { label: "position goal", symbol: "q_DES", unit: "rad", type: "number", description: "q_DES: terminal position goal, (5.21) [rad]", minimum: -10000.0, maximum: 10000.0, default: 0.0 },
-    position_weight: { label: "position goal weight", symbol: "σ1", unit: "J/rad²", type: "number", description: "σ1: weight of the position goal, (5.21) [J/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
+    position_weight_j_per_rad2: { label: "position goal weight", symbol: "σ1", unit: "J/rad²", type: "number", description: "σ1: weight of the position goal, (5.21) [J/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
     velocity_goal_rad_s: { label: "velocity goal", symbol: "q̇_DES", unit: "rad/s", type: "number", description: "q̇_DES: terminal velocity goal, (5.21) [rad/s]", minimum: -100000.0, maximum: 100000.0, default: 0.0 },
-    velocity_weight: { label: "velocity goal weight", symbol: "σ2", unit: "J·s²/rad²", type: "number", description: "σ2: weight of the velocity goal, (5.21) [J·s²/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
+    velocity_weight_j_s2_per_rad2: { label: "velocity goal weight", symbol: "σ2", unit: "J·s²/rad²", type: "number", description: "σ2: weight of the velocity goal, (5.21) [J·s²/rad²]", minimum: 0.0, maximum: 1000000.0, default: 0.0 },
     points: { label: "points", symbol: "N", unit: "1", type: "integer", description: "samples of the trajectory, t = 0 … T", minimum: 2, maximum: 10001, default: 201 },
   },
   SpeedBinStats: {

@@ -3799,11 +3799,11 @@ export interface components {
              */
             position_goal_rad?: number;
             /**
-             * Position Weight
+             * Position Weight J Per Rad2
              * @description σ1: weight of the position goal, (5.21) [J/rad²]
              * @default 0
              */
-            position_weight?: number;
+            position_weight_j_per_rad2?: number;
             /**
              * Velocity Goal Rad S
              * @description q̇_DES: terminal velocity goal, (5.21) [rad/s]
@@ -3811,11 +3811,11 @@ export interface components {
              */
             velocity_goal_rad_s?: number;
             /**
-             * Velocity Weight
+             * Velocity Weight J S2 Per Rad2
              * @description σ2: weight of the velocity goal, (5.21) [J·s²/rad²]
              * @default 0
              */
-            velocity_weight?: number;
+            velocity_weight_j_s2_per_rad2?: number;
             /**
              * Points
              * @description samples of the trajectory, t = 0 … T
@@ -5270,11 +5270,11 @@ export interface operations {
                 /** @description q_DES: terminal position goal, (5.21) [rad] */
                 position_goal_rad?: number;
                 /** @description σ1: weight of the position goal, (5.21) [J/rad²] */
-                position_weight?: number;
+                position_weight_j_per_rad2?: number;
                 /** @description q̇_DES: terminal velocity goal, (5.21) [rad/s] */
                 velocity_goal_rad_s?: number;
                 /** @description σ2: weight of the velocity goal, (5.21) [J·s²/rad²] */
-                velocity_weight?: number;
+                velocity_weight_j_s2_per_rad2?: number;
                 /** @description samples of the trajectory, t = 0 … T */
                 points?: number;
             };

@@ -18,8 +18,8 @@ OPTIONS = {
     "--inertia": "inertia_kg_m2", "--friction": "friction_nms_rad", "--torque-constant": "torque_constant_nm_per_a",
     "--resistance": "resistance_ohm", "--horizon": "horizon_s", "--velocity0": "velocity0_rad_s",
     "--position0": "position0_rad", "--torque": "torque_nm", "--position-goal": "position_goal_rad",
-    "--position-weight": "position_weight", "--velocity-goal": "velocity_goal_rad_s",
-    "--velocity-weight": "velocity_weight", "--points": "points",
+    "--position-weight": "position_weight_j_per_rad2", "--velocity-goal": "velocity_goal_rad_s",
+    "--velocity-weight": "velocity_weight_j_s2_per_rad2", "--points": "points",
 }
 _REQUIRED = ("--inertia", "--friction", "--torque-constant", "--resistance", "--horizon", "--velocity0")
 

@@ -109,8 +109,8 @@ def _quadratic_integral(system: FloatArray, form: FloatArray, horizon_s: float) 
 
 def _terminal_residual(problem: ServoProblem, end: FloatArray) -> FloatArray:
     """(5.22): p1(T) − σ1(q(T) − q_DES) and p2(T) − σ2(q̇(T) − q̇_DES)."""
-    return np.array([end[_P1] - problem.position_weight * (end[_Q] - problem.position_goal_rad),
-                     end[_P2] - problem.velocity_weight * (end[_V] - problem.velocity_goal_rad_s)])
+    return np.array([end[_P1] - problem.position_weight_j_per_rad2 * (end[_Q] - problem.position_goal_rad),
+                     end[_P2] - problem.velocity_weight_j_s2_per_rad2 * (end[_V] - problem.velocity_goal_rad_s)])
 
 
 def _initial_state(problem: ServoProblem, costates: FloatArray) -> FloatArray:
@@ -127,8 +127,8 @@ def _check_stiffness(problem: ServoProblem) -> None:
 
 def _cost(problem: ServoProblem, energy_j: float, end: FloatArray) -> float:
     """J of (5.21): E plus the kinematic-goal terms Φ."""
-    return float(energy_j + 0.5 * problem.position_weight * (end[_Q] - problem.position_goal_rad) ** 2
-                 + 0.5 * problem.velocity_weight * (end[_V] - problem.velocity_goal_rad_s) ** 2)
+    return float(energy_j + 0.5 * problem.position_weight_j_per_rad2 * (end[_Q] - problem.position_goal_rad) ** 2
+                 + 0.5 * problem.velocity_weight_j_s2_per_rad2 * (end[_V] - problem.velocity_goal_rad_s) ** 2)
 
 
 def _solution(problem: ServoProblem, t_s: FloatArray, states: FloatArray, energy_j: float) -> dict[str, object]:
@@ -169,10 +169,10 @@ def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segme
     last, end = 4 * segments, 4 * segments
     matrix[last, _Q], right[last] = 1.0, problem.position0_rad
     matrix[last + 1, _V], right[last + 1] = 1.0, problem.velocity0_rad_s
-    matrix[last + 2, end + _P1], matrix[last + 2, end + _Q] = 1.0, -problem.position_weight
-    right[last + 2] = -problem.position_weight * problem.position_goal_rad
-    matrix[last + 3, end + _P2], matrix[last + 3, end + _V] = 1.0, -problem.velocity_weight
-    right[last + 3] = -problem.velocity_weight * problem.velocity_goal_rad_s
+    matrix[last + 2, end + _P1], matrix[last + 2, end + _Q] = 1.0, -problem.position_weight_j_per_rad2
+    right[last + 2] = -problem.position_weight_j_per_rad2 * problem.position_goal_rad
+    matrix[last + 3, end + _P2], matrix[last + 3, end + _V] = 1.0, -problem.velocity_weight_j_s2_per_rad2
+    right[last + 3] = -problem.velocity_weight_j_s2_per_rad2 * problem.velocity_goal_rad_s
     nodes = np.linalg.solve(matrix, right).reshape(segments + 1, 4)
     return np.column_stack([nodes, np.ones(segments + 1)])
 
@@ -230,12 +230,12 @@ def homogeneous_damping(problem: ServoProblem, countdown_s: npt.ArrayLike) -> Fl
     I·dB*/dt = (B* + b)² − μ², μ² = b² + B_E·b; counted down from B*(T) = B_MPT(1 + σ2/I)
     (B_MPT without a velocity goal) it is x = μ(x_T + μ·th)/(μ + x_T·th), x = B* + b,
     th = tanh(μ·(T − t)/I): B*(T) = B_MPT and B* → μ − b = B_EFF as T − t grows (Fig 5.15)."""
-    if problem.torque_nm or problem.position_weight or problem.velocity_goal_rad_s:
+    if problem.torque_nm or problem.position_weight_j_per_rad2 or problem.velocity_goal_rad_s:
         raise ParameterError("torque_nm", "the closed form is of the homogeneous problem: τ = 0, σ1 = 0, q̇_DES = 0")
     b, inertia = problem.friction_nms_rad, problem.inertia_kg_m2
     shown = behaviours(problem)
     mu = math.sqrt(b * b + shown.b_e * b)
-    terminal = shown.b_mpt * (1.0 + problem.velocity_weight / inertia) + b
+    terminal = shown.b_mpt * (1.0 + problem.velocity_weight_j_s2_per_rad2 / inertia) + b
     th = np.tanh(mu * np.asarray(countdown_s, dtype=np.float64) / inertia)
     return mu * (terminal + mu * th) / (mu + terminal * th) - b
 
