@@ -16,7 +16,10 @@ from sqlalchemy.orm import Session
 from regenlab_core.logio import ReadLimits
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
-from regenlab_schema.jobs import ANALYZE_TRIAL
+from regenlab_schema.jobs import ANALYZE_TRIAL, GATED_ANALYSIS, IDENTIFY
+
+#: The kinds whose job is a trial's analysis (a trial's `job_id`), not another job about the trial.
+ANALYSIS_KINDS = (ANALYZE_TRIAL, GATED_ANALYSIS)
 from regenlab_worker.storage import TrialStore
 
 from . import security
@@ -234,11 +237,12 @@ def _insert_blob(session: Session, *, sha256: str, size_bytes: int) -> None:
 
 
 def latest_job_ids(session: Session, trial_ids: list[str]) -> dict[str, str]:
-    """The newest job of each trial."""
+    """The newest analysis job of each trial."""
     if not trial_ids:
         return {}
     rows = session.execute(
-        select(Job.trial_id, Job.id).where(Job.trial_id.in_(trial_ids)).order_by(Job.created_at, Job.id)
+        select(Job.trial_id, Job.id).where(Job.trial_id.in_(trial_ids), Job.kind.in_(ANALYSIS_KINDS))
+        .order_by(Job.created_at, Job.id)
     )
     return {trial_id: job_id for trial_id, job_id in rows}
 
@@ -271,3 +275,51 @@ def stride_json_rows(session: Session, *, trial_id: str, clinic_id: str) -> list
     if not rows:
         return None
     return [record for _trial, record in rows if record is not None]
+
+
+# --- identifications --------------------------------------------------------------------
+
+
+def queue_identification(session: Session, *, trial: Trial, leg: bool, max_attempts: int = 3) -> Job:
+    """A queued `identify` job of the trial (the identification: its id is the job's)."""
+    job = Job(clinic_id=trial.clinic_id, kind=IDENTIFY, trial_id=trial.id, params={"leg": leg}, state=JobState.queued,
+              max_attempts=max_attempts, message="queued")
+    session.add(job)
+    session.flush()
+    return job
+
+
+def owned_identification(session: Session, *, identification_id: str, clinic_id: str) -> Job | None:
+    """The clinic's `identify` job with this id, else None (another clinic's, or another kind of job)."""
+    return session.scalar(select(Job).where(Job.id == identification_id, Job.clinic_id == clinic_id,
+                                            Job.kind == IDENTIFY))
+
+
+def adopted_device(session: Session, *, identification_id: str) -> Device | None:
+    return session.scalar(select(Device).where(Device.identification_id == identification_id))
+
+
+#: What a trial without a device was analysed with, in an adopted device's name.
+LOGS_OWN_PROFILE = "the log's own profile"
+
+
+def adopt_identification(session: Session, *, identification: Job, trial: Trial, user_id: str | None) -> Device:
+    """A new device of the trial's clinic with the identified profile (the profile the trial was
+    analysed with, its drive friction and, if identified, its leg replaced), named "<device>
+    (identified from <trial's file>)", with its provenance.  Devices have no revisions: adopting
+    is a new device, and the trial's own device is left as it was."""
+    assert identification.result is not None
+    source = session.get(Device, trial.device_id) if trial.device_id is not None else None
+    source_name = source.name if source is not None else LOGS_OWN_PROFILE
+    suffix = f" (identified from {trial.filename})"
+    name = clean_display_text(source_name[:max(200 - len(suffix), 1)] + suffix)[:200]
+    profile = DeviceProfile.read_stored(identification.result["device"])
+    device = Device(clinic_id=trial.clinic_id, name=name, profile=profile.model_dump(mode="json"),
+                    identification_id=identification.id, provenance={
+                        "identification_id": identification.id, "trial_id": trial.id,
+                        "trial_filename": trial.filename, "source_device_id": source.id if source else None,
+                        "source_device_name": source_name, "identified_leg": bool((identification.params or {})["leg"]),
+                        "adopted_by": user_id, "adopted_at": dt.datetime.now(dt.UTC).isoformat()})
+    session.add(device)
+    session.flush()
+    return device

@@ -97,12 +97,19 @@ class Patient(Base):
 
 
 class Device(Base):
+    """A fitted prosthesis and its profile.  One adopted from an identification names it
+    (`identification_id`, the `identify` job; one device per identification) and keeps its
+    `provenance` (see `crud.adopt_identification`), which outlives that job and its trial."""
+
     __tablename__ = "devices"
+    __table_args__ = (UniqueConstraint("identification_id", name="uq_devices_identification_id"),)
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=new_id)
     clinic_id: Mapped[str] = mapped_column(ForeignKey("clinics.id", ondelete="CASCADE"), index=True)
     name: Mapped[str] = mapped_column(String(200))
     profile: Mapped[dict[str, Any]] = mapped_column(JSON)
     created_at: Mapped[dt.datetime] = mapped_column(default=utc_now)
+    identification_id: Mapped[str | None] = mapped_column(String(32))
+    provenance: Mapped[dict[str, Any] | None] = mapped_column(JSON)
 
 
 class Blob(Base):

@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from regenlab_schema import AnalysisSummary, DeviceProfile
+from regenlab_schema.identification import IdentificationRecord
 from regenlab_schema.metadata import labelled
 from regenlab_schema.quantities import BodyMassKg
 from regenlab_schema.records import StrideRecord
@@ -152,11 +153,25 @@ class DevicePatch(_In):
     profile: DeviceProfile | None = None
 
 
+class DeviceProvenance(BaseModel):
+    """Where an adopted device's profile came from: an identification of one trial's swings."""
+
+    identification_id: str = Field(description="The identification (its job's id) the profile was adopted from")
+    trial_id: str = Field(description="The trial whose swings were identified")
+    trial_filename: str = Field(description="That trial's log, as uploaded")
+    source_device_id: str | None = Field(description="The device the trial was analysed with (null: the log's own)")
+    source_device_name: str = Field(description="Its name, or the log's own profile")
+    identified_leg: bool = Field(description="The leg (I, l) was identified too, not only the drive friction")
+    adopted_by: str | None = Field(description="The account that adopted it")
+    adopted_at: UtcDateTime
+
+
 class DeviceOut(_Out):
     id: str
     name: str
     profile: dict[str, Any]
     created_at: UtcDateTime
+    provenance: DeviceProvenance | None = Field(None, description="Set on a device adopted from an identification")
 
 
 # --- trials -----------------------------------------------------------------------------
@@ -220,3 +235,27 @@ class StridesOut(BaseModel):
     """`GET /api/trials/{id}/strides`: the core's stride records, in stride order."""
 
     strides: list[StrideRecord]
+
+
+# --- identifications (an `identify` job and its result) ---------------------------------
+
+
+class IdentificationIn(_In):
+    leg: bool = Field(False, description="Also identify the leg's inertia I and m·l of (5.4), not only the friction")
+
+
+class IdentificationOut(BaseModel):
+    """An identification of a trial's drive: its job's state and, once it succeeded, the record.
+    Its id is its job's id (`GET /api/jobs/{id}/events` follows its progress)."""
+
+    id: str
+    trial_id: str
+    leg: bool = Field(description="The leg (I, m·l of (5.4)) is identified too")
+    state: JobState
+    progress: float = Field(description="0-100 [%]")
+    message: str
+    error: dict[str, Any] | None = Field(description="Why it failed: code, detail and where (e.g. the missing channel)")
+    created_at: UtcDateTime
+    finished_at: UtcDateTime | None
+    result: IdentificationRecord | None = Field(description="The identification; null until the job succeeded")
+    adopted_device_id: str | None = Field(description="The device adopted from it, if any")

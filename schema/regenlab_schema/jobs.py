@@ -17,6 +17,7 @@ from .device import DeviceProfile
 
 ANALYZE_TRIAL = "analyze_trial"
 GATED_ANALYSIS = "gated_analysis"  #: tests only: an analysis that first waits at a barrier
+IDENTIFY = "identify"
 
 JobOutcomeName = Literal["succeeded", "failed", "cancelled"]
 
@@ -47,6 +48,16 @@ class AnalyzeTrialParams(_Contract):
 
     trial: TrialRef
     limits: ReadLimitsParams
+
+
+class IdentifyTrialParams(_Contract):
+    """`identify`: the drive friction of (5.1), and with `leg` the shank's I and m·l of (5.4),
+    identified from one trial log's swing phases (`regenlab_core.identify`), with the device
+    profile the trial's analysis applies."""
+
+    trial: TrialRef
+    limits: ReadLimitsParams
+    leg: bool = Field(False, description="Also identify the leg's inertia I and m·l of (5.4)")
 
 
 class GatedAnalysisParams(_Contract):

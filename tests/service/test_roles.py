@@ -20,7 +20,7 @@ from fastapi.testclient import TestClient
 
 from regenlab_api import crud
 from regenlab_api.db import session_scope
-from regenlab_api.models import Job, JobState, Patient
+from regenlab_api.models import Job, JobState, Patient, Trial
 from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGNED_IN, Permission
 from regenlab_api.models import Role
 from regenlab_api.services import Services
@@ -98,6 +98,10 @@ class Objects:
                 session.add(job)
                 session.flush()
                 return job.id
+        if name == "identification_id":
+            with session_scope(self.services.session_factory) as session:
+                trial = session.get(Trial, self.trial_id)
+                return crud.queue_identification(session, trial=trial, leg=False).id
         if name == "trial_id":
             return self.trial_id
         raise AssertionError(f"no object factory for path parameter {name!r}: add one")

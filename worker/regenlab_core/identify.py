@@ -175,6 +175,26 @@ class Identification:
         return out
 
 
+#: Points of the modelled-vs-implied torque a stored identification keeps (evenly spaced in time).
+MAX_TORQUE_POINTS = 2000
+
+
+def identification_record(identification: Identification, max_points: int = MAX_TORQUE_POINTS) -> dict[str, Any]:
+    """The `regenlab identify --json` record plus what a stored identification needs: `device`,
+    the whole identified profile (what adopting it stores), and `torque`, the implied and modelled
+    friction torque at the knee of at most `max_points` used samples, evenly spaced (`max_points`
+    of the n samples, every one when n ≤ `max_points`)."""
+    out = identification.to_dict(series=True)
+    torque = out.pop("torque")
+    n = len(torque["t_s"])
+    keep = np.unique(np.linspace(0, n - 1, max_points).round().astype(np.int64)) if n > max_points else np.arange(n)
+    out["torque"] = {name: [column[k] for k in keep] for name, column in torque.items()} | {"n_samples": n}
+    out["device"] = identification.device.model_dump(mode="json")
+    if not math.isfinite(out["r2"]):  # no spread in the implied torque: R² is undefined (JSON has no NaN)
+        out["r2"] = None
+    return out
+
+
 def balance_terms(swing: SwingSamples, drive: DriveParams, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> BalanceTerms:
     """The columns of (5.4) equated with (5.1): n·k·i + I·θ̈_S + m·l·P = F, F the friction of (5.1)
     carried to the knee by r (section 5.2.1), sgn exact."""

@@ -20,11 +20,14 @@ import pydantic
 
 from regenlab_core import LogFormatError, ParameterError
 from regenlab_core.analysis import analyze
+from regenlab_core.identify import IdentifyOptions, identification_record, identify
 from regenlab_schema.jobs import (
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
+    IDENTIFY,
     AnalyzeTrialParams,
     GatedAnalysisParams,
+    IdentifyTrialParams,
     JobError,
     JobOutcome,
     JobSpec,
@@ -81,6 +84,20 @@ def analyze_trial(params: AnalyzeTrialParams, context: JobContext) -> dict[str, 
     return result
 
 
+def identify_trial(params: IdentifyTrialParams, context: JobContext) -> dict[str, Any]:
+    """The drive friction of (5.1) (and with `params.leg` the leg of (5.4)) from one trial's
+    swings, with the profile the trial's analysis applies: `identification_record` as JSON."""
+    context.progress(5, "reading the log")
+    context.check_cancelled()
+    samples = context.store.samples(params.trial, read_limits(params.limits))
+    context.progress(30, "fitting the torque balance of the swings")
+    context.check_cancelled()
+    result = identification_record(identify(samples, options=IdentifyOptions(identify_leg=params.leg)))
+    context.progress(90, "handing back the identification")
+    context.check_cancelled()
+    return result
+
+
 def gated_analysis(params: GatedAnalysisParams, context: JobContext) -> dict[str, Any]:
     """`analyze_trial` once a file exists at the barrier path (tests only: a fault can be
     injected while the attempt provably runs, and the test decides when it goes on)."""
@@ -101,6 +118,7 @@ class Kind:
 KINDS: dict[str, Kind] = {
     ANALYZE_TRIAL: Kind(AnalyzeTrialParams, analyze_trial),
     GATED_ANALYSIS: Kind(GatedAnalysisParams, gated_analysis),
+    IDENTIFY: Kind(IdentifyTrialParams, identify_trial),
 }
 
 

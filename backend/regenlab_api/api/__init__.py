@@ -11,8 +11,8 @@ from fastapi.routing import APIRoute
 
 from ..permissions import OPENAPI_KEY
 from .deps import AccessRule
-from .routes import (auth, comparisons, devices, drive, fidelity, health, jobs, patients, strides, timeseries, trials,
-                     uploads, users)
+from .routes import (auth, comparisons, devices, drive, fidelity, health, identifications, jobs, patients, strides,
+                     timeseries, trials, uploads, users)
 
 
 def access_rules(dependant: Dependant) -> list[str]:
@@ -38,5 +38,5 @@ def publish_access_rules(router: APIRouter) -> APIRouter:
 
 api_router = APIRouter()
 for _module in (health, auth, users, patients, devices, uploads, trials, strides, timeseries, comparisons, jobs, drive,
-                fidelity):
+                fidelity, identifications):
     api_router.include_router(publish_access_rules(_module.router))

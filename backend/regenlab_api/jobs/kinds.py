@@ -15,7 +15,14 @@ from pydantic import BaseModel
 from sqlalchemy import delete, insert, select, update
 from sqlalchemy.orm import Session
 
-from regenlab_schema.jobs import ANALYZE_TRIAL, GATED_ANALYSIS, AnalyzeTrialParams, GatedAnalysisParams
+from regenlab_schema.jobs import (
+    ANALYZE_TRIAL,
+    GATED_ANALYSIS,
+    IDENTIFY,
+    AnalyzeTrialParams,
+    GatedAnalysisParams,
+    IdentifyTrialParams,
+)
 from regenlab_worker.storage import limits_params
 
 from ..config import Settings
@@ -70,7 +77,23 @@ class GatedTrialAnalysis(TrialAnalysis):
         return GatedAnalysisParams(analysis=analysis, barrier_path=str((job.params or {})["barrier_path"]))
 
 
-SERVICE_KINDS: dict[str, ServiceKind] = {ANALYZE_TRIAL: TrialAnalysis(), GATED_ANALYSIS: GatedTrialAnalysis()}
+class TrialIdentification:
+    """`identify`: the job is the identification (its subject, the trial, is left as it is); the
+    `IdentificationRecord` is its result, kept on the job's row (`GET /api/identifications/{id}`)."""
+
+    def worker_params(self, session: Session, job: Job, settings: Settings) -> BaseModel:
+        return IdentifyTrialParams(trial=trial_ref(session, _trial(session, job)),
+                                   limits=limits_params(settings.read_limits), leg=bool((job.params or {})["leg"]))
+
+    def subject_changed(self, session: Session, job: Job, state: JobState, error: dict[str, Any] | None) -> None:
+        return None
+
+    def store_result(self, session: Session, job: Job, result: dict[str, Any]) -> dict[str, Any] | None:
+        return result
+
+
+SERVICE_KINDS: dict[str, ServiceKind] = {ANALYZE_TRIAL: TrialAnalysis(), GATED_ANALYSIS: GatedTrialAnalysis(),
+                                         IDENTIFY: TrialIdentification()}
 
 
 def service_kind(kind: str) -> ServiceKind | None:

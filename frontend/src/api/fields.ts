@@ -210,11 +210,11 @@ export const FIELDS = {
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
   readonly ControllerParams: Fields<Schemas["ControllerParams"]>;
-  readonly DeviceProfile: Fields<Schemas["DeviceProfile"]>;
-  readonly DriveParams: Fields<Schemas["DriveParams"]>;
+  readonly DeviceProfile: Fields<Schemas["DeviceProfile-Input"]>;
+  readonly DriveParams: Fields<Schemas["DriveParams-Input"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;
   readonly GroupStats: Fields<Schemas["GroupStats"]>;
-  readonly LegParams: Fields<Schemas["LegParams"]>;
+  readonly LegParams: Fields<Schemas["LegParams-Input"]>;
   readonly MetricsIn: Fields<Schemas["MetricsIn"]>;
   readonly PatientIn: Fields<Schemas["PatientIn"]>;
   readonly PatientPatch: Fields<Schemas["PatientPatch"]>;

@@ -494,6 +494,65 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/trials/{trial_id}/identifications": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Start Identification
+         * @description Queue the identification of the trial's drive friction (and with `leg` its leg) from its
+         *     swings, with the device profile the trial's analysis applies.
+         */
+        post: operations["identifications-start_identification"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/identifications/{identification_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Identification */
+        get: operations["identifications-get_identification"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/identifications/{identification_id}/adopt": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Adopt Identification
+         * @description A new device with the identified profile, named after the trial's device and the trial,
+         *     with its provenance (devices have no revisions; the trial's device is left as it was).
+         */
+        post: operations["identifications-adopt_identification"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -955,7 +1014,7 @@ export interface components {
         DeviceIn: {
             /** Name */
             name: string;
-            profile?: components["schemas"]["DeviceProfile"];
+            profile?: components["schemas"]["DeviceProfile-Input"];
         };
         /** DeviceOut */
         DeviceOut: {
@@ -972,18 +1031,20 @@ export interface components {
              * Format: date-time
              */
             created_at: string;
+            /** @description Set on a device adopted from an identification */
+            provenance?: components["schemas"]["DeviceProvenance"] | null;
         };
         /** DevicePatch */
         DevicePatch: {
             /** Name */
             name?: string | null;
-            profile?: components["schemas"]["DeviceProfile"] | null;
+            profile?: components["schemas"]["DeviceProfile-Input"] | null;
         };
         /**
          * DeviceProfile
          * @description Everything RegenLab needs to know about one fitted prosthesis.
          */
-        DeviceProfile: {
+        "DeviceProfile-Input": {
             /**
              * Schema Version
              * @description Version of this profile's layout
@@ -991,9 +1052,9 @@ export interface components {
              */
             schema_version?: number;
             /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
-            drive?: components["schemas"]["DriveParams"];
+            drive?: components["schemas"]["DriveParams-Input"];
             /** @description Shank + foot pendulum about the knee (5.4) (units per field) */
-            leg?: components["schemas"]["LegParams"];
+            leg?: components["schemas"]["LegParams-Input"];
             /**
              * Patient Body Mass Kg
              * @description Patient body mass [kg]
@@ -1006,6 +1067,80 @@ export interface components {
              * @default 1
              */
             walking_speed_scale_m_per_rad?: number;
+        };
+        /**
+         * DeviceProfile
+         * @description Everything RegenLab needs to know about one fitted prosthesis.
+         */
+        "DeviceProfile-Output": {
+            /**
+             * Schema Version
+             * @description Version of this profile's layout
+             * @default 3
+             */
+            schema_version: number;
+            /** @description Drive parameters of the ECT low gear: motor, transmission (5.2), friction (5.1) (units per field) */
+            drive: components["schemas"]["DriveParams-Output"];
+            /** @description Shank + foot pendulum about the knee (5.4) (units per field) */
+            leg: components["schemas"]["LegParams-Output"];
+            /**
+             * Patient Body Mass Kg
+             * @description Patient body mass [kg]
+             * @default 85
+             */
+            patient_body_mass_kg: number;
+            /**
+             * Walking Speed Scale M Per Rad
+             * @description User-specific scale from mean stance shank angular velocity [rad/s] to walking speed [m/s] (section 5.5), i.e. an effective leg length [m]
+             * @default 1
+             */
+            walking_speed_scale_m_per_rad: number;
+        };
+        /**
+         * DeviceProvenance
+         * @description Where an adopted device's profile came from: an identification of one trial's swings.
+         */
+        DeviceProvenance: {
+            /**
+             * Identification Id
+             * @description The identification (its job's id) the profile was adopted from
+             */
+            identification_id: string;
+            /**
+             * Trial Id
+             * @description The trial whose swings were identified
+             */
+            trial_id: string;
+            /**
+             * Trial Filename
+             * @description That trial's log, as uploaded
+             */
+            trial_filename: string;
+            /**
+             * Source Device Id
+             * @description The device the trial was analysed with (null: the log's own)
+             */
+            source_device_id: string | null;
+            /**
+             * Source Device Name
+             * @description Its name, or the log's own profile
+             */
+            source_device_name: string;
+            /**
+             * Identified Leg
+             * @description The leg (I, l) was identified too, not only the drive friction
+             */
+            identified_leg: boolean;
+            /**
+             * Adopted By
+             * @description The account that adopted it
+             */
+            adopted_by: string | null;
+            /**
+             * Adopted At
+             * Format: date-time
+             */
+            adopted_at: string;
         };
         /**
          * Difference
@@ -1063,7 +1198,7 @@ export interface components {
          * DriveParams
          * @description ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1).
          */
-        DriveParams: {
+        "DriveParams-Input": {
             /**
              * Torque Constant Nm Per A
              * @description Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)
@@ -1131,6 +1266,79 @@ export interface components {
              * @default 1.2
              */
             embedded_power_w?: number;
+        };
+        /**
+         * DriveParams
+         * @description ECT drive in low gear: motor, transmission parabola (5.2) and friction of (5.1).
+         */
+        "DriveParams-Output": {
+            /**
+             * Torque Constant Nm Per A
+             * @description Motor torque constant k [N·m/A] (Tables 3.2 and 5.2)
+             * @default 0.0105
+             */
+            torque_constant_nm_per_a: number;
+            /**
+             * Winding Resistance Ohm
+             * @description Motor winding resistance R [Ω] (Tables 3.2 and 5.2)
+             * @default 0.323
+             */
+            winding_resistance_ohm: number;
+            /**
+             * Transmission Alpha0
+             * @description Transmission parabola α0 [-] in n(θ)=α2θ²+α1θ+α0 (5.2)
+             * @default 61.39
+             */
+            transmission_alpha0: number;
+            /**
+             * Transmission Alpha1 Per Rad
+             * @description Transmission parabola α1 [1/rad] (5.2)
+             * @default 25.96
+             */
+            transmission_alpha1_per_rad: number;
+            /**
+             * Transmission Alpha2 Per Rad2
+             * @description Transmission parabola α2 [1/rad²] (5.2)
+             * @default -31.91
+             */
+            transmission_alpha2_per_rad2: number;
+            /**
+             * Coulomb Friction Nm
+             * @description Coulomb friction torque τ_C [N·m] (Table 5.2)
+             * @default 0.033
+             */
+            coulomb_friction_nm: number;
+            /**
+             * Viscous Friction Nms Rad
+             * @description Viscous friction b [N·m·s/rad] (Table 5.2)
+             * @default 0.0022
+             */
+            viscous_friction_nms_rad: number;
+            /**
+             * Friction Current Sensitivity Nm Per A
+             * @description Friction sensitivity to motor current β [N·m/A] (Table 5.2)
+             * @default 0.055
+             */
+            friction_current_sensitivity_nm_per_a: number;
+            /**
+             * Friction Frame
+             * @description Where τ_C, b and β act: 'lead_screw' (below the low-gear stage, where Table 5.2's friction was characterised; at the knee τ_C and β scale by n(θ)/N_LG and b by its square) or 'knee' (Table 5.2 applied literally in (5.1))
+             * @default lead_screw
+             * @enum {string}
+             */
+            friction_frame: "lead_screw" | "knee";
+            /**
+             * Low Gear Stage Ratio
+             * @description N_LG, motor to lead screw in low gear [1] (section 5.2.1: 5.4:1)
+             * @default 5.4
+             */
+            low_gear_stage_ratio: number;
+            /**
+             * Embedded Power W
+             * @description Embedded system and sensors, continuous [W] (section 5.4.4)
+             * @default 1.2
+             */
+            embedded_power_w: number;
         };
         /** DrivePresetOut */
         DrivePresetOut: {
@@ -1567,6 +1775,166 @@ export interface components {
             /** Detail */
             detail?: components["schemas"]["ValidationError"][];
         };
+        /** IdentificationIn */
+        IdentificationIn: {
+            /**
+             * Leg
+             * @description Also identify the leg's inertia I and m·l of (5.4), not only the friction
+             * @default false
+             */
+            leg?: boolean;
+        };
+        /**
+         * IdentificationOut
+         * @description An identification of a trial's drive: its job's state and, once it succeeded, the record.
+         *     Its id is its job's id (`GET /api/jobs/{id}/events` follows its progress).
+         */
+        IdentificationOut: {
+            /** Id */
+            id: string;
+            /** Trial Id */
+            trial_id: string;
+            /**
+             * Leg
+             * @description The leg (I, m·l of (5.4)) is identified too
+             */
+            leg: boolean;
+            state: components["schemas"]["JobState"];
+            /**
+             * Progress
+             * @description 0-100 [%]
+             */
+            progress: number;
+            /** Message */
+            message: string;
+            /**
+             * Error
+             * @description Why it failed: code, detail and where (e.g. the missing channel)
+             */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Finished At */
+            finished_at: string | null;
+            /** @description The identification; null until the job succeeded */
+            result: components["schemas"]["IdentificationRecord"] | null;
+            /**
+             * Adopted Device Id
+             * @description The device adopted from it, if any
+             */
+            adopted_device_id: string | null;
+        };
+        /**
+         * IdentificationRecord
+         * @description An identified drive (and leg), its 95 % intervals, fit quality and what was left out.
+         */
+        IdentificationRecord: {
+            /** @description The profile's drive with the identified friction (units per field) */
+            drive: components["schemas"]["DriveParams-Output"];
+            /** @description The identified leg (I, l = m·l/m); absent unless asked for */
+            leg?: components["schemas"]["LegParams-Output"] | null;
+            /**
+             * Ci95
+             * @description 95 % interval of each estimate, by field (its unit)
+             */
+            ci95: {
+                [key: string]: [
+                    number,
+                    number
+                ];
+            };
+            /**
+             * R2
+             * @description Coefficient of determination of the torque balance [1]
+             */
+            r2: number | null;
+            /**
+             * Rms Residual Nm
+             * @description RMS residual torque of the balance [N·m]
+             */
+            rms_residual_nm: number;
+            /**
+             * Strides Used
+             * @description Strides whose swings the fit used
+             */
+            strides_used: number;
+            /**
+             * Strides Rejected
+             * @description Strides left out, with the reason
+             */
+            strides_rejected: components["schemas"]["StrideRejectionRecord"][];
+            /**
+             * Samples Used
+             * @description Swing samples the fit used
+             */
+            samples_used: number;
+            /**
+             * Samples Rejected
+             * @description Swing samples left out, by reason
+             */
+            samples_rejected: {
+                [key: string]: number;
+            };
+            /**
+             * Heel Strike Lead S
+             * @description How far before the load's F0 crossing the heel strike was put [s]
+             */
+            heel_strike_lead_s: number;
+            /**
+             * Friction Frame
+             * @description Frame of the friction values (section 5.2.1): lead_screw or knee
+             */
+            friction_frame: string;
+            /**
+             * Estimates
+             * @description The fit's estimates, by field (unit of the field)
+             */
+            estimates: {
+                [key: string]: number;
+            };
+            /**
+             * Warnings
+             * @description Human-readable warnings (text, no unit)
+             */
+            warnings: string[];
+            /** @description Modelled vs implied friction torque at the knee, for a plot */
+            torque: components["schemas"]["IdentifiedTorque"];
+            /** @description The whole identified device profile: what adopting it stores */
+            device: components["schemas"]["DeviceProfile-Output"];
+        };
+        /**
+         * IdentifiedTorque
+         * @description The friction torque at the knee of the used swing samples, implied by the shank's motion
+         *     through (5.4) and n·k·i, and modelled by (5.1) with the identified friction; at most
+         *     `MAX_TORQUE_POINTS` of the `n_samples`, evenly spaced in time.
+         */
+        IdentifiedTorque: {
+            /**
+             * T S
+             * @description Sample times [s]
+             */
+            t_s: number[];
+            /**
+             * Implied Friction Torque Nm
+             * @description Friction torque implied by (5.4) and n·k·i [N·m]
+             */
+            implied_friction_torque_nm: number[];
+            /**
+             * Modelled Friction Torque Nm
+             * @description Friction torque of (5.1), identified values [N·m]
+             */
+            modelled_friction_torque_nm: number[];
+            /**
+             * N Samples
+             * @description Used swing samples, of which these are a selection
+             */
+            n_samples: number;
+        };
         /** JobOut */
         JobOut: {
             /** Id */
@@ -1622,7 +1990,7 @@ export interface components {
          * LegParams
          * @description Prosthetic shank + foot as a pendulum about the knee (5.4).
          */
-        LegParams: {
+        "LegParams-Input": {
             /**
              * Shank Foot Mass Kg
              * @description Mass m of shank, prosthesis below the knee and foot [kg]
@@ -1641,6 +2009,30 @@ export interface components {
              * @default 0.3
              */
             com_distance_m?: number;
+        };
+        /**
+         * LegParams
+         * @description Prosthetic shank + foot as a pendulum about the knee (5.4).
+         */
+        "LegParams-Output": {
+            /**
+             * Shank Foot Mass Kg
+             * @description Mass m of shank, prosthesis below the knee and foot [kg]
+             * @default 3
+             */
+            shank_foot_mass_kg: number;
+            /**
+             * Inertia About Knee Kg M2
+             * @description Inertia I about the knee axis [kg·m²] (not given by the dissertation; README)
+             * @default 0.3
+             */
+            inertia_about_knee_kg_m2: number;
+            /**
+             * Com Distance M
+             * @description Distance l from knee axis to the shank+foot CoM [m] (not given by the dissertation; README)
+             * @default 0.3
+             */
+            com_distance_m: number;
         };
         /** LoginIn */
         LoginIn: {
@@ -2317,6 +2709,27 @@ export interface components {
             flags: string[];
             /** @description Per-phase durations and energies (units per field) */
             phases: components["schemas"]["StridePhases"];
+        };
+        /**
+         * StrideRejectionRecord
+         * @description A stride the identification left out, and why.
+         */
+        StrideRejectionRecord: {
+            /**
+             * Index
+             * @description Stride number in the trial (0 = the first complete stride)
+             */
+            index: number;
+            /**
+             * T Start S
+             * @description Time of the stride's heel strike [s]
+             */
+            t_start_s: number;
+            /**
+             * Reason
+             * @description Why it was left out (text, no unit)
+             */
+            reason: string;
         };
         /**
          * StridesOut
@@ -3806,6 +4219,110 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["FidelityReportOut"];
+                };
+            };
+        };
+    };
+    "identifications-start_identification": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                trial_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["IdentificationIn"] | null;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["IdentificationOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "identifications-get_identification": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                identification_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["IdentificationOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "identifications-adopt_identification": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                identification_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["DeviceOut"];
+                };
+            };
+            /** @description not succeeded, or already adopted */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
                 };
             };
         };
