@@ -11,6 +11,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict, Field
 
 from .device import DeviceProfile, DriveParams, LegParams
+from .metadata import labelled
 
 
 class _Record(BaseModel):
@@ -19,6 +20,9 @@ class _Record(BaseModel):
 
 class StrideRejectionRecord(_Record):
     """A stride the identification left out, and why."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+        index=("stride", "j"), t_start_s=("stride start", "t_0")))
 
     index: int = Field(description="Stride number in the trial (0 = the first complete stride)")
     t_start_s: float = Field(description="Time of the stride's heel strike [s]")
@@ -30,6 +34,11 @@ class IdentifiedTorque(_Record):
     through (5.4) and n·k·i, and modelled by (5.1) with the identified friction; at most
     `MAX_TORQUE_POINTS` of the `n_samples`, evenly spaced in time."""
 
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+        t_s=("time", "t"), implied_friction_torque_nm=("friction torque at the knee implied by (5.4)", "τ_F"),
+        modelled_friction_torque_nm=("friction torque at the knee modelled by (5.1)", "τ̂_F"),
+        n_samples=("swing samples used", "N")))
+
     t_s: list[float] = Field(description="Sample times [s]")
     implied_friction_torque_nm: list[float] = Field(description="Friction torque implied by (5.4) and n·k·i [N·m]")
     modelled_friction_torque_nm: list[float] = Field(description="Friction torque of (5.1), identified values [N·m]")
@@ -38,6 +47,11 @@ class IdentifiedTorque(_Record):
 
 class IdentificationRecord(_Record):
     """An identified drive (and leg), its 95 % intervals, fit quality and what was left out."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", json_schema_extra=labelled(
+        r2=("coefficient of determination", "R²"), rms_residual_nm=("RMS residual torque", "τ_rms"),
+        strides_used=("strides used", "n"), samples_used=("swing samples used", "N"),
+        heel_strike_lead_s=("heel-strike lead", "Δt_HS")))
 
     drive: DriveParams = Field(description="The profile's drive with the identified friction (units per field)")
     leg: LegParams | None = Field(None, description="The identified leg (I, l = m·l/m); absent unless asked for")
@@ -54,3 +68,5 @@ class IdentificationRecord(_Record):
     warnings: list[str] = Field(description="Human-readable warnings (text, no unit)")
     torque: IdentifiedTorque = Field(description="Modelled vs implied friction torque at the knee, for a plot")
     device: DeviceProfile = Field(description="The whole identified device profile: what adopting it stores")
+    profile: DeviceProfile = Field(description="The device profile identified against (the one the trial's "
+                                   "analysis applies): the known parameters and the frame of the friction")

@@ -10,6 +10,7 @@ import pytest
 
 from regenlab_core.identify import identification_record, identify
 from regenlab_core.synthetic import TrialSpec, generate_trial
+from regenlab_schema import DeviceProfile
 
 
 @pytest.fixture(scope="module")
@@ -19,11 +20,12 @@ def identification():
 
 
 def test_the_record_is_the_clis_json_with_the_profile_and_torque(identification) -> None:
-    record = identification_record(identification)
+    record = identification_record(identification, DeviceProfile())
     cli = identification.to_dict()
     assert {name: record[name] for name in cli} == cli
-    assert set(record) - set(cli) == {"torque", "device"}
+    assert set(record) - set(cli) == {"torque", "device", "profile"}
     assert record["device"] == identification.device.model_dump(mode="json")
+    assert record["profile"] == DeviceProfile().model_dump(mode="json")
     series = identification.to_dict(series=True)["torque"]
     assert record["torque"] == series | {"n_samples": identification.samples_used}
     json.dumps(record, allow_nan=False)  # storable as JSON in any database
@@ -33,7 +35,7 @@ def test_the_torque_points_are_evenly_spaced_and_keep_both_ends(identification) 
     series = identification.to_dict(series=True)["torque"]
     n = len(series["t_s"])
     assert n > 150
-    torque = identification_record(identification, max_points=100)["torque"]
+    torque = identification_record(identification, DeviceProfile(), max_points=100)["torque"]
     assert len(torque["t_s"]) == 100 and torque["n_samples"] == n
     index = np.searchsorted(series["t_s"], torque["t_s"])
     assert index[0] == 0 and index[-1] == n - 1

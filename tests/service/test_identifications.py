@@ -57,7 +57,8 @@ def test_the_jobs_result_is_identify_on_the_same_log(client: TestClient, service
     assert _run(services, queued["id"]) == "succeeded"
 
     got = client.get(f"/api/identifications/{queued['id']}", headers=alice.headers).json()
-    expected = _as_stored(identification_record(identify(read_trial(trial_log.path))))
+    samples = read_trial(trial_log.path)
+    expected = _as_stored(identification_record(identify(samples), samples.device))
     assert got["state"] == "succeeded" and got["progress"] == 100.0 and got["error"] is None
     assert got["result"] | {"leg": None} == expected | {"leg": None}  # the API spells the absent leg null
     assert got["result"]["leg"] is None and "leg" not in expected
@@ -80,10 +81,12 @@ def test_the_trials_device_is_the_profile_identified_against(client: TestClient,
     queued = _identify(client, alice, trial_id)
     assert _run(services, queued["id"]) == "succeeded"
     result = client.get(f"/api/identifications/{queued['id']}", headers=alice.headers).json()["result"]
-    expected = _as_stored(identification_record(identify(read_trial(trial_log.path, device=KNEE_FRAME))))
+    samples = read_trial(trial_log.path, device=KNEE_FRAME)
+    expected = _as_stored(identification_record(identify(samples), KNEE_FRAME))
     assert result["friction_frame"] == "knee" == result["device"]["drive"]["friction_frame"]
     assert result["estimates"] == expected["estimates"] and result["ci95"] == expected["ci95"]
     assert result["device"] == expected["device"]
+    assert result["profile"] == KNEE_FRAME.model_dump(mode="json") == expected["profile"]
 
 
 def test_adopting_makes_a_device_with_the_identified_values(client: TestClient, services: Services,

@@ -179,9 +179,11 @@ class Identification:
 MAX_TORQUE_POINTS = 2000
 
 
-def identification_record(identification: Identification, max_points: int = MAX_TORQUE_POINTS) -> dict[str, Any]:
+def identification_record(identification: Identification, against: DeviceProfile,
+                          max_points: int = MAX_TORQUE_POINTS) -> dict[str, Any]:
     """The `regenlab identify --json` record plus what a stored identification needs: `device`,
-    the whole identified profile (what adopting it stores), and `torque`, the implied and modelled
+    the whole identified profile (what adopting it stores), `profile`, the one it was identified
+    `against` (given to `identify`, or the log's), and `torque`, the implied and modelled
     friction torque at the knee of at most `max_points` used samples, evenly spaced (`max_points`
     of the n samples, every one when n ≤ `max_points`)."""
     out = identification.to_dict(series=True)
@@ -190,6 +192,7 @@ def identification_record(identification: Identification, max_points: int = MAX_
     keep = np.unique(np.linspace(0, n - 1, max_points).round().astype(np.int64)) if n > max_points else np.arange(n)
     out["torque"] = {name: [column[k] for k in keep] for name, column in torque.items()} | {"n_samples": n}
     out["device"] = identification.device.model_dump(mode="json")
+    out["profile"] = against.model_dump(mode="json")
     if not math.isfinite(out["r2"]):  # no spread in the implied torque: R² is undefined (JSON has no NaN)
         out["r2"] = None
     return out

@@ -92,7 +92,8 @@ def identify_trial(params: IdentifyTrialParams, context: JobContext) -> dict[str
     samples = context.store.samples(params.trial, read_limits(params.limits))
     context.progress(30, "fitting the torque balance of the swings")
     context.check_cancelled()
-    result = identification_record(identify(samples, options=IdentifyOptions(identify_leg=params.leg)))
+    result = identification_record(identify(samples, options=IdentifyOptions(identify_leg=params.leg)),
+                                   samples.device)
     context.progress(90, "handing back the identification")
     context.check_cancelled()
     return result
