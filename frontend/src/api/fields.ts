@@ -106,6 +106,19 @@ export const FIELDS = {
   GroupStats: {
     n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides [1]" },
   },
+  IdentificationRecord: {
+    r2: { label: "coefficient of determination", symbol: "R²", unit: "1", type: "number", nullable: true, description: "Coefficient of determination of the torque balance [1]" },
+    rms_residual_nm: { label: "RMS residual torque", symbol: "τ_rms", unit: "N·m", type: "number", description: "RMS residual torque of the balance [N·m]" },
+    strides_used: { label: "strides used", symbol: "n", unit: "1", type: "integer", description: "Strides whose swings the fit used" },
+    samples_used: { label: "swing samples used", symbol: "N", unit: "1", type: "integer", description: "Swing samples the fit used" },
+    heel_strike_lead_s: { label: "heel-strike lead", symbol: "Δt_HS", unit: "s", type: "number", description: "How far before the load's F0 crossing the heel strike was put [s]" },
+  },
+  IdentifiedTorque: {
+    t_s: { label: "time", symbol: "t", unit: "s", type: "number", list: true, description: "Sample times [s]" },
+    implied_friction_torque_nm: { label: "friction torque at the knee implied by (5.4)", symbol: "τ_F", unit: "N·m", type: "number", list: true, description: "Friction torque implied by (5.4) and n·k·i [N·m]" },
+    modelled_friction_torque_nm: { label: "friction torque at the knee modelled by (5.1)", symbol: "τ̂_F", unit: "N·m", type: "number", list: true, description: "Friction torque of (5.1), identified values [N·m]" },
+    n_samples: { label: "swing samples used", symbol: "N", unit: "1", type: "integer", description: "Used swing samples, of which these are a selection" },
+  },
   LegParams: {
     shank_foot_mass_kg: { label: "shank and foot mass", symbol: "m", unit: "kg", type: "number", description: "Mass m of shank, prosthesis below the knee and foot [kg]", minimum: 0.1, maximum: 50.0, default: 3.0 },
     inertia_about_knee_kg_m2: { label: "inertia about the knee", symbol: "I", unit: "kg·m²", type: "number", description: "Inertia I about the knee axis [kg·m²] (not given by the dissertation; README)", minimum: 0.0001, maximum: 50.0, default: 0.3 },
@@ -182,6 +195,10 @@ export const FIELDS = {
     reverse_drive_efficiency: { label: "reverse-drive efficiency", symbol: "η_RD", unit: "1", type: "number", nullable: true, description: "Reverse-drive efficiency E_M/E_K; null where undefined [1]" },
     motor_efficiency: { label: "motor efficiency", symbol: "η_M", unit: "1", type: "number", nullable: true, description: "Motor efficiency E_E/E_M; null where undefined [1]" },
   },
+  StrideRejectionRecord: {
+    index: { label: "stride", symbol: "j", unit: "1", type: "integer", description: "Stride number in the trial (0 = the first complete stride)" },
+    t_start_s: { label: "stride start", symbol: "t_0", unit: "s", type: "number", description: "Time of the stride's heel strike [s]" },
+  },
   SummaryGroup: {
     n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides in the group [1]" },
   },
@@ -214,6 +231,8 @@ export const FIELDS = {
   readonly DriveParams: Fields<Schemas["DriveParams-Input"]>;
   readonly EmulationIn: Fields<Schemas["EmulationIn"]>;
   readonly GroupStats: Fields<Schemas["GroupStats"]>;
+  readonly IdentificationRecord: Fields<Schemas["IdentificationRecord"]>;
+  readonly IdentifiedTorque: Fields<Schemas["IdentifiedTorque"]>;
   readonly LegParams: Fields<Schemas["LegParams-Input"]>;
   readonly MetricsIn: Fields<Schemas["MetricsIn"]>;
   readonly PatientIn: Fields<Schemas["PatientIn"]>;
@@ -225,6 +244,7 @@ export const FIELDS = {
   readonly SpeedBinStats: Fields<Schemas["SpeedBinStats"]>;
   readonly StridePhases: Fields<Schemas["StridePhases"]>;
   readonly StrideRecord: Fields<Schemas["StrideRecord"]>;
+  readonly StrideRejectionRecord: Fields<Schemas["StrideRejectionRecord"]>;
   readonly SummaryGroup: Fields<Schemas["SummaryGroup"]>;
   readonly SurfaceIn: Fields<Schemas["SurfaceIn"]>;
   readonly TableResolutionIn: Fields<Schemas["TableResolutionIn"]>;

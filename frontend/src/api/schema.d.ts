@@ -1906,6 +1906,8 @@ export interface components {
             torque: components["schemas"]["IdentifiedTorque"];
             /** @description The whole identified device profile: what adopting it stores */
             device: components["schemas"]["DeviceProfile-Output"];
+            /** @description The device profile identified against (the one the trial's analysis applies): the known parameters and the frame of the friction */
+            profile: components["schemas"]["DeviceProfile-Output"];
         };
         /**
          * IdentifiedTorque

@@ -39,3 +39,7 @@ export type TimeBase = Schemas["ComparisonSettings"]["time_base"];
 export type FidelityReport = Schemas["FidelityReportOut"];
 export type FidelityFigure = Schemas["FidelityFigureOut"];
 export type FidelityTarget = Schemas["FidelityTargetOut"];
+
+export type Identification = Schemas["IdentificationOut"];
+export type IdentificationRecord = Schemas["IdentificationRecord"];
+export type Device = Schemas["DeviceOut"];

@@ -9,6 +9,7 @@ import { bytes, dateTime, describeError } from "../lib/format";
 import { followJob, progressPercent, type JobFollower } from "../lib/jobs";
 import type { Cleanup } from "./page";
 import { phaseBars, speedSummaryChart, strideOverlays } from "./trial-charts";
+import { IdentificationPanel } from "./trial-identify";
 import { strideTable, summaryTable } from "./trial-tables";
 
 function section(title: string, testid: string, ...children: (Node | string)[]): HTMLElement {
@@ -38,6 +39,7 @@ function warnings(trial: TrialDetail): HTMLElement | null {
 class TrialPage {
   private charts: Chart[] = [];
   private follower: JobFollower | null = null;
+  private identification: IdentificationPanel | null = null;
   private stopped = false;
 
   constructor(private readonly root: HTMLElement, private readonly id: string) {}
@@ -87,6 +89,8 @@ class TrialPage {
     const overlays = section("Overlaid strides", "overlays");
     const bars = section("Energy per stride and gait phase", "phase-bars");
     const speed = section("Per-speed summary", "speed-summary-section");
+    this.identification?.stop();
+    this.identification = new IdentificationPanel(this.id);
     this.root.append(
       header(trial),
       ...[warnings(trial)].filter((node): node is HTMLElement => node !== null),
@@ -95,6 +99,7 @@ class TrialPage {
       bars,
       overlays,
       section("Strides", "strides", el("p", {}, download), strideTable(strides)),
+      this.identification.root,
     );
     this.root.dataset.loaded = "true";
     this.drawCharts(trial, strides, { speed, bars, overlays });
@@ -113,6 +118,7 @@ class TrialPage {
   stop(): void {
     this.stopped = true;
     this.follower?.stop();
+    this.identification?.stop();
     this.charts.forEach((chart) => chart.destroy());
   }
 }
