@@ -219,7 +219,8 @@ class JobOut(_Out):
     id: str
     kind: str
     params: dict[str, Any] | None = Field(description="What the job was asked to do (the kind's own inputs)")
-    result: dict[str, Any] | None = Field(description="What a succeeded job produced, in brief")
+    result: dict[str, Any] | None = Field(description="What a succeeded job produced: an analysis in brief, an "
+                                           "identification its IdentificationRecord")
     trial_id: str | None
     state: JobState
     attempts: int

@@ -1952,7 +1952,7 @@ export interface components {
             } | null;
             /**
              * Result
-             * @description What a succeeded job produced, in brief
+             * @description What a succeeded job produced: an analysis in brief, an identification its IdentificationRecord
              */
             result: {
                 [key: string]: unknown;
