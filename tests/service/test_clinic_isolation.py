@@ -62,13 +62,27 @@ def routes_with_ids(app: FastAPI, resources: set[str]) -> tuple[list[tuple[str, 
     return covered, unlisted
 
 
-def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog) -> dict[str, str]:
+def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog,
+                      services: Services | None = None) -> dict[str, str]:
+    """Clinic B's objects; with `services` also a succeeded identification of its trial (so that
+    its own clinic may adopt it)."""
     patient = client.post("/api/patients", json={"code": "B-1", "body_mass_kg": 90, "side": "right"},
                           headers=bob.headers).json()
     device = client.post("/api/devices", json={"name": "B knee"}, headers=bob.headers).json()
     uploaded = upload(client, bob, trial_log.content, patient_id=patient["id"], device_id=device["id"]).json()
-    return {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
-            "jobs": uploaded["job_id"], "users": bob.user_id}
+    objects = {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
+               "jobs": uploaded["job_id"], "users": bob.user_id}
+    if services is not None:
+        from regenlab_api.jobs import store
+        from regenlab_api.jobs.attempts import run_in_process
+
+        queued = client.post(f"/api/trials/{uploaded['trial_id']}/identifications", json={},
+                             headers=bob.headers).json()
+        claimed = store.claim(services.session_factory, queued["id"], "isolation-test", lease_s=120.0)
+        assert claimed is not None
+        assert run_in_process(services.session_factory, claimed, services.settings) == "succeeded"
+        objects["identifications"] = queued["id"]
+    return objects
 
 
 def _fill(path: str, object_id: str) -> str:
@@ -91,10 +105,11 @@ def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: Te
     # Admins of both clinics, so that no route is refused for the role (test_roles walks the roles).
     alice = make_account(services, clinic="North Clinic", email="admin@north.example", role="admin")
     bob_admin = make_account(services, clinic="South Clinic", email="admin@south.example", role="admin")
-    objects = _clinic_b_objects(client, bob, trial_log)
+    objects = _clinic_b_objects(client, bob, trial_log, services)
     covered, unlisted = routes_with_ids(app, set(objects))
     assert unlisted == [], "list these routes in ROUTES_WITHOUT_IDS or give their resource an object"
-    assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}")} <= set(covered)
+    assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}"),
+            ("POST", "/api/identifications/{identification_id}/adopt")} <= set(covered)
     for method, path in covered:
         resource = path.split("/")[2]
         response = client.request(method, _fill(path, objects[resource]), headers=alice.headers,
@@ -116,7 +131,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets/{widget_id}", lambda widget_id: {}, methods=["GET"])
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
-    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users"})
+    _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users", "identifications"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 
