@@ -181,8 +181,8 @@ MAX_TORQUE_POINTS = 2000
 
 def identification_record(identification: Identification, against: DeviceProfile,
                           max_points: int = MAX_TORQUE_POINTS) -> dict[str, Any]:
-    """The `regenlab identify --json` record plus what a stored identification needs: `device`,
-    the whole identified profile (what adopting it stores), `profile`, the one it was identified
+    """The `regenlab identify --json` record (the fit of (5.4) against (5.1)) plus what a stored
+    identification needs: `device`, the whole identified profile (what adopting it stores), `profile`, the one it was identified
     `against` (given to `identify`, or the log's), and `torque`, the implied and modelled
     friction torque at the knee of at most `max_points` used samples, evenly spaced (`max_points`
     of the n samples, every one when n ≤ `max_points`)."""
