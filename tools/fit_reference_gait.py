@@ -6,7 +6,8 @@ Inputs (read only, never copied into RegenLab):
   * winter2009-appendixA-raw-markers/WinterTableA1.txt — Winter (2009) Appendix A Table A.1,
     raw sagittal markers [cm], 69.9 Hz, right heel contact at frames 28 and 97;
   * winter1983-cadence-averages/winter1983_level_walking_2pct.csv — Winter (1983) slow /
-    natural / fast cadence hip and knee angles at 2 % of stride;
+    natural / fast cadence hip and knee angles and net knee moment (extensor positive, per kg
+    of body mass; the crank-slider paper's gait input) at 2 % of stride;
   * winter1991-natural-cadence-biomac/winter_normal_biomac.csv — natural-cadence vertical
     ground reaction force (for the natural-cadence toe-off).
 
@@ -49,8 +50,8 @@ PROVENANCE = (
     "D. A. Winter, Biomechanics and Motor Control of Human Movement, 4th ed., Wiley 2009, Appendix A, "
     "Table A.1 raw markers (one stride, heel contact frames 28-97, 69.9 Hz; copy in BMClab/BMC "
     "data/WinterTableA1.txt, CC BY 4.0), and from D. A. Winter, Biomechanical Motor Patterns in Normal "
-    "Walking, J. Motor Behavior 15(4):302-330, 1983, slow/natural/fast cadence hip and knee angle averages "
-    "(stride times 1.417/1.143/0.987 s; copy in UM-LoCoLab/Convex_Optimization_for_PEAs), natural-cadence "
+    "Walking, J. Motor Behavior 15(4):302-330, 1983, slow/natural/fast cadence hip and knee angle and net knee moment (per kg) averages "
+    "and net knee moment per kg (stride times 1.417/1.143/0.987 s; copy in UM-LoCoLab/Convex_Optimization_for_PEAs), natural-cadence "
     "vertical GRF and speed 1.325 m/s from the BioMAC-Sim-Toolbox copy (Winter 1991). Only Fourier "
     "coefficients of RegenLab's own fits are stored; no source table is reproduced."
 )
@@ -106,10 +107,11 @@ def cadence_series(path: Path) -> dict[str, Any]:
     table: dict[str, dict[str, list[float]]] = {}
     with path.open(newline="") as handle:
         for row in csv.DictReader(handle):
-            entry = table.setdefault(row["cadence"], {"pct": [], "hip": [], "knee": [], "T": []})
+            entry = table.setdefault(row["cadence"], {"pct": [], "hip": [], "knee": [], "moment": [], "T": []})
             entry["pct"].append(float(row["gait_pct"]))
             entry["hip"].append(float(row["hip_angle_deg"]))
             entry["knee"].append(float(row["knee_angle_deg"]))
+            entry["moment"].append(float(row["knee_moment_Nm_per_kg"]))
             entry["T"].append(float(row["stride_time_s"]))
     out: dict[str, Any] = {}
     for cadence, entry in table.items():
@@ -120,6 +122,7 @@ def cadence_series(path: Path) -> dict[str, Any]:
             "stride_duration_s": entry["T"][0],
             "hip_angle_rad": fit_periodic(phase, np.radians(entry["hip"])[keep], HARMONICS)[0].to_json(),
             "knee_angle_rad": fit_periodic(phase, np.radians(entry["knee"])[keep], HARMONICS)[0].to_json(),
+            "knee_moment_nm_per_kg": fit_periodic(phase, np.asarray(entry["moment"])[keep], HARMONICS)[0].to_json(),
         }
     return out
 

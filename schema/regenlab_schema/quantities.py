@@ -140,3 +140,18 @@ ShaftAngleRad = Bounds(-1e4, 1e4, "rad").annotated()  #: q, signed
 ExternalTorqueNm = Bounds(-1000.0, 1000.0, "N·m").annotated()  #: τ of (5.11), the backdriving effort, signed
 PositionGoalWeight = Bounds(0.0, 1e6, "J/rad²").annotated()  #: σ1 of (5.21)
 VelocityGoalWeight = Bounds(0.0, 1e6, "J·s²/rad²").annotated()  #: σ2 of (5.21)
+
+# --- crank-slider ballscrew actuator (the crank-slider paper, Tables II-V) --------------
+
+CapacitanceF = Bounds(0.0, 1e4, "F", low_open=True).annotated()  #: C of the supercapacitor
+TorsionSpringNmRad = Bounds(0.0, 1e4, "N·m/rad").annotated()  #: K of the knee torsion spring
+CrankLinkLengthM = Bounds(0.0, 1.0, "m", low_open=True).annotated()  #: a, d of Fig 2
+CrankOffsetM = Bounds(0.0, 1.0, "m").annotated()  #: c of Fig 2 (0 in Table III)
+MountAngleRad = Bounds(0.0, 2 * math.pi, "rad").annotated()  #: γ, ϕ_l of Fig 2
+ScrewLeadMmPerRev = Bounds(0.0, 100.0, "mm/rev", low_open=True).annotated()  #: l, per revolution
+CapacitorChargeC = Bounds(0.0, 1e6, "C").annotated()  #: q_C0
+NutMassKg = Bounds(0.0, 50.0, "kg").annotated()  #: m, the ballnut
+PitchRadiusM = Bounds(0.0, 0.1, "m", low_open=True).annotated()  #: R_pitch of (W8), the ball circle radius
+FrictionCoefficient = Bounds(0.0, 1.0, "1").annotated()  #: μ of (W8)
+ThreadAngleRad = Bounds(0.0, 1.5, "rad").annotated()  #: α of (W8) (45° for a ballscrew)
+ScrewEfficiency = Bounds(0.01, 1.0, "1").annotated()  #: η_F of (W10)-(W12)

@@ -46,6 +46,11 @@ PHYSICS_MODULES = (
     "regenlab_core.pwm.switching",
     "regenlab_core.optimal",
     "regenlab_core.optimal.servo",
+    "regenlab_core.crank_slider",
+    "regenlab_core.crank_slider.kinematics",
+    "regenlab_core.crank_slider.gait_input",
+    "regenlab_core.crank_slider.models",
+    "regenlab_core.crank_slider.inversion",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

@@ -108,10 +108,15 @@ class ReferenceStride:
 
 
 @dataclass(frozen=True)
-class _Cadence:
+class CadenceAverage:
+    """One of Winter's (1983) cadence-averaged strides as fitted: name as in the source
+    ("slow", "normal", "fast"), knee angle flexion positive, net knee moment extensor positive per kg."""
+
+    name: str
     stride_duration_s: float
     hip_angle_rad: FourierSeries
     knee_angle_rad: FourierSeries
+    knee_moment_nm_per_kg: FourierSeries
 
 
 @dataclass(frozen=True)
@@ -124,12 +129,19 @@ class GaitFit:
     appendix_speed_m_s: float
     natural_speed_m_s: float
     series: dict[str, FourierSeries]  # Appendix A: thigh/knee angle, hip/knee marker x (periodic part), y
-    cadences: tuple[_Cadence, ...]  # ordered by stride duration, fastest first
+    cadences: tuple[CadenceAverage, ...]  # ordered by stride duration, fastest first
     toe_off_fraction: dict[str, float]  # "appendix_a", "natural"
 
     @property
     def natural_stride_s(self) -> float:
         return self.cadences[1].stride_duration_s
+
+    def cadence(self, name: str) -> CadenceAverage:
+        """The cadence average called `name` ("slow", "normal" or "fast")."""
+        for average in self.cadences:
+            if average.name == name:
+                return average
+        raise ParameterError("cadence", f"{name!r} is not one of {', '.join(c.name for c in self.cadences)}")
 
 
 def parse_fit(data: dict[str, Any]) -> GaitFit:
@@ -137,12 +149,14 @@ def parse_fit(data: dict[str, Any]) -> GaitFit:
     cadences = tuple(
         sorted(
             (
-                _Cadence(
+                CadenceAverage(
+                    name,
                     float(c["stride_duration_s"]),
                     FourierSeries.from_json(c["hip_angle_rad"]),
                     FourierSeries.from_json(c["knee_angle_rad"]),
+                    FourierSeries.from_json(c["knee_moment_nm_per_kg"]),
                 )
-                for c in data["cadence"].values()
+                for name, c in data["cadence"].items()
             ),
             key=lambda c: c.stride_duration_s,
         )
