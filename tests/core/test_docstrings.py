@@ -51,6 +51,8 @@ PHYSICS_MODULES = (
     "regenlab_core.crank_slider.gait_input",
     "regenlab_core.crank_slider.models",
     "regenlab_core.crank_slider.inversion",
+    "regenlab_core.crank_slider.simulation",
+    "regenlab_core.crank_slider.design",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

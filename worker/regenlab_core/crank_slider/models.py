@@ -98,7 +98,8 @@ def coulomb_friction_torques_nm(lead_m_per_rad: npt.ArrayLike, ballscrew: Ballsc
     """|τ_fric| of (W8) for screw extension (upper signs) and retraction (lower signs) [N·m].
 
     τ_fric = F_P·R_pitch·(2πR_pitch·μ ± l·cos α)/(2πR_pitch·cos α ∓ μ·l), with l the lead in the
-    unit of (W4)–(W6) (m/rad), as the paper writes one symbol l throughout."""
+    unit of (W4)–(W6) (m/rad), as the paper writes one symbol l throughout (at μ = 0 both are
+    F_P·l/(2π); read with l in m/rev they would be the preload's whole lead torque F_P·l)."""
     lead = np.asarray(lead_m_per_rad, dtype=np.float64)
     r, mu, cos_a = ballscrew.pitch_radius_m, ballscrew.friction_coefficient, math.cos(ballscrew.thread_angle_rad)
     extension = preload_n * r * (2 * math.pi * r * mu + lead * cos_a) / (2 * math.pi * r * cos_a - mu * lead)
