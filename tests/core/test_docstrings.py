@@ -53,6 +53,7 @@ PHYSICS_MODULES = (
     "regenlab_core.crank_slider.inversion",
     "regenlab_core.crank_slider.simulation",
     "regenlab_core.crank_slider.design",
+    "regenlab_core.crank_slider.bbo",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {
@@ -64,6 +65,7 @@ NOT_PHYSICS = {
     "regenlab_core.logio": "reading and writing logs (MCAP, CSV) in the log contract",
     "regenlab_core.model_files": "parameter sets read from JSON files",
     "regenlab_core.pwm.cli": "the `drive` commands: arguments in, what the pwm modules compute out",
+    "regenlab_core.crank_slider.cli": "the `actuator` commands: arguments in, what the crank_slider modules compute out",
     "regenlab_core.optimal.cli": "the `optimal` commands: arguments in, what the optimal modules compute out",
     "regenlab_core.reference_gait": "Winter's published gait data as a Fourier fit (tools/fit_reference_gait.py), "
                                     "no equation of either source",

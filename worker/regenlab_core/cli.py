@@ -231,8 +231,10 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     """analyze, compare, identify, predict, simulate, generate-trial and fidelity: everything that runs with no server.
 
     Also the `drive` group (passive PWM braking: damping, invert, table) from pwm.cli and the
-    `optimal` group (optimal regeneration: servo) from optimal.cli.
+    `optimal` group (optimal regeneration: servo) from optimal.cli, and the `actuator` group
+    (crank-slider paper: evaluate, optimize) from crank_slider.cli.
     """
+    from .crank_slider.cli import register_actuator_commands
     from .optimal.cli import register_optimal_commands
     from .pwm.cli import register_drive_commands
 
@@ -321,6 +323,7 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     fidelity.set_defaults(run=cmd_fidelity)
     register_drive_commands(commands)
     register_optimal_commands(commands)
+    register_actuator_commands(commands)
 
 
 def main(argv: Sequence[str] | None = None, registrars: Sequence[Registrar] = ()) -> int:

@@ -91,28 +91,35 @@ def motor_motion(knee_angle_rad: FloatArray, knee_velocity_rad_s: FloatArray, kn
     With b' = db/dθ_2 = ad·sin θ_2/√D and b'' = ad·cos θ_2/√D − (ad·sin θ_2)²/D^{3/2},
     ḃ = −b'·ϕ̇_k and b̈ = b''·ϕ̇_k² − b'·ϕ̈_k (θ̇_2 = −ϕ̇_k); θ̇_m = σḃ/l, θ̈_m = σb̈/l."""
     a, d = np.asarray(a_m, dtype=np.float64), np.asarray(d_m, dtype=np.float64)
-    theta2 = crank_angle_rad(knee_angle_rad, phi_l_rad)
-    disc = screw_discriminant_m2(theta2, a, d, c_m, gamma_rad)
-    sin2, cos2 = np.sin(theta2), np.cos(theta2)
+    # θ_2 = π − (ϕ_l + ϕ_k): sin θ_2 = sin(ϕ_l + ϕ_k), cos θ_2 = −cos(ϕ_l + ϕ_k), by angle addition so
+    # that a batch of designs needs no trigonometry on the (designs × stride) grid
+    sin_k, cos_k = np.sin(knee_angle_rad), np.cos(knee_angle_rad)
+    sin_l, cos_l = np.sin(phi_l_rad), np.cos(phi_l_rad)
+    sin2 = sin_l * cos_k + cos_l * sin_k
+    cos2 = sin_l * sin_k - cos_l * cos_k
+    ad = a * d
+    c, cos_g = np.asarray(c_m, dtype=np.float64), np.cos(gamma_rad)
+    disc = (c**2 * cos_g**2 - c**2 + a**2 + d**2) - 2.0 * ad * cos2
     with np.errstate(invalid="ignore", divide="ignore"):
         root = np.sqrt(disc)
-        b = -np.asarray(c_m) * np.cos(gamma_rad) + root
-        ratio = root / (a * d * np.abs(sin2))
-        db = a * d * sin2 / root
-        ddb = a * d * cos2 / root - (a * d * sin2) ** 2 / root**3
+        b = root - c * cos_g
+        ratio = root / (ad * np.abs(sin2))
+        db = ad * sin2 / root
+        ddb = ad * cos2 / root - db**2 / root
     sense = -np.sign(sin2)
     b_dot = -db * knee_velocity_rad_s
     b_ddot = ddb * knee_velocity_rad_s**2 - db * knee_accel_rad_s2
     lead = np.asarray(lead_m_per_rad, dtype=np.float64)
-    feasible, reason = _feasibility(disc, b, sin2)
+    feasible, reason = _feasibility(disc, b, sin2, ratio)
     return MotorMotion(b, ratio, sense * b_dot / lead, sense * b_ddot / lead, sense, feasible, reason)
 
 
-def _feasibility(disc: FloatArray, b: FloatArray, sin2: FloatArray) -> tuple[BoolArray, npt.NDArray[np.str_]]:
+def _feasibility(disc: FloatArray, b: FloatArray, sin2: FloatArray,
+                 ratio: FloatArray) -> tuple[BoolArray, npt.NDArray[np.str_]]:
     """Real b (D > 0, b > 0) and real, finite G (sin θ_2 away from 0, one sign) over the stride."""
     real_b = np.all(disc > 0.0, axis=-1) & np.all(np.nan_to_num(b, nan=-1.0) > 0.0, axis=-1)
     away = np.all(np.abs(sin2) > DEAD_CENTRE_SIN, axis=-1)
-    one_side = np.all(sin2 > 0.0, axis=-1) | np.all(sin2 < 0.0, axis=-1)
+    one_side = (np.all(sin2 > 0.0, axis=-1) | np.all(sin2 < 0.0, axis=-1)) & np.all(np.isfinite(ratio), axis=-1)
     reason = np.where(~real_b, "ballscrew length b is not real and positive over the stride (W1)",
                       np.where(~(away & one_side), "G of (W3) is not real: the crank passes a dead centre (sin θ_2 = 0)",
                                ""))

@@ -1,0 +1,141 @@
+"""Biogeography-based optimisation (Simon 2008) of a crank-slider design, section IV of the paper.
+
+Table I: population 200, 100 generations, 2 elites, mutation probability 0.02 per individual
+per generation.  Table II: the search box of C, K, a, d, γ, ϕ_l, q_C0 and the discrete lead set.
+Cost (W18) = −(q_C,final − q_C,initial) from the u-inversion's (W16); designs that violate a
+constraint get a penalty above every feasible cost, graded so that the search is led back:
+geometry without real b or G (W1)–(W3) worst, then u not real, then |u| > 1 by how far
+(10 + 81·(1 − 1/max|u|), below the unreal-u penalty).
+
+One generation (Simon's algorithm): rank the habitats by cost; habitat k (k = 1 best) emigrates
+with μ_k = (P + 1 − k)/(P + 1) and immigrates with λ_k = 1 − μ_k; each variable of each habitat
+is replaced, with probability λ_k, by that variable of a habitat drawn with probability ∝ μ;
+with the mutation probability a habitat has one variable redrawn from its range (the lead from
+its set); the new population replaces the old except that the elites of the old replace the
+worst of the new.  The population is evaluated as one batch (`invert` is vectorised).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+
+import numpy as np
+import numpy.typing as npt
+
+from regenlab_schema import (
+    DESIGN_SEARCH_SPACE,
+    LEAD_SET_MM_PER_REV,
+    BallscrewFriction,
+    BboSettings,
+    CrankSliderDesign,
+    CrankSliderFixed,
+)
+
+from .design import PRELOAD_FRACTION_OF_PEAK_FORCE, peak_axial_force_n
+from .gait_input import KneeGait
+from .inversion import invert
+from .models import ActuatorModel, DesignBatch
+
+FloatArray = npt.NDArray[np.float64]
+
+VARIABLES: tuple[str, ...] = tuple(f for f in CrankSliderDesign.model_fields)
+LEAD_COLUMN = VARIABLES.index("lead_mm_per_rev")
+#: gait sampling step of the cost evaluations [s]: the integrals of (W16) run over one whole period of
+#: a smooth periodic input, where the trapezoid rule converges spectrally (Table IV's Δq_C agrees to
+#: 1e-8 C between 0.5, 1 and 2 ms)
+BBO_STEP_S = 2e-3
+#: penalties added to a violating design's cost (feasible costs are −Δq_C, of order −1 C)
+PENALTY_GEOMETRY = 1000.0
+PENALTY_UNREAL_U = 100.0
+PENALTY_U_ABOVE_ONE = 10.0
+
+CostFunction = Callable[[FloatArray], FloatArray]
+
+
+@dataclass(frozen=True)
+class BboResult:
+    """The best design, its cost (W18) and the best cost after each generation (index 0: the start)."""
+
+    best_design: CrankSliderDesign
+    best_cost: float
+    cost_history: FloatArray
+    evaluations: int
+
+
+def design_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
+    """Cost (W18) with section IV's penalties for each row of x (the order of `VARIABLES`)."""
+    designs = DesignBatch.from_matrix(x)
+    if model.name == "coulomb" and model.ballscrew.preload_n is None:
+        peak = peak_axial_force_n(designs, gait, model.fixed)
+        preload = PRELOAD_FRACTION_OF_PEAK_FORCE * np.nan_to_num(peak)[:, None]
+        model = ActuatorModel(model.name, model.fixed, model.ballscrew, preload)  # type: ignore[arg-type]
+    with np.errstate(all="ignore"):
+        inversion = invert(model, designs, gait)
+        gain = inversion.charge_c[:, -1] - designs.charge0_c[:, 0]
+        u_max = inversion.u_max
+    geometry = inversion.motion.feasible
+    real_u = geometry & np.all(np.isfinite(inversion.charge_c), axis=-1) & np.isfinite(u_max)
+    cost = np.where(inversion.feasible & np.isfinite(gain), -gain, 0.0)
+    cost = np.where(~geometry, PENALTY_GEOMETRY, cost)
+    cost = np.where(geometry & ~real_u, PENALTY_UNREAL_U, cost)
+    above = real_u & ~inversion.feasible
+    excess = 1.0 - 1.0 / np.maximum(np.nan_to_num(u_max, posinf=1e300), 1.0)  # in [0, 1), growing with max |u|
+    return np.where(above, PENALTY_U_ABOVE_ONE + 0.9 * (PENALTY_UNREAL_U - PENALTY_U_ABOVE_ONE) * excess, cost)
+
+
+def _random_designs(rng: np.random.Generator, count: int, low: FloatArray, high: FloatArray) -> FloatArray:
+    x = rng.uniform(low, high, size=(count, low.size))
+    x[:, LEAD_COLUMN] = rng.choice(LEAD_SET_MM_PER_REV, size=count)
+    return x
+
+
+def bbo_minimise(cost: CostFunction, settings: BboSettings) -> BboResult:
+    """Simon's BBO of a cost such as (W18) over Table II (the module docstring's generation), seeded by `settings.seed`."""
+    rng = np.random.default_rng(settings.seed)
+    low = np.array([DESIGN_SEARCH_SPACE[v][0] for v in VARIABLES])
+    high = np.array([DESIGN_SEARCH_SPACE[v][1] for v in VARIABLES])
+    size, elites = settings.population, min(settings.elites, settings.population - 1)
+    population = _random_designs(rng, size, low, high)
+    costs = cost(population)
+    order = np.argsort(costs, kind="stable")
+    population, costs = population[order], costs[order]
+    history = [float(costs[0])]
+    rank = np.arange(1, size + 1)
+    emigration = (size + 1 - rank) / (size + 1)
+    immigration = 1.0 - emigration
+    wheel = np.cumsum(emigration) / emigration.sum()
+    for _ in range(settings.generations):
+        kept, kept_costs = population[:elites].copy(), costs[:elites].copy()
+        migrate = rng.random(population.shape) < immigration[:, None]
+        sources = np.minimum(np.searchsorted(wheel, rng.random(population.shape)), size - 1)
+        offspring = np.where(migrate, population[sources, np.arange(low.size)], population)
+        offspring = _mutate(rng, offspring, settings.mutation_probability, low, high)
+        offspring_costs = cost(offspring)
+        if elites:
+            worst = np.argsort(offspring_costs, kind="stable")[size - elites:]
+            offspring[worst], offspring_costs[worst] = kept, kept_costs
+        order = np.argsort(offspring_costs, kind="stable")
+        population, costs = offspring[order], offspring_costs[order]
+        history.append(float(costs[0]))
+    best = CrankSliderDesign(**{v: float(population[0, j]) for j, v in enumerate(VARIABLES)})
+    return BboResult(best, float(costs[0]), np.array(history), size * (settings.generations + 1))
+
+
+def _mutate(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray, high: FloatArray) -> FloatArray:
+    """With `probability` per habitat, one variable redrawn uniformly from its range (the lead from its set)."""
+    mutants = np.flatnonzero(rng.random(x.shape[0]) < probability)
+    columns = rng.integers(0, low.size, size=mutants.size)
+    fresh = _random_designs(rng, mutants.size, low, high)
+    x[mutants, columns] = fresh[np.arange(mutants.size), columns]
+    return x
+
+
+def optimise_design(name: str, gait: KneeGait, settings: BboSettings | None = None,
+                    fixed: CrankSliderFixed | None = None, ballscrew: BallscrewFriction | None = None) -> BboResult:
+    """BBO of the named model's design on the gait, cost (W18) with penalties (section IV, Tables I–II).
+
+    The Coulomb model without a given preload takes 10 % of each design's own peak (W20) force."""
+    ballscrew = ballscrew or BallscrewFriction()
+    model = ActuatorModel(name, fixed or CrankSliderFixed(), ballscrew, ballscrew.preload_n or 0.0)
+    return bbo_minimise(lambda x: design_costs(model, x, gait), settings or BboSettings())
