@@ -82,7 +82,7 @@ def test_optimize_json_reports_best_design_and_history(capsys: pytest.CaptureFix
     out = _json(capsys, "actuator", "optimize", "--model", "basic", "--population", "40", "--generations", "10",
                 "--seed", "4", "--json")
     history = out["cost_history_c"]
-    assert len(history) == 11 and all(b <= a for a, b in zip(history, history[1:]))  # elitism: never worse
+    assert len(history) == 11 and all(b <= a for a, b in zip(history, history[1:], strict=False))  # elitism: never worse
     best = out["best_design"]
     for name, (low, high) in DESIGN_SEARCH_SPACE.items():
         assert low <= best[name] <= high

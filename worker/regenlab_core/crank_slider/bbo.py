@@ -18,7 +18,7 @@ worst of the new.  The population is evaluated as one batch (`invert` is vectori
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
