@@ -21,7 +21,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 HERE = Path(__file__).resolve().parent
-MODULES = ("bench_read", "bench_analyze", "bench_simulate", "bench_service", "bench_pwm", "bench_compare", "bench_predict")
+MODULES = ("bench_read", "bench_analyze", "bench_simulate", "bench_service", "bench_pwm", "bench_compare", "bench_predict",
+           "bench_actuator")
 
 
 def _row(figure: dict) -> str:

@@ -45,6 +45,8 @@ LEAD_COLUMN = VARIABLES.index("lead_mm_per_rev")
 #: a smooth periodic input, where the trapezoid rule converges spectrally (Table IV's Δq_C agrees to
 #: 1e-8 C between 0.5, 1 and 2 ms)
 BBO_STEP_S = 2e-3
+#: designs per vectorised block: 25 × 494 samples ≈ 100 kB per array, twice as fast as one 200-row block
+BLOCK_DESIGNS = 25
 #: penalties added to a violating design's cost (feasible costs are −Δq_C, of order −1 C)
 PENALTY_GEOMETRY = 1000.0
 PENALTY_UNREAL_U = 100.0
@@ -64,7 +66,13 @@ class BboResult:
 
 
 def design_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
-    """Cost (W18) with section IV's penalties for each row of x (the order of `VARIABLES`)."""
+    """Cost (W18) with section IV's penalties for each row of x (the order of `VARIABLES`), evaluated
+    in blocks of `BLOCK_DESIGNS` rows so that each block's (designs × stride) arrays stay in cache."""
+    return np.concatenate([_block_costs(model, x[i : i + BLOCK_DESIGNS], gait)
+                           for i in range(0, x.shape[0], BLOCK_DESIGNS)])
+
+
+def _block_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
     designs = DesignBatch.from_matrix(x)
     if model.name == "coulomb" and model.ballscrew.preload_n is None:
         peak = peak_axial_force_n(designs, gait, model.fixed)
