@@ -17,7 +17,8 @@ from regenlab_core.crank_slider.bbo import (
 )
 from regenlab_core.crank_slider.design import evaluate_design
 from regenlab_core.crank_slider.gait_input import winter_knee_gait
-from regenlab_core.crank_slider.models import ActuatorModel
+from regenlab_core.crank_slider.inversion import invert
+from regenlab_core.crank_slider.models import ActuatorModel, DesignBatch
 from regenlab_schema import (
     DESIGN_SEARCH_SPACE,
     LEAD_SET_MM_PER_REV,
@@ -27,8 +28,6 @@ from regenlab_schema import (
     CrankSliderFixed,
 )
 
-#: a reduced budget (100 × 30, a seventh of Table I's 200 × 100 evaluations) keeps ten runs near 10 s
-REDUCED = {"population": 100, "generations": 30}
 BASIC = ActuatorModel("basic", CrankSliderFixed(), BallscrewFriction())
 
 
@@ -55,11 +54,30 @@ def test_cost_is_w18_and_penalties_rank_violations(bbo_gait) -> None:
     assert design_costs(BASIC, zero_links, bbo_gait)[0] >= PENALTY_U_ABOVE_ONE
 
 
+@pytest.mark.parametrize("name", ["basic", "coulomb", "efficiency"])
+def test_compiled_costs_equal_the_numpy_inversion(name, bbo_gait) -> None:
+    rng = np.random.default_rng(11)
+    x = np.column_stack([rng.uniform(*DESIGN_SEARCH_SPACE[v], 600) for v in VARIABLES])
+    x[:, VARIABLES.index("lead_mm_per_rev")] = rng.choice(LEAD_SET_MM_PER_REV, 600)
+    model = ActuatorModel(name, CrankSliderFixed(), BallscrewFriction(preload_n=142.1), 142.1 if name == "coulomb" else 0.0)
+    costs = design_costs(model, x, bbo_gait)
+    inversion = invert(model, DesignBatch.from_matrix(x), bbo_gait)
+    feasible = inversion.feasible
+    assert 50 < feasible.sum() < 550  # both kinds are exercised
+    np.testing.assert_allclose(costs[feasible], -inversion.delta_charge_c[feasible], rtol=1e-9, atol=1e-9)
+    assert np.all(costs[~feasible] >= PENALTY_U_ABOVE_ONE)
+    geometry = ~inversion.motion.feasible
+    assert np.all(costs[geometry] == PENALTY_GEOMETRY)
+    above_one = ~feasible & ~geometry & (costs < PENALTY_UNREAL_U)
+    np.testing.assert_allclose(costs[above_one], PENALTY_U_ABOVE_ONE + 0.9 * (PENALTY_UNREAL_U - PENALTY_U_ABOVE_ONE)
+                               * (1 - 1 / inversion.u_max[above_one]), rtol=1e-9)
+
+
 def test_bbo_beats_table_iv_from_every_seed_within_the_constraints(bbo_gait) -> None:
     table_iv_gain = 0.3935
     gains = []
     for seed in range(10):
-        result = optimise_design("basic", bbo_gait, BboSettings(**REDUCED, seed=seed))
+        result = optimise_design("basic", bbo_gait, BboSettings(seed=seed))  # Table I's full budget, ~0.7 s a run
         best = result.best_design
         for name, (low, high) in DESIGN_SEARCH_SPACE.items():
             assert low <= getattr(best, name) <= high, name

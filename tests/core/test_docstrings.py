@@ -54,6 +54,7 @@ PHYSICS_MODULES = (
     "regenlab_core.crank_slider.simulation",
     "regenlab_core.crank_slider.design",
     "regenlab_core.crank_slider.bbo",
+    "regenlab_core.crank_slider.cost_kernel",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

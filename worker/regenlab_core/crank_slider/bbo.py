@@ -5,14 +5,16 @@ per generation.  Table II: the search box of C, K, a, d, γ, ϕ_l, q_C0 and the 
 Cost (W18) = −(q_C,final − q_C,initial) from the u-inversion's (W16); designs that violate a
 constraint get a penalty above every feasible cost, graded so that the search is led back:
 geometry without real b or G (W1)–(W3) worst, then u not real, then |u| > 1 by how far
-(10 + 81·(1 − 1/max|u|), below the unreal-u penalty).
+(10⁴ + 9·10⁴·(1 − 1/max|u|), below the unreal-u penalty); every penalty is above the worst feasible cost,
+a design that empties its capacitor (−Δq_C ≤ q_C0 ≤ 8000 C).
 
 One generation (Simon's algorithm): rank the habitats by cost; habitat k (k = 1 best) emigrates
 with μ_k = (P + 1 − k)/(P + 1) and immigrates with λ_k = 1 − μ_k; each variable of each habitat
 is replaced, with probability λ_k, by that variable of a habitat drawn with probability ∝ μ;
 with the mutation probability a habitat has one variable redrawn from its range (the lead from
 its set); the new population replaces the old except that the elites of the old replace the
-worst of the new.  The population is evaluated as one batch (`invert` is vectorised).
+worst of the new.  The population is evaluated as one batch by a compiled kernel of the inversion
+(`cost_kernel`, held equal to the vectorised `invert`).
 """
 
 from __future__ import annotations
@@ -32,10 +34,10 @@ from regenlab_schema import (
     CrankSliderFixed,
 )
 
+from .cost_kernel import BAD_GEOMETRY, FEASIBLE, MODEL_CODES, UNREAL_U, population_charge_kernel
 from .design import PRELOAD_FRACTION_OF_PEAK_FORCE, peak_axial_force_n
 from .gait_input import KneeGait
-from .inversion import invert
-from .models import ActuatorModel, DesignBatch
+from .models import ActuatorModel, DesignBatch, coulomb_friction_torques_nm
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -45,12 +47,10 @@ LEAD_COLUMN = VARIABLES.index("lead_mm_per_rev")
 #: a smooth periodic input, where the trapezoid rule converges spectrally (Table IV's Δq_C agrees to
 #: 1e-8 C between 0.5, 1 and 2 ms)
 BBO_STEP_S = 2e-3
-#: designs per vectorised block: 25 × 494 samples ≈ 100 kB per array, twice as fast as one 200-row block
-BLOCK_DESIGNS = 25
-#: penalties added to a violating design's cost (feasible costs are −Δq_C, of order −1 C)
-PENALTY_GEOMETRY = 1000.0
-PENALTY_UNREAL_U = 100.0
-PENALTY_U_ABOVE_ONE = 10.0
+#: the cost of a violating design: above every feasible cost (−Δq_C ≤ q_C0 ≤ 8000 C in Table II)
+PENALTY_GEOMETRY = 1e6
+PENALTY_UNREAL_U = 1e5
+PENALTY_U_ABOVE_ONE = 1e4
 
 CostFunction = Callable[[FloatArray], FloatArray]
 
@@ -66,30 +66,26 @@ class BboResult:
 
 
 def design_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
-    """Cost (W18) with section IV's penalties for each row of x (the order of `VARIABLES`), evaluated
-    in blocks of `BLOCK_DESIGNS` rows so that each block's (designs × stride) arrays stay in cache."""
-    return np.concatenate([_block_costs(model, x[i : i + BLOCK_DESIGNS], gait)
-                           for i in range(0, x.shape[0], BLOCK_DESIGNS)])
-
-
-def _block_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
-    designs = DesignBatch.from_matrix(x)
+    """Cost (W18) with section IV's penalties for each row of x (the order of `VARIABLES`), by the
+    compiled inversion of the whole population (`cost_kernel`)."""
+    lead = x[:, LEAD_COLUMN] * 1e-3 / (2.0 * np.pi)
+    preload = np.asarray(model.preload_n, dtype=np.float64)
     if model.name == "coulomb" and model.ballscrew.preload_n is None:
-        peak = peak_axial_force_n(designs, gait, model.fixed)
-        preload = PRELOAD_FRACTION_OF_PEAK_FORCE * np.nan_to_num(peak)[:, None]
-        model = ActuatorModel(model.name, model.fixed, model.ballscrew, preload)  # type: ignore[arg-type]
-    with np.errstate(all="ignore"):
-        inversion = invert(model, designs, gait)
-        gain = inversion.charge_c[:, -1] - designs.charge0_c[:, 0]
-        u_max = inversion.u_max
-    geometry = inversion.motion.feasible
-    real_u = geometry & np.all(np.isfinite(inversion.charge_c), axis=-1) & np.isfinite(u_max)
-    cost = np.where(inversion.feasible & np.isfinite(gain), -gain, 0.0)
-    cost = np.where(~geometry, PENALTY_GEOMETRY, cost)
-    cost = np.where(geometry & ~real_u, PENALTY_UNREAL_U, cost)
-    above = real_u & ~inversion.feasible
-    excess = 1.0 - 1.0 / np.maximum(np.nan_to_num(u_max, posinf=1e300), 1.0)  # in [0, 1), growing with max |u|
-    return np.where(above, PENALTY_U_ABOVE_ONE + 0.9 * (PENALTY_UNREAL_U - PENALTY_U_ABOVE_ONE) * excess, cost)
+        peak = peak_axial_force_n(DesignBatch.from_matrix(x), gait, model.fixed)
+        preload = PRELOAD_FRACTION_OF_PEAK_FORCE * np.nan_to_num(peak)
+    extension, retraction = coulomb_friction_torques_nm(lead, model.ballscrew, preload)  # type: ignore[arg-type]
+    fixed = model.fixed
+    motor = np.array([fixed.motor_constant_nm_per_a, fixed.armature_resistance_ohm, fixed.motor_inertia_kg_m2,
+                      fixed.nut_mass_kg, fixed.offset_c_m])
+    gain, u_max, status = population_charge_kernel(
+        np.ascontiguousarray(x, dtype=np.float64), gait.knee_angle_rad, gait.knee_velocity_rad_s,
+        gait.knee_accel_rad_s2, gait.knee_moment_nm, gait.step_s, motor, MODEL_CODES[model.name],
+        model.ballscrew.force_driven_efficiency, np.broadcast_to(extension, gain_shape := lead.shape).copy(),
+        np.broadcast_to(retraction, gain_shape).copy())
+    excess = 1.0 - 1.0 / np.maximum(u_max, 1.0)  # in [0, 1), growing with max |u|
+    penalty = PENALTY_U_ABOVE_ONE + 0.9 * (PENALTY_UNREAL_U - PENALTY_U_ABOVE_ONE) * excess
+    return np.select([status == FEASIBLE, status == BAD_GEOMETRY, status == UNREAL_U], [-gain, PENALTY_GEOMETRY,
+                     PENALTY_UNREAL_U], penalty)
 
 
 def _random_designs(rng: np.random.Generator, count: int, low: FloatArray, high: FloatArray) -> FloatArray:
