@@ -71,7 +71,7 @@ class PredictedStride(BaseModel):
         terminal_velocity_rad_s=("terminal swing velocity", "θ̇_K,HS"), swing_duration_s=("swing duration", "T_sw"),
         electrical_j=("swing electrical energy", "E_E"), saturated_samples=("saturated samples", "n_sat"),
         t_s=("time", "t"), knee_angle_rad=("knee angle", "θ_K"), damping_knee_nms_rad=("knee damping", "b_K"),
-        commanded_damping_nms_rad=("commanded damping", "b*"))
+        damping_motor_nms_rad=("motor damping", "b_M"), commanded_damping_nms_rad=("commanded damping", "b*"))
 
     index: int = Field(description="Stride number within the trial, from 0 [1]")
     configuration: str = Field(description="Controller configuration simulated: the given one, or the stride's "
@@ -91,6 +91,9 @@ class PredictedStride(BaseModel):
     knee_angle_rad: list[float] = Field(description="Predicted knee angle θ_K at each sample [rad]")
     damping_knee_nms_rad: list[float] = Field(
         description="Knee damping applied at each sample: the command after saturation [N·m·s/rad]")
+    damping_motor_nms_rad: list[float] = Field(
+        description="The applied damping at the motor, b_M = b_K / n(θ_K)² with the device's transmission (5.2), "
+                    "at each sample [N·m·s/rad]")
     commanded_damping_nms_rad: list[float] = Field(
         description="Knee damping the control law commands at each sample, before saturation [N·m·s/rad]")
 

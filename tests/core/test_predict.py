@@ -110,6 +110,11 @@ def test_saturation_is_reported_where_the_command_exceeds_the_short_circuit_limi
         assert len(named) == int(bool(stride["saturated_samples"]))
         applied = np.array(stride["damping_knee_nms_rad"])
         assert np.all(applied <= drive_model.short_circuit_damping_knee(knee, recorded.device.drive) * (1 + 1e-12))
+        # the same damping at the motor, b_M = b_K / n(θ_K)² (5.2): reflected back it is the knee's
+        n = drive_model.transmission_ratio(knee, recorded.device.drive)
+        motor = np.array(stride["damping_motor_nms_rad"])
+        assert motor.shape == applied.shape and np.all(n > 1.0)
+        np.testing.assert_allclose(motor * n**2, applied, rtol=1e-12, atol=1e-15)
 
 
 def test_kinematic_limits_are_warnings_naming_stride_and_value(folder: Path) -> None:

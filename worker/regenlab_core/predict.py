@@ -164,10 +164,13 @@ def _simulated(basis: PredictionBasis, configurations: Sequence[str], params: Co
     return [found for found in out if found is not None]
 
 
-def _stride_record(swing: RecordedSwing, configuration: str, result: SwingResult, row: int) -> dict[str, Any]:
+def _stride_record(swing: RecordedSwing, configuration: str, result: SwingResult, row: int,
+                   device: DeviceProfile) -> dict[str, Any]:
     phases = {name: {field: float(np.asarray(getattr(getattr(result, name), field))[row]) for field in _PHASE_ENERGIES}
               for name in SWING_PHASES}
     t = np.asarray(result.t_s)[row]
+    knee_angle_rad = np.asarray(result.knee_angle_rad)[row]
+    damping_knee_nms_rad = np.asarray(result.knee_damping_nms_rad)[row]
     return {
         "index": swing.index,
         "configuration": configuration,
@@ -179,8 +182,10 @@ def _stride_record(swing: RecordedSwing, configuration: str, result: SwingResult
         "saturated_samples": int(result.n_saturated[row]),
         "phases": phases,
         "t_s": (t + swing.t_toe_off_s).tolist(),
-        "knee_angle_rad": np.asarray(result.knee_angle_rad)[row].tolist(),
-        "damping_knee_nms_rad": np.asarray(result.knee_damping_nms_rad)[row].tolist(),
+        "knee_angle_rad": knee_angle_rad.tolist(),
+        "damping_knee_nms_rad": damping_knee_nms_rad.tolist(),
+        "damping_motor_nms_rad": np.asarray(control.motor_from_knee_damping(
+            damping_knee_nms_rad, knee_angle_rad, device.drive)).tolist(),
         "commanded_damping_nms_rad": np.asarray(result.commanded_damping_nms_rad)[row].tolist(),
     }
 
@@ -225,7 +230,7 @@ def predict_basis(basis: PredictionBasis, params: ControllerParams, *, configura
     predicted one.  Only the swings are simulated: the basis is what does not depend on `params`."""
     configurations = _configurations(basis.swings, configuration)
     simulated = _simulated(basis, configurations, params, drive_model)
-    strides = [_stride_record(swing, label, *found)
+    strides = [_stride_record(swing, label, *found, basis.device)
                for swing, label, found in zip(basis.swings, configurations, simulated)]
     warnings = [warning for record in strides for warning in _warnings(record, limits)]
     return {"strides": strides, "summary": _summary(strides, basis.swings), "warnings": warnings}

@@ -163,6 +163,7 @@ export const FIELDS = {
     t_s: { label: "time", symbol: "t", unit: "s", type: "number", list: true, description: "Sample times of the simulated swing, in the log's time [s]" },
     knee_angle_rad: { label: "knee angle", symbol: "θ_K", unit: "rad", type: "number", list: true, description: "Predicted knee angle θ_K at each sample [rad]" },
     damping_knee_nms_rad: { label: "knee damping", symbol: "b_K", unit: "N·m·s/rad", type: "number", list: true, description: "Knee damping applied at each sample: the command after saturation [N·m·s/rad]" },
+    damping_motor_nms_rad: { label: "motor damping", symbol: "b_M", unit: "N·m·s/rad", type: "number", list: true, description: "The applied damping at the motor, b_M = b_K / n(θ_K)² with the device's transmission (5.2), at each sample [N·m·s/rad]" },
     commanded_damping_nms_rad: { label: "commanded damping", symbol: "b*", unit: "N·m·s/rad", type: "number", list: true, description: "Knee damping the control law commands at each sample, before saturation [N·m·s/rad]" },
   },
   PredictedSwingPhases: {

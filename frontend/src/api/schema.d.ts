@@ -3005,6 +3005,11 @@ export interface components {
              */
             damping_knee_nms_rad: number[];
             /**
+             * Damping Motor Nms Rad
+             * @description The applied damping at the motor, b_M = b_K / n(θ_K)² with the device's transmission (5.2), at each sample [N·m·s/rad]
+             */
+            damping_motor_nms_rad: number[];
+            /**
              * Commanded Damping Nms Rad
              * @description Knee damping the control law commands at each sample, before saturation [N·m·s/rad]
              */
