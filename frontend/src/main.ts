@@ -12,6 +12,7 @@ import { renderLogin } from "./pages/login";
 import type { Cleanup, PageContext } from "./pages/page";
 import { renderTrial } from "./pages/trial";
 import { renderTrials } from "./pages/trials";
+import { renderTuning } from "./pages/tuning";
 
 const app = document.getElementById("app") as HTMLElement;
 const nav = document.getElementById("nav") as HTMLElement;
@@ -69,6 +70,7 @@ async function render(): Promise<void> {
   else if (route.page === "compare") cleanup = renderCompare(app, route.search, ctx.navigate);
   else if (route.page === "fidelity") cleanup = renderFidelity(app);
   else if (route.page === "optimal") cleanup = renderOptimal(app, route.search);
+  else if (route.page === "tuning") cleanup = renderTuning(app, route.patientId, route.search);
   else app.append(el("h1", {}, "Not found"), el("p", {}, `No page at ${route.path}. `, el("a", { href: "/trials", "data-link": true }, "Go to the trials.")));
 }
 

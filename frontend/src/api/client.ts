@@ -51,6 +51,8 @@ type BodyParam<O> = O extends { requestBody: infer R }
 export type Options<O> = PathParams<O> & QueryParams<O> & BodyParam<O> & {
   /** Do not redirect on 401 (the login form shows the problem instead). */
   allowUnauthorized?: boolean;
+  /** Aborts the request (a superseded one): the call rejects with the signal's AbortError. */
+  signal?: AbortSignal;
 };
 /** The options argument, optional when nothing in it is required. */
 type Args<O> = object extends Options<O> ? [options?: Options<O>] : [options: Options<O>];
@@ -112,6 +114,11 @@ export function handleUnauthorized(): void {
   onUnauthorized();
 }
 
+/** The rejection of a request its AbortSignal aborted (not an error to show). */
+export function isAbort(error: unknown): boolean {
+  return error instanceof DOMException && error.name === "AbortError";
+}
+
 export function errorMessage(error: unknown): string {
   if (error instanceof ApiError) return error.problem.detail || error.message;
   if (error instanceof Error) return error.message;
@@ -125,6 +132,7 @@ interface RawOptions {
   query?: Record<string, string | number | boolean | null | undefined>;
   body?: unknown;
   allowUnauthorized?: boolean;
+  signal?: AbortSignal;
 }
 
 /** `path` with its `{name}` placeholders filled in (URL-encoded) and the query appended
@@ -152,7 +160,8 @@ async function send(method: Method, path: string, options: RawOptions = {}): Pro
     headers["Content-Type"] = "application/json";
     body = JSON.stringify(options.body);
   }
-  const response = await fetch(buildUrl(path, options), { method: verb, headers, body, credentials: "same-origin" });
+  const response = await fetch(buildUrl(path, options), { method: verb, headers, body, credentials: "same-origin",
+    signal: options.signal });
   if (response.ok) return response;
   const problem = toProblem(response.status, response.statusText, await response.text());
   if (response.status === 401 && !options.allowUnauthorized) handleUnauthorized();

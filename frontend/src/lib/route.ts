@@ -8,6 +8,7 @@ export type Route =
   | { page: "compare"; search: string }
   | { page: "fidelity" }
   | { page: "optimal"; search: string }
+  | { page: "tuning"; patientId: string; search: string }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -21,6 +22,8 @@ export function parseRoute(pathname: string, search = ""): Route {
   if (path === "/compare") return { page: "compare", search };
   if (path === "/fidelity") return { page: "fidelity" };
   if (path === "/optimal") return { page: "optimal", search };
+  const tuning = /^\/patients\/([^/]+)\/tuning$/.exec(path);
+  if (tuning?.[1]) return { page: "tuning", patientId: decodeURIComponent(tuning[1]), search };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
@@ -38,3 +41,7 @@ export function loginUrl(currentPath: string): string {
 }
 
 export const trialUrl = (id: string | number): string => `/trials/${encodeURIComponent(String(id))}`;
+
+/** The tuning page of a patient, with the trial to predict on when one is named. */
+export const tuningUrl = (patientId: string | number, trialId?: string | number): string =>
+  `/patients/${encodeURIComponent(String(patientId))}/tuning${trialId === undefined ? "" : `?trial=${encodeURIComponent(String(trialId))}`}`;

@@ -7,6 +7,7 @@ import type { StrideRecord, TrialDetail } from "../api/types";
 import { clear, el, errorBox, progressBar } from "../lib/dom";
 import { bytes, dateTime, describeError } from "../lib/format";
 import { followJob, progressPercent, type JobFollower } from "../lib/jobs";
+import { tuningUrl } from "../lib/route";
 import type { Cleanup } from "./page";
 import { phaseBars, speedSummaryChart, strideOverlays } from "./trial-charts";
 import { IdentificationPanel } from "./trial-identify";
@@ -28,7 +29,9 @@ function header(trial: TrialDetail): HTMLElement {
   return el("div", { class: "trial-header" },
     el("h1", {}, trial.filename || `Trial ${trial.id}`, " ",
       el("span", { class: `status status-${trial.status}`, "data-testid": "trial-status", "data-status": trial.status }, trial.status)),
-    el("dl", { class: "facts" }, ...facts.flatMap(([name, value]) => [el("dt", {}, name), el("dd", {}, value)])));
+    el("dl", { class: "facts" }, ...facts.flatMap(([name, value]) => [el("dt", {}, name), el("dd", {}, value)])),
+    trial.patient_id === null ? null : el("p", {}, el("a", { href: tuningUrl(trial.patient_id, trial.id), "data-link": true,
+      "data-testid": "tuning-link" }, "Tune this patient's parameters on this trial")));
 }
 
 function warnings(trial: TrialDetail): HTMLElement | null {

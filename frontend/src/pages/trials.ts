@@ -6,7 +6,7 @@ import type { Job, Patient, TrialSummary } from "../api/types";
 import { clear, el, errorBox, progressBar } from "../lib/dom";
 import { dateTime, describeError } from "../lib/format";
 import { followJob, isTerminal, progressPercent, type JobFollower } from "../lib/jobs";
-import { trialUrl } from "../lib/route";
+import { trialUrl, tuningUrl } from "../lib/route";
 import { uploadTrial } from "../lib/upload";
 import type { Cleanup } from "./page";
 
@@ -31,7 +31,9 @@ function trialRow(trial: TrialSummary, patients: PatientCodes): HTMLElement {
     el("td", {}, el("a", { href: trialUrl(trial.id), "data-link": true }, trial.filename || `trial ${trial.id}`)),
     el("td", {}, statusBadge(trial.status)),
     el("td", { class: "num" }, trial.n_strides ?? "–"),
-    el("td", {}, patient),
+    el("td", {}, trial.patient_id === null ? patient
+      : el("a", { href: tuningUrl(trial.patient_id), "data-link": true, "data-testid": `tuning-link-${trial.id}`,
+        title: "tune this patient's parameters" }, patient)),
     el("td", {}, dateTime(trial.uploaded_at)),
   );
 }
