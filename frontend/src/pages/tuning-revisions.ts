@@ -37,7 +37,7 @@ export class RevisionPanel {
   private basedOn: Revision | null;
   private shownDiff: Revision | null = null;
 
-  constructor(private readonly patientId: string, role: string, canSave: boolean, private history: Revision[],
+  constructor(private readonly patientId: string, role: string, private readonly canSave: boolean, private history: Revision[],
               private readonly hooks: RevisionHooks) {
     this.basedOn = history[0] ?? null;
     this.save.disabled = !canSave;
@@ -66,13 +66,13 @@ export class RevisionPanel {
       return;
     }
     this.list.replaceChildren(...this.history.map((row) => {
-      const load = el("button", { type: "button", class: "link", "data-testid": `revision-load-${row.revision}` }, "load");
+      const load = el("button", { type: "button", class: "small-button", "data-testid": `revision-load-${row.revision}` }, "load");
       load.addEventListener("click", () => {
         this.basedOn = row;
         this.hooks.load(row.parameters as Record<string, number>);
         this.renderHistory();
       });
-      const diff = el("button", { type: "button", class: "link", "data-testid": `revision-diff-${row.revision}` }, "diff");
+      const diff = el("button", { type: "button", class: "small-button", "data-testid": `revision-diff-${row.revision}` }, "diff");
       diff.addEventListener("click", () => void this.showDiff(row));
       return el("li", { "data-testid": `revision-${row.revision}`, "data-id": row.id, "data-status": row.status },
         el("strong", {}, `revision ${row.revision}: ${row.label}`), ` — ${row.status}, by ${row.author?.email ?? "a removed account"}, `,
@@ -132,7 +132,7 @@ export class RevisionPanel {
       if (error instanceof ApiError) this.hooks.showErrors(parameterMessages(error.problem));
       this.saveStatus.replaceChildren(errorBox(errorMessage(error), "revision-save-error"));
     } finally {
-      this.save.disabled = false;
+      this.save.disabled = !this.canSave;
     }
   }
 }
