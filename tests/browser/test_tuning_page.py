@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import re
 import statistics
+import time
 from pathlib import Path
 from typing import Any
 
@@ -139,6 +140,7 @@ def test_tuning_page_predicts_saves_and_explains(browser, live_server: LiveServe
                 assert f"[{field['x-unit']}]" in page.get_by_test_id(f"param-row-{name}").inner_text()
 
             limits = _page_limits(page)
+            assert limits == api.get("/api/clinic/policy").json()["policy"]["prediction_limits"]
             before = _api_prediction(api, trial_id, _page_parameters(page, names), limits)
             assert len(before["strides"]) >= 19
             assert _plotted(page) == _expected(before)
@@ -178,6 +180,13 @@ def test_tuning_page_predicts_saves_and_explains(browser, live_server: LiveServe
             print(f"tuning round trip over {ROUND_TRIPS} changes of a {len(after['strides'])}-stride trial: median "
                   f"{median:.0f} ms, min {min(round_trips):.0f} ms, max {max(round_trips):.0f} ms (target 150 ms)")
             assert median < ROUND_TRIP_MEDIAN_BOUND_MS
+            server_ms = []
+            for k in range(ROUND_TRIPS):
+                started = time.perf_counter()
+                _api_prediction(api, trial_id, {**raised, GAMMA1: 0.95 + 0.05 * k}, limits)
+                server_ms.append(1000 * (time.perf_counter() - started))
+            print(f"the same requests from the test's HTTP client: median {statistics.median(server_ms):.0f} ms, "
+                  f"max {max(server_ms):.0f} ms")
 
             # save: revision 1 (no parent), then revision 2 changing δ_M only, diffed against 1
             page.get_by_test_id(f"param-{GAMMA1}").fill("1.2")
@@ -207,6 +216,15 @@ def test_tuning_page_predicts_saves_and_explains(browser, live_server: LiveServe
             assert int(table.get_attribute("data-changed")) == 1
             row = page.get_by_test_id(f"diff-row-{DELTA_M}")
             assert (float(row.get_attribute("data-from")), float(row.get_attribute("data-to"))) == (1.0, 0.5)
+            # any revision against any other: revision 1 against revision 2
+            page.get_by_test_id("diff-against").select_option(second_id)
+            page.get_by_test_id("revision-diff-1").click()
+            page.locator(f'[data-testid="revision-diff"][data-id="{first_id}"][data-against="{second_id}"]').wait_for(
+                timeout=PAGE_TIMEOUT_MS)
+            backwards = api.get(f"/api/parameter-sets/{first_id}/diff", params={"against": second_id}).json()
+            assert backwards["changed"] == {DELTA_M: {"from": 0.5, "to": 1.0}}
+            row = page.get_by_test_id(f"diff-row-{DELTA_M}")
+            assert (float(row.get_attribute("data-from")), float(row.get_attribute("data-to"))) == (0.5, 1.0)
 
             # outside the physical bounds: the prediction's 422, beside γ1
             page.get_by_test_id(f"param-{GAMMA1}").fill("500")

@@ -73,9 +73,10 @@ class TuningPage {
     this.root.replaceChildren(el("h1", {}, "Tuning"), el("p", { class: "muted", "data-testid": "tuning-loading" }, "loading…"));
     try {
       const path = { patient_id: this.patientId };
-      const [patient, schema, trials, me, history] = await Promise.all([
+      const [patient, schema, trials, me, history, clinic] = await Promise.all([
         api.get("/api/patients/{patient_id}", { path }), api.get("/api/parameter-schema"), api.get("/api/trials"),
-        api.get("/api/auth/me"), api.get("/api/patients/{patient_id}/parameter-sets", { path })]);
+        api.get("/api/auth/me"), api.get("/api/patients/{patient_id}/parameter-sets", { path }),
+        api.get("/api/clinic/policy")]);
       if (this.stopped) return;
       const specs = parameterSpecs(schema);
       const analysed = trials.filter((trial) => trial.patient_id === this.patientId && trial.status === "analyzed")
@@ -85,14 +86,17 @@ class TuningPage {
         load: (values) => this.setParameters(values),
         showErrors: (messages) => this.showParameterErrors(messages),
       });
-      this.build(patient.code, specs, analysed, history[0]?.parameters ?? null);
+      this.build(patient.code, specs, analysed, history[0]?.parameters ?? null, clinic.policy.prediction_limits ?? {});
     } catch (error) {
       if (this.stopped) return;
       this.root.replaceChildren(el("h1", {}, "Tuning"), errorBox(errorMessage(error), "tuning-load-error"));
     }
   }
 
-  private build(code: string, specs: ParameterSpec[], trials: TrialSummary[], start: Record<string, number> | null): void {
+  /** The form: the newest revision's values (else the defaults) and the clinic's warning limits
+   * (the ones approval checks against). */
+  private build(code: string, specs: ParameterSpec[], trials: TrialSummary[], start: Record<string, number> | null,
+                clinicLimits: Partial<Record<LimitName, number>>): void {
     const changed = () => this.predict(performance.now());
     this.controls = specs.map((spec) => new ParameterControl(spec, start?.[spec.name] ?? spec.default, changed));
     const wanted = new URLSearchParams(this.search).get("trial");
@@ -103,7 +107,7 @@ class TuningPage {
     this.configuration.addEventListener("change", changed);
     const limits = LIMITS.map((name) => {
       const meta = FIELDS.PredictionLimits[name];
-      const input = el("input", { type: "number", step: "any", value: String(meta.default ?? ""),
+      const input = el("input", { type: "number", step: "any", value: String(clinicLimits[name] ?? meta.default ?? ""),
         "data-testid": `limit-${name}`, title: meta.description ?? "" });
       input.addEventListener("input", changed);
       this.limitInputs.set(name, input);
@@ -116,7 +120,7 @@ class TuningPage {
       el("label", { class: "field" }, el("span", {}, "controller"), this.configuration),
       el("h3", {}, "Control-law parameters (laws (5.5)–(5.9), Table 5.3)"),
       ...this.controls.map((control) => control.root),
-      el("h3", {}, "Warning limits"), ...limits);
+      el("h3", {}, "Warning limits (the clinic's policy)"), ...limits);
     form.addEventListener("submit", (event) => event.preventDefault());
     const results = el("div", { class: "drive-results" },
       el("section", { class: "card" }, el("h2", {}, "Prediction on the recorded strides"), this.status, this.error,
