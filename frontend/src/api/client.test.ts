@@ -1,5 +1,5 @@
 import { afterEach, describe, expect, it, vi } from "vitest";
-import { ApiError, api, buildUrl, CSRF_HEADER, CSRF_VALUE, setUnauthorizedHandler } from "./client";
+import { ApiError, api, buildUrl, CSRF_HEADER, CSRF_VALUE, isAbort, setUnauthorizedHandler } from "./client";
 
 interface Sent {
   url: string;
@@ -24,6 +24,22 @@ afterEach(() => {
 });
 
 describe("the typed client", () => {
+  it("hands a call's AbortSignal to fetch, and an aborted call rejects as an abort", async () => {
+    const sent: Sent[] = [];
+    vi.stubGlobal("fetch", (url: string, init: RequestInit) => {
+      sent.push({ url, init });
+      return new Promise((_, reject) => init.signal?.addEventListener("abort", () =>
+        reject(new DOMException("The operation was aborted.", "AbortError"))));
+    });
+    const controller = new AbortController();
+    const call = api.post("/api/trials/{trial_id}/predict", { path: { trial_id: "t1" }, body: {}, signal: controller.signal });
+    expect(sent[0]?.init.signal).toBe(controller.signal);
+    controller.abort();
+    const error: unknown = await call.catch((caught: unknown) => caught);
+    expect(isAbort(error)).toBe(true);
+    expect(isAbort(new ApiError({ type: "about:blank", title: "x", status: 422, detail: "x" }))).toBe(false);
+  });
+
   it("fills in path parameters, encoded, and leaves out absent query parameters", () => {
     expect(buildUrl("/api/trials/{trial_id}/strides", { path: { trial_id: "a/b c" }, query: { format: "csv", x: null } }))
       .toBe("/api/trials/a%2Fb%20c/strides?format=csv");
