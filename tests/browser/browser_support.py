@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
+
+LOGIN_TIMEOUT_MS = 120_000
 
 
 @dataclass(frozen=True)
@@ -22,3 +25,12 @@ def session_client(context, server: LiveServer) -> "httpx.Client":
     cookies = {cookie["name"]: cookie["value"] for cookie in context.cookies()}
     return httpx.Client(base_url=server.base_url, cookies=cookies, headers={"X-Requested-With": "regenlab"},
                         timeout=120, limits=httpx.Limits(max_keepalive_connections=0))
+
+
+def log_in(page, server: LiveServer, email: str | None = None) -> None:
+    """Log in on the login page as `email` (the server's account by default) and land on /trials."""
+    page.goto(f"{server.base_url}/login")
+    page.get_by_test_id("login-email").fill(email or server.email)
+    page.get_by_test_id("login-password").fill(server.password)
+    page.get_by_test_id("login-submit").click()
+    page.wait_for_url(re.compile(r"/trials$"), timeout=LOGIN_TIMEOUT_MS)

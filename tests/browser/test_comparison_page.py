@@ -20,7 +20,7 @@ from regenlab_core.comparison import compared_fields
 from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
-from browser_support import LiveServer, session_client
+from browser_support import LiveServer, log_in, session_client
 
 JOB_TIMEOUT_MS = 180_000
 PAGE_TIMEOUT_MS = 60_000
@@ -35,14 +35,6 @@ def trial_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("logs") / "three_controllers.mcap"
     write_mcap(path, generate_trial(SPEC).samples)
     return path
-
-
-def _log_in(page, server: LiveServer) -> None:
-    page.goto(f"{server.base_url}/login")
-    page.get_by_test_id("login-email").fill(server.email)
-    page.get_by_test_id("login-password").fill(server.password)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url(re.compile(r"/trials$"), timeout=PAGE_TIMEOUT_MS)
 
 
 def _analysed_trial(page, context, server: LiveServer, log: Path) -> str:
@@ -103,7 +95,7 @@ def test_comparison_page_downloads_and_one_page_report(browser, live_server: Liv
     context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
     page = context.new_page()
     try:
-        _log_in(page, live_server)
+        log_in(page, live_server)
         trial_id = _analysed_trial(page, context, live_server, trial_log)
         page.get_by_test_id("nav-compare").click()
         page.wait_for_url(re.compile(r"/compare$"), timeout=PAGE_TIMEOUT_MS)
@@ -195,7 +187,7 @@ def test_a_bad_group_shows_the_servers_problem(browser, live_server: LiveServer,
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        _log_in(page, live_server)
+        log_in(page, live_server)
         page.goto(f"{live_server.base_url}/compare?a={'0' * 32}&b={'0' * 32}")
         error = page.get_by_test_id("compare-error")
         error.wait_for(timeout=PAGE_TIMEOUT_MS)

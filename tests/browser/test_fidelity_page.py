@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import re
 
-from browser_support import LiveServer, session_client
+from browser_support import LiveServer, log_in, session_client
 
 PAGE_TIMEOUT_MS = 120_000
 VIEWPORT = {"width": 1400, "height": 1000}
@@ -16,11 +16,7 @@ def test_fidelity_page_shows_the_apis_figures(browser, live_server: LiveServer) 
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        page.goto(f"{live_server.base_url}/login")
-        page.get_by_test_id("login-email").fill(live_server.email)
-        page.get_by_test_id("login-password").fill(live_server.password)
-        page.get_by_test_id("login-submit").click()
-        page.wait_for_url(re.compile(r"/trials$"), timeout=PAGE_TIMEOUT_MS)
+        log_in(page, live_server)
         page.get_by_test_id("nav-fidelity").click()
         page.wait_for_url(re.compile(r"/fidelity$"), timeout=PAGE_TIMEOUT_MS)
         page.get_by_test_id("fidelity-table").wait_for(timeout=PAGE_TIMEOUT_MS)

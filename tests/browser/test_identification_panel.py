@@ -13,7 +13,7 @@ import pytest
 from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
-from browser_support import LiveServer, session_client
+from browser_support import LiveServer, log_in, session_client
 
 JOB_TIMEOUT_MS = 180_000
 PAGE_TIMEOUT_MS = 60_000
@@ -28,19 +28,11 @@ def trial_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
-def _log_in(page, server: LiveServer) -> None:
-    page.goto(f"{server.base_url}/login")
-    page.get_by_test_id("login-email").fill(server.email)
-    page.get_by_test_id("login-password").fill(server.password)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url(re.compile(r"/trials$"), timeout=PAGE_TIMEOUT_MS)
-
-
 def test_identify_the_drive_from_the_trial_page(browser, live_server: LiveServer, trial_log: Path) -> None:
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        _log_in(page, live_server)
+        log_in(page, live_server)
         with session_client(context, live_server) as api:
             accepted = api.post("/api/trials", files={"file": (trial_log.name, trial_log.read_bytes(),
                                                                "application/octet-stream")})

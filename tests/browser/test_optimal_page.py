@@ -4,9 +4,7 @@ server's message naming a bad field."""
 
 from __future__ import annotations
 
-import re
-
-from browser_support import LiveServer, session_client
+from browser_support import LiveServer, log_in, session_client
 
 PAGE_TIMEOUT_MS = 60_000
 VIEWPORT = {"width": 1400, "height": 1000}
@@ -36,11 +34,7 @@ def test_optimal_page_shows_the_apis_solution_and_follows_edits(browser, live_se
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        page.goto(f"{live_server.base_url}/login")
-        page.get_by_test_id("login-email").fill(live_server.email)
-        page.get_by_test_id("login-password").fill(live_server.password)
-        page.get_by_test_id("login-submit").click()
-        page.wait_for_url(re.compile(r"/trials$"), timeout=PAGE_TIMEOUT_MS)
+        log_in(page, live_server)
         page.get_by_test_id("nav-optimal").click()
         page.locator(DONE).wait_for(timeout=PAGE_TIMEOUT_MS)
         with session_client(context, live_server) as api:

@@ -22,7 +22,7 @@ from regenlab_api.db import make_engine, make_session_factory
 from regenlab_core.logio import write_mcap
 from regenlab_core.synthetic import TrialSpec, generate_trial
 
-from browser_support import LiveServer, session_client
+from browser_support import LiveServer, log_in, session_client
 
 JOB_TIMEOUT_MS = 180_000
 PAGE_TIMEOUT_MS = 60_000
@@ -40,14 +40,6 @@ def trial_log(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("logs") / "twenty_strides.mcap"
     write_mcap(path, generate_trial(SPEC).samples)
     return path
-
-
-def _log_in(page, server: LiveServer, email: str | None = None) -> None:
-    page.goto(f"{server.base_url}/login")
-    page.get_by_test_id("login-email").fill(email or server.email)
-    page.get_by_test_id("login-password").fill(server.password)
-    page.get_by_test_id("login-submit").click()
-    page.wait_for_url(re.compile(r"/trials$"), timeout=PAGE_TIMEOUT_MS)
 
 
 def _patient_with_trial(page, context, server: LiveServer, log: Path) -> tuple[str, str]:
@@ -122,7 +114,7 @@ def test_tuning_page_predicts_saves_and_explains(browser, live_server: LiveServe
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        _log_in(page, live_server)
+        log_in(page, live_server)
         patient_id, trial_id = _patient_with_trial(page, context, live_server, trial_log)
         page.get_by_test_id("tuning-link").click()
         page.wait_for_url(re.compile(rf"/patients/{patient_id}/tuning\?trial={trial_id}$"), timeout=PAGE_TIMEOUT_MS)
@@ -271,14 +263,14 @@ def test_a_researcher_sees_why_saving_is_disabled(browser, live_server: LiveServ
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     try:
-        _log_in(page, live_server)
+        log_in(page, live_server)
         with session_client(context, live_server) as api:
             patient = api.post("/api/patients", json={"code": "TUNE-02", "body_mass_kg": 70.0, "side": "right"})
         assert patient.status_code == 201, patient.text
         page.get_by_test_id("logout").click()
         page.wait_for_url(re.compile(r"/login"), timeout=PAGE_TIMEOUT_MS)
         email = _researcher(live_server)
-        _log_in(page, live_server, email)
+        log_in(page, live_server, email)
         page.goto(f"{live_server.base_url}/patients/{patient.json()['id']}/tuning")
         page.get_by_test_id("revision-save-reason").wait_for(timeout=PAGE_TIMEOUT_MS)
         assert page.get_by_test_id("revision-save").is_disabled()
