@@ -162,3 +162,13 @@ def test_too_long_a_horizon_and_a_failed_shooting_say_so() -> None:
     with pytest.raises(ShootingError) as failed:
         shoot_servo(_problem(torque_nm=0.01), tolerance=0.0)
     assert failed.value.residual >= 0.0 and "sum of squared errors" in str(failed.value)
+
+
+def test_the_stiffest_problem_the_schema_admits_is_refused_by_name_not_by_memory() -> None:
+    stiffest = ServoProblem(inertia_kg_m2=1e-4, friction_nms_rad=10.0, torque_constant_nm_per_a=10.0,
+                            resistance_ohm=1e-3, horizon_s=60.0, velocity0_rad_s=1.0)
+    with pytest.raises(ParameterError) as error:
+        solve_servo(stiffest)
+    assert error.value.parameter == "horizon_s" and "exceeds 2000" in error.value.message
+    longest = _problem(horizon_s=59.0)  # |λ|·T ≈ 49: solved, at the end of the admitted range
+    assert _damping(solve_servo(longest))[0] == pytest.approx(behaviours(longest).b_eff, rel=1e-9)

@@ -27,6 +27,8 @@ import numpy.typing as npt
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import root
+from scipy.sparse import csc_matrix
+from scipy.sparse.linalg import spsolve
 
 from regenlab_schema.optimal import ServoProblem
 
@@ -34,6 +36,7 @@ from ..errors import ParameterError, RegenLabError
 
 FloatArray = npt.NDArray[np.float64]
 
+MAX_SEGMENTS = 4000  #: most segments `solve_servo` takes: |λ|·T ≤ 2000, where B* has sat at B_EFF for ~1e868 time constants
 MAX_STIFFNESS = 30.0  #: largest |λ|·T shot at once: beyond it e^{|λ|T} > 1e13 and a guess of p(0) loses its digits
 _Q, _V, _P1, _P2, _ONE = range(5)
 
@@ -151,8 +154,13 @@ def _solution(problem: ServoProblem, t_s: FloatArray, states: FloatArray, energy
 
 def _segments(problem: ServoProblem) -> int:
     """Segments of the multiple shooting: each spans |λ|·h ≤ 1/2, so no segment's exponential
-    amplifies rounding by more than e^{1/2}."""
-    return max(1, math.ceil(2.0 * eigenvalues(problem)[1] * problem.horizon_s))
+    amplifies rounding by more than e^{1/2}; a ParameterError beyond MAX_SEGMENTS."""
+    stiffness = eigenvalues(problem)[1] * problem.horizon_s
+    if not 2.0 * stiffness <= MAX_SEGMENTS:
+        raise ParameterError("horizon_s", f"|λ|·T = {stiffness:.3g} exceeds {MAX_SEGMENTS // 2}: over so long a "
+                             "horizon the optimum sits at B_EFF until its very end; use T ≤ "
+                             f"{MAX_SEGMENTS / 2 / eigenvalues(problem)[1]:.4g} s")
+    return max(1, math.ceil(2.0 * stiffness))
 
 
 def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segments: int) -> FloatArray:
@@ -160,20 +168,25 @@ def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segme
     the initial state and the terminal conditions (5.22), one well-conditioned linear system."""
     step = expm(system * step_s)
     n = 4 * (segments + 1)
-    matrix, right = np.zeros((n, n)), np.zeros(n)
-    for j in range(segments):
-        rows = slice(4 * j, 4 * j + 4)
-        matrix[rows, 4 * j:4 * j + 4] = -step[:4, :4]
-        matrix[rows, 4 * j + 4:4 * j + 8] = np.eye(4)
-        right[rows] = step[:4, _ONE]
-    last, end = 4 * segments, 4 * segments
-    matrix[last, _Q], right[last] = 1.0, problem.position0_rad
-    matrix[last + 1, _V], right[last + 1] = 1.0, problem.velocity0_rad_s
-    matrix[last + 2, end + _P1], matrix[last + 2, end + _Q] = 1.0, -problem.position_weight_j_per_rad2
-    right[last + 2] = -problem.position_weight_j_per_rad2 * problem.position_goal_rad
-    matrix[last + 3, end + _P2], matrix[last + 3, end + _V] = 1.0, -problem.velocity_weight_j_s2_per_rad2
-    right[last + 3] = -problem.velocity_weight_j_s2_per_rad2 * problem.velocity_goal_rad_s
-    nodes = np.linalg.solve(matrix, right).reshape(segments + 1, 4)
+    rows, cols, values, right = [], [], [], np.zeros(n)
+    block_rows, block_cols = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
+    for j in range(segments):  # block bidiagonal: z_{j+1} − e^{Ah}·z_j = the input's share
+        rows += [(4 * j + block_rows).ravel(), 4 * j + np.arange(4)]
+        cols += [(4 * j + block_cols).ravel(), 4 * j + 4 + np.arange(4)]
+        values += [-step[:4, :4].ravel(), np.ones(4)]
+        right[4 * j:4 * j + 4] = step[:4, _ONE]
+    last = 4 * segments
+    boundary = [(last, _Q, 1.0), (last + 1, _V, 1.0), (last + 2, last + _P1, 1.0),
+                (last + 2, last + _Q, -problem.position_weight_j_per_rad2), (last + 3, last + _P2, 1.0),
+                (last + 3, last + _V, -problem.velocity_weight_j_s2_per_rad2)]
+    rows.append(np.array([row for row, _, _ in boundary]))
+    cols.append(np.array([col for _, col, _ in boundary]))
+    values.append(np.array([value for _, _, value in boundary]))
+    right[last:last + 4] = [problem.position0_rad, problem.velocity0_rad_s,
+                            -problem.position_weight_j_per_rad2 * problem.position_goal_rad,
+                            -problem.velocity_weight_j_s2_per_rad2 * problem.velocity_goal_rad_s]
+    matrix = csc_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    nodes = spsolve(matrix, right).reshape(segments + 1, 4)
     return np.column_stack([nodes, np.ones(segments + 1)])
 
 
