@@ -4,6 +4,9 @@ constant behaviour it must beat."""
 
 from __future__ import annotations
 
+import math
+import warnings
+
 import numpy as np
 import pytest
 from scipy.integrate import trapezoid
@@ -169,6 +172,24 @@ def test_the_stiffest_problem_the_schema_admits_is_refused_by_name_not_by_memory
                             resistance_ohm=1e-3, horizon_s=60.0, velocity0_rad_s=1.0)
     with pytest.raises(ParameterError) as error:
         solve_servo(stiffest)
-    assert error.value.parameter == "horizon_s" and "exceeds 2000" in error.value.message
+    assert error.value.parameter == "horizon_s" and "more than the 2000" in error.value.message
+
+
+def test_a_frictionless_low_inertia_problem_is_refused_by_name_not_by_overflow() -> None:
+    """b = 0 makes the saddle (5.20) vanish, λ = 0, yet a = B_MPT/I = 3·10^7 /s: the exponential
+    of the whole horizon at once overflowed (the fuzz test found it)."""
+    frictionless = ServoProblem(inertia_kg_m2=1e-4, friction_nms_rad=0.0, torque_constant_nm_per_a=2.5,
+                                resistance_ohm=1e-3, horizon_s=30.0, velocity0_rad_s=1.0, torque_nm=-700.0,
+                                position_goal_rad=8000.0, position_weight_j_per_rad2=5e5)
+    assert eigenvalues(frictionless) == (0.0, 0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError) as error:
+            solve_servo(frictionless)
+    assert error.value.parameter == "horizon_s" and "T ≤ 6.4e-05 s" in error.value.message
+    short = frictionless.model_copy(update={"horizon_s": 6e-5})
+    solution = solve_servo(short)
+    assert all(math.isfinite(value) for value in solution["velocity_rad_s"] + solution["current_a"])
+    assert solution["damping_nms_rad"][-1] == pytest.approx(behaviours(short).b_mpt, rel=1e-6)  # B*(T) = B_MPT (5.22)
     longest = _problem(horizon_s=59.0)  # |λ|·T ≈ 49: solved, at the end of the admitted range
     assert _damping(solve_servo(longest))[0] == pytest.approx(behaviours(longest).b_eff, rel=1e-9)

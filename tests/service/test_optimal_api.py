@@ -39,7 +39,7 @@ def test_a_problem_too_stiff_to_solve_is_a_422_naming_the_horizon(client: TestCl
     stiffest = {**QUERY, "inertia_kg_m2": 1e-4, "friction_nms_rad": 10.0, "torque_constant_nm_per_a": 10.0,
                 "resistance_ohm": 1e-3, "horizon_s": 60.0}
     response = client.get("/api/optimal/servo", params=stiffest, headers=alice.headers)
-    assert response.status_code == 422 and "horizon_s" in response.text and "|λ|·T" in response.text
+    assert response.status_code == 422 and "horizon_s" in response.text and "time constants" in response.text
 
 
 def test_a_missing_or_unknown_parameter_is_a_422_naming_it(client: TestClient, alice: Account) -> None:

@@ -36,7 +36,7 @@ from ..errors import ParameterError, RegenLabError
 
 FloatArray = npt.NDArray[np.float64]
 
-MAX_SEGMENTS = 4000  #: most segments `solve_servo` takes: |λ|·T ≤ 2000, where B* has sat at B_EFF for ~1e868 time constants
+MAX_SEGMENTS = 4000  #: most segments `solve_servo` takes: |λ|·T and a·T ≤ 2000 (where B* has sat at B_EFF for ~1e868 time constants)
 MAX_STIFFNESS = 30.0  #: largest |λ|·T shot at once: beyond it e^{|λ|T} > 1e13 and a guess of p(0) loses its digits
 _Q, _V, _P1, _P2, _ONE = range(5)
 
@@ -73,14 +73,18 @@ def eigenvalues(problem: ServoProblem) -> tuple[float, float]:
 
 
 def _optimal_system(problem: ServoProblem) -> FloatArray:
-    """The (q, q̇, p1, p2, 1) matrix of the optimally controlled system, (5.11) and (5.17) under (5.18)."""
+    """The (q, q̇, p1/I, p2/I, 1) matrix of the optimally controlled system, (5.11) and (5.17) under (5.18).
+
+    The co-states are carried divided by I: then every entry is of the order of a = (B + b)/I,
+    whereas p2 itself meets q̇ through B/I² and B, a spread of 1/I² that made the exponential of
+    a low-inertia problem overflow."""
     inertia, torque = problem.inertia_kg_m2, problem.torque_nm
     mpt = behaviours(problem).b_mpt
     a = (mpt + problem.friction_nms_rad) / inertia
     system = np.zeros((5, 5))
     system[_Q, _V] = 1.0
-    system[_V, _V], system[_V, _P2], system[_V, _ONE] = -a, -mpt / inertia**2, torque / inertia
-    system[_P2, _V], system[_P2, _P2], system[_P2, _P1] = mpt, a, -1.0
+    system[_V, _V], system[_V, _P2], system[_V, _ONE] = -a, -mpt / inertia, torque / inertia
+    system[_P2, _V], system[_P2, _P2], system[_P2, _P1] = mpt / inertia, a, -1.0
     return system
 
 
@@ -88,7 +92,7 @@ def _optimal_current_row(problem: ServoProblem) -> FloatArray:
     """g with i* = g·z, (5.18): i* = −(k/2R)(q̇ + p2/I)."""
     gain = problem.torque_constant_nm_per_a / (2.0 * problem.resistance_ohm)
     row = np.zeros(5)
-    row[_V], row[_P2] = -gain, -gain / problem.inertia_kg_m2
+    row[_V], row[_P2] = -gain, -gain
     return row
 
 
@@ -111,9 +115,10 @@ def _quadratic_integral(system: FloatArray, form: FloatArray, horizon_s: float) 
 
 
 def _terminal_residual(problem: ServoProblem, end: FloatArray) -> FloatArray:
-    """(5.22): p1(T) − σ1(q(T) − q_DES) and p2(T) − σ2(q̇(T) − q̇_DES)."""
-    return np.array([end[_P1] - problem.position_weight_j_per_rad2 * (end[_Q] - problem.position_goal_rad),
-                     end[_P2] - problem.velocity_weight_j_s2_per_rad2 * (end[_V] - problem.velocity_goal_rad_s)])
+    """(5.22) divided by I: p1(T) − σ1(q(T) − q_DES) and p2(T) − σ2(q̇(T) − q̇_DES)."""
+    inertia = problem.inertia_kg_m2
+    return np.array([end[_P1] - problem.position_weight_j_per_rad2 / inertia * (end[_Q] - problem.position_goal_rad),
+                     end[_P2] - problem.velocity_weight_j_s2_per_rad2 / inertia * (end[_V] - problem.velocity_goal_rad_s)])
 
 
 def _initial_state(problem: ServoProblem, costates: FloatArray) -> FloatArray:
@@ -138,9 +143,12 @@ def _solution(problem: ServoProblem, t_s: FloatArray, states: FloatArray, energy
     """The `ServoSolution` record of a trajectory of (q, q̇, p1, p2, 1) states (one row per instant)."""
     current = states @ _optimal_current_row(problem)
     velocity = states[:, _V]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    if not (np.all(np.isfinite(states)) and math.isfinite(energy_j)):
+        raise ParameterError("velocity0_rad_s", "the optimal trajectory overflows double precision at these scales; "
+                             "use a smaller initial velocity, goal or horizon")
+    with np.errstate(all="ignore"):  # q̇ = 0 or a denormal q̇: B* is undefined there and shown as null
         damping = -problem.torque_constant_nm_per_a * current / velocity  # (5.19): B* = −k·i*/q̇
-    known = np.abs(velocity) > 1e-12 * max(abs(problem.velocity0_rad_s), 1e-300)
+    known = (np.abs(velocity) > 1e-12 * max(abs(problem.velocity0_rad_s), 1e-300)) & np.isfinite(damping)
     shown = behaviours(problem)
     return {
         "t_s": t_s.tolist(),
@@ -153,14 +161,17 @@ def _solution(problem: ServoProblem, t_s: FloatArray, states: FloatArray, energy
 
 
 def _segments(problem: ServoProblem) -> int:
-    """Segments of the multiple shooting: each spans |λ|·h ≤ 1/2, so no segment's exponential
-    amplifies rounding by more than e^{1/2}; a ParameterError beyond MAX_SEGMENTS."""
-    stiffness = eigenvalues(problem)[1] * problem.horizon_s
-    if not 2.0 * stiffness <= MAX_SEGMENTS:
-        raise ParameterError("horizon_s", f"|λ|·T = {stiffness:.3g} exceeds {MAX_SEGMENTS // 2}: over so long a "
-                             "horizon the optimum sits at B_EFF until its very end; use T ≤ "
-                             f"{MAX_SEGMENTS / 2 / eigenvalues(problem)[1]:.4g} s")
-    return max(1, math.ceil(2.0 * stiffness))
+    """Segments of the multiple shooting: each spans |λ|·h ≤ 1/2 and a·h ≤ 1/2, a = (B_MPT + b)/I,
+    so no segment's exponential amplifies rounding by more than e^{1/2} (with b ≪ B_MPT the
+    saddle is slow, |λ| ≪ a, but the system is far from normal and a sets the rounding); a
+    ParameterError beyond MAX_SEGMENTS."""
+    rate = max(eigenvalues(problem)[1], (behaviours(problem).b_mpt + problem.friction_nms_rad) / problem.inertia_kg_m2)
+    spread = rate * problem.horizon_s
+    if not 2.0 * spread <= MAX_SEGMENTS:
+        raise ParameterError("horizon_s", f"the horizon spans {spread:.3g} time constants of the motor-damped "
+                             f"shaft, more than the {MAX_SEGMENTS // 2} that can be solved to their digits; use "
+                             f"T ≤ {MAX_SEGMENTS / 2 / rate:.4g} s")
+    return max(1, math.ceil(2.0 * spread))
 
 
 def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segments: int) -> FloatArray:
@@ -176,15 +187,16 @@ def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segme
         values += [-step[:4, :4].ravel(), np.ones(4)]
         right[4 * j:4 * j + 4] = step[:4, _ONE]
     last = 4 * segments
+    position_weight = problem.position_weight_j_per_rad2 / problem.inertia_kg_m2  # (5.22) over I, as the co-states
+    velocity_weight = problem.velocity_weight_j_s2_per_rad2 / problem.inertia_kg_m2
     boundary = [(last, _Q, 1.0), (last + 1, _V, 1.0), (last + 2, last + _P1, 1.0),
-                (last + 2, last + _Q, -problem.position_weight_j_per_rad2), (last + 3, last + _P2, 1.0),
-                (last + 3, last + _V, -problem.velocity_weight_j_s2_per_rad2)]
+                (last + 2, last + _Q, -position_weight), (last + 3, last + _P2, 1.0),
+                (last + 3, last + _V, -velocity_weight)]
     rows.append(np.array([row for row, _, _ in boundary]))
     cols.append(np.array([col for _, col, _ in boundary]))
     values.append(np.array([value for _, _, value in boundary]))
     right[last:last + 4] = [problem.position0_rad, problem.velocity0_rad_s,
-                            -problem.position_weight_j_per_rad2 * problem.position_goal_rad,
-                            -problem.velocity_weight_j_s2_per_rad2 * problem.velocity_goal_rad_s]
+                            -position_weight * problem.position_goal_rad, -velocity_weight * problem.velocity_goal_rad_s]
     matrix = csc_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
     nodes = spsolve(matrix, right).reshape(segments + 1, 4)
     return np.column_stack([nodes, np.ones(segments + 1)])
@@ -223,7 +235,7 @@ def shoot_servo(problem: ServoProblem, tolerance: float = 1e-12) -> dict[str, ob
         return solve_ivp(rates, (0.0, problem.horizon_s), np.append(_initial_state(problem, costates), 0.0),
                          method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t_eval)
 
-    scale = max(abs(problem.velocity0_rad_s), 1.0) * problem.inertia_kg_m2
+    scale = max(abs(problem.velocity0_rad_s), 1.0)  # of p/I, the co-states as carried
     found = root(lambda c: _terminal_residual(problem, integrate(c * scale).y[:5, -1]) / scale, np.zeros(2),
                  method="hybr", options={"xtol": 1e-14})
     costates = found.x * scale
