@@ -25,6 +25,7 @@ from regenlab_core.identify import (
     balance_terms,
     fit_balance,
     identify,
+    unbiased_current_magnitude,
 )
 from regenlab_core.leg import shank_acceleration
 from regenlab_core.logio import McapLayout, read_trial, write_csv, write_mcap
@@ -36,14 +37,27 @@ DEFAULT_FRICTION = {name: DriveParams.model_fields[name].default for name in FRI
 SPEC = TrialSpec(speeds_m_s=(0.9, 1.1), strides_per_speed=10, switch_every=5)
 
 
+def _drawn_leg(rng: np.random.Generator) -> LegParams:
+    """m, I and l each within ±50 % of the default leg, drawn again until I ≥ m·l² (a real body)."""
+    default = LegParams()
+    while True:
+        mass, inertia, distance = (value * rng.uniform(0.5, 1.5) for value in (
+            default.shank_foot_mass_kg, default.inertia_about_knee_kg_m2, default.com_distance_m))
+        if inertia >= mass * distance**2:
+            return LegParams(shank_foot_mass_kg=mass, inertia_about_knee_kg_m2=inertia, com_distance_m=distance)
+
+
 def _drawn_device(seed: int, frame: str) -> DeviceProfile:
+    """Friction within ±50 % of Table 5.2 and, in the lead-screw frame, a leg within ±50 % of the default."""
     rng = np.random.default_rng(1000 + seed)
     friction = {name: value * rng.uniform(0.5, 1.5) for name, value in DEFAULT_FRICTION.items()}
-    return DeviceProfile(drive=DriveParams(friction_frame=frame, **friction), leg=LEG)
+    leg = _drawn_leg(rng) if frame == "lead_screw" else LEG
+    return DeviceProfile(drive=DriveParams(friction_frame=frame, **friction), leg=leg)
 
 
 def _nominal(device: DeviceProfile) -> DeviceProfile:
-    """What the log says: the device with Table 5.2's friction, not the drawn one."""
+    """What the log says: the device with Table 5.2's friction, not the drawn one (and its leg: with
+    a braking-only drive the leg cannot be identified with the friction)."""
     return device.model_copy(update={"drive": device.drive.model_copy(update=DEFAULT_FRICTION)})
 
 
@@ -78,8 +92,9 @@ def _identified(seed: int, frame: str, tmp_path_factory: pytest.TempPathFactory)
         inside[name] = lo <= true_value <= hi
     assert result.strides_used == len(SPEC.speeds_m_s) * SPEC.strides_per_speed
     # the implied friction's variance explained: noise weighs ~10x more against the knee frame's friction
-    # (0.53 with the re-tuned baseline ramp, whose short extension leaves fewer fast samples)
-    assert {"lead_screw": 0.99, "knee": 0.45}[frame] < result.fit.r2 <= 1.0
+    # (0.53 with the re-tuned baseline ramp, whose short extension leaves fewer fast samples); the drawn
+    # legs' I scales the differentiated shank velocity's noise (0.979 the lowest of the ten)
+    assert {"lead_screw": 0.97, "knee": 0.45}[frame] < result.fit.r2 <= 1.0
     return within, inside
 
 
@@ -88,9 +103,8 @@ def test_lead_screw_friction_is_identified_within_10_percent_and_its_interval(
     outcomes = [_identified(seed, "lead_screw", tmp_path_factory) for seed in range(10)]
     for name in FRICTION_FIELDS:
         assert sum(within[name] for within, _ in outcomes) >= 9, name
-        # τ_C's interval misses in 2 of these 10 (its error −2.7 half-widths/2.09): the intervals run
-        # somewhat narrow at 20 strides; b and β are covered in 9 and 10.
-        assert sum(inside[name] for _, inside in outcomes) >= 8, name
+        # 10 of 10 each today (tools/identification_coverage.py: 30 seeds, mean error within 0.1 half-widths)
+        assert sum(inside[name] for _, inside in outcomes) >= 9, name
 
 
 def test_knee_frame_friction_is_inside_its_interval_and_beta_within_10_percent(
@@ -101,6 +115,18 @@ def test_knee_frame_friction_is_inside_its_interval_and_beta_within_10_percent(
     assert sum(within["friction_current_sensitivity_nm_per_a"] for within, _ in outcomes) >= 3
     for name in FRICTION_FIELDS:
         assert sum(inside[name] for _, inside in outcomes) >= 3, name
+
+
+def test_the_current_magnitude_is_unbiased_by_sensor_noise() -> None:
+    """|i + e| overstates |i| by about 0.8·σ where the current is zero (the unbraked start of swing
+    extension), which loads on β and τ_C; the neighbours' sign keeps the noise linear."""
+    rng = np.random.default_rng(7)
+    noise_a = 0.01 * rng.standard_normal(200_000)
+    zero, braking = noise_a, -2.0 + noise_a
+    assert np.mean(np.abs(zero)) == pytest.approx(0.01 * np.sqrt(2.0 / np.pi), rel=0.01)
+    assert abs(np.mean(unbiased_current_magnitude(zero))) < 2e-5
+    assert np.mean(unbiased_current_magnitude(braking)) == pytest.approx(2.0, abs=1e-4)
+    assert np.array_equal(unbiased_current_magnitude(braking), 2.0 - noise_a)
 
 
 def _exact_swing(frame: str, seed: int) -> tuple[SwingSamples, DeviceProfile]:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 from pydantic import ValidationError
-from scipy.ndimage import binary_erosion
+from scipy.ndimage import binary_erosion, convolve1d
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 from scipy.stats import t as student_t
@@ -198,17 +198,20 @@ def identification_record(identification: Identification, against: DeviceProfile
     return out
 
 
-def balance_terms(swing: SwingSamples, drive: DriveParams, gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> BalanceTerms:
+def balance_terms(swing: SwingSamples, drive: DriveParams, gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
+                  current_magnitude_a: FloatArray | None = None) -> BalanceTerms:
     """The columns of (5.4) equated with (5.1): n·k·i + I·θ̈_S + m·l·P = F, F the friction of (5.1)
-    carried to the knee by r (section 5.2.1), sgn exact."""
+    carried to the knee by r (section 5.2.1), sgn exact; |i| of the β term is `current_magnitude_a`
+    (default |i|; a noisy log gives `unbiased_current_magnitude`)."""
     knee = swing.knee_angle_rad
     velocity = swing.knee_velocity_rad_s
     current = swing.motor_current_a
+    magnitude = np.abs(current) if current_magnitude_a is None else current_magnitude_a
     r = drive_model.friction_reflection(knee, drive)
     sign = np.sign(velocity)
     theta = swing.shank_angle_rad
     pivot = swing.knee_accel_x_m_s2 * np.cos(theta) + (swing.knee_accel_y_m_s2 + gravity_m_s2) * np.sin(theta)
-    friction = np.column_stack([r * r * velocity, r * sign, r * np.abs(current) * sign])
+    friction = np.column_stack([r * r * velocity, r * sign, r * magnitude * sign])
     return BalanceTerms(drive_model.motor_torque_at_knee(knee, current, drive), np.asarray(swing.shank_accel_rad_s2,
                         dtype=np.float64), pivot, friction)
 
@@ -298,6 +301,26 @@ def _clustered_covariance(design: FloatArray, residual: FloatArray, scale: float
     scores = np.zeros((labels.size, design.shape[1]))
     np.add.at(scores, index, design * psi[:, None])
     return bread @ (scores.T @ scores) @ bread * labels.size / (labels.size - 1)
+
+
+#: Samples either side whose mean gives the sign of the current in `unbiased_current_magnitude`.
+SIGN_NEIGHBOURS = 3
+
+
+def unbiased_current_magnitude(motor_current_a: FloatArray) -> FloatArray:
+    """|i| of (5.1)'s β term from a noisy current, as s·i with s the sign of the mean of the
+    `SIGN_NEIGHBOURS` samples either side (the sample itself left out).
+
+    |i + e| is biased upwards by about 0.8·σ_e wherever the true current is near zero (the
+    unbraked start of swing extension), and that bias loads on β and τ_C alike.  s is independent
+    of the sample's own noise e, so E[s·(i + e)] = E[s]·i: |i| where |i| is well above the noise,
+    about 0 where i is 0; the noise enters linearly and the later smoothing averages it out."""
+    current = np.asarray(motor_current_a, dtype=np.float64)
+    kernel = np.ones(2 * SIGN_NEIGHBOURS + 1)
+    kernel[SIGN_NEIGHBOURS] = 0.0
+    # the ends reuse samples (mode "nearest"), but no used sample's window reaches them
+    neighbours = convolve1d(current, kernel / kernel.sum(), mode="nearest")
+    return np.sign(neighbours) * current
 
 
 @lru_cache(maxsize=64)
@@ -411,11 +434,7 @@ def _stride_terms(strides: _Strides, drive: DriveParams, lead_s: float, window: 
             shank_angle_rad=s["shank_angle_rad"][window_slice],
             shank_accel_rad_s2=savgol_filter(velocity, 5, 4, deriv=1, delta=dt),
             knee_accel_x_m_s2=np.interp(t_local, ref_t, ref_x), knee_accel_y_m_s2=np.interp(t_local, ref_t, ref_y))
-        # |i| of the β term from the current smoothed over a few samples: |i + noise| is biased upwards
-        terms = balance_terms(dataclasses.replace(swing, motor_current_a=savgol_filter(swing.motor_current_a, 7, 3)),
-                              drive)
-        terms = dataclasses.replace(terms, motor_nm=drive_model.motor_torque_at_knee(swing.knee_angle_rad,
-                                                                                      swing.motor_current_a, drive))
+        terms = balance_terms(swing, drive, current_magnitude_a=unbiased_current_magnitude(swing.motor_current_a))
         # the linear filter applied to every column of the balance (and so to both sides)
         smooth = BalanceTerms(*(savgol_filter(column, window, polyorder, axis=0) for column in (
             terms.motor_nm, terms.shank_accel_rad_s2, terms.pivot_m_s2, terms.friction)))
