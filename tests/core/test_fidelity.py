@@ -17,18 +17,34 @@ from regenlab_schema import ControllerParams, DeviceProfile, DriveParams, LegPar
 # Table 5.2"), as the app's /fidelity page and `regenlab fidelity` use them.
 CALIBRATED = (DeviceProfile(), ControllerParams())
 
-_STANCE = "the calibrated swing with the generator's stance flexion"
-#: The demo-trial figures outside their bands today, and why (README, "the demo trial's figures"):
-#: remove a mark when its figure passes.
+#: The demo-trial figures outside their bands, each a contradiction between the dissertation's own
+#: figures under (5.7) with Table 5.3's γ and Table 5.2 on the lead screw, whatever the generator's
+#: stance flexion (README, "the demo trial's figures"); a mark fails loudly once its figure passes.
+_AT_08 = ("at 0.8 m/s (5.7) damps stance flexion with 0.12 N·m·s/rad against the screw's b·r² = 0.28–0.34 and β·r·|i| "
+          "at the knee, so stance flexion's E_M/E_K is at most 0.21–0.23 with no Coulomb friction (the generator's: "
+          "0.19); regeneration >= 1.5 J per stride with the optimised swing (0.93 J of it) needs >= 0.57 J from stance "
+          "flexion, and with it E_M/E_K >= 0.28 needs a stance-flexion E_M/E_K >= 0.234, above that ceiling")
+_STANCE_GROWS = ("stance flexion's regeneration goes with (5.7)'s damping, 0.12 / 0.30 / 0.48 N·m·s/rad at 0.8 / 1.0 / "
+                 "1.2 m/s, times 1 − B/B_SC: at one stance-flexion motion 2.2x and 2.9x the 0.8 m/s value, which the "
+                 "0.8 m/s regeneration band needs at >= 0.57 J; swing extension staying the largest source (0.59 / "
+                 "0.64 J) and baseline E_E/E_K <= 0.17 would need a stance flexion 2.1x / 2.6x slower (in the integral "
+                 "of the knee velocity squared) at the faster walks")
 OUTSIDE_TODAY = {
-    "ch5.demo.reverse_drive.baseline@0.8": f"{_STANCE}: E_M/E_K 0.27 at 0.8 m/s, (5.7)'s stance damping "
-                                           "(0.12 N·m·s/rad) is below the screw's viscous friction at the knee",
-    "ch5.demo.reverse_drive.optimized_swing@0.8": f"{_STANCE}: E_M/E_K 0.26 at 0.8 m/s, as for the baseline",
-    "ch5.demo.regen_efficiency.baseline@1.0": f"{_STANCE}: baseline E_E/E_K 0.18, (5.7) near maximum power "
-                                              "transfer in stance flexion",
-    "ch5.demo.regen_efficiency.baseline@1.2": f"{_STANCE}: baseline E_E/E_K 0.19, as at 1.0 m/s",
-    "ch5.demo.regeneration.optimized_swing@0.8": f"{_STANCE}: 1.41 J per stride at 0.8 m/s, the swing alone "
-                                                 "gives about 0.9 J",
+    "ch5.demo.reverse_drive.baseline@0.8": f"E_M/E_K 0.268: {_AT_08} (baseline: >= 1.0 J needs stance-flexion "
+                                           "E_M/E_K >= 0.21)",
+    "ch5.demo.reverse_drive.optimized_swing@0.8": f"E_M/E_K 0.262: {_AT_08}",
+    "ch5.demo.regeneration.optimized_swing@0.8": f"1.41 J per stride: {_AT_08}",
+    "ch5.demo.regen_efficiency.baseline@1.0": f"baseline E_E/E_K 0.179 (stance flexion 0.24 of 4.2 J): {_STANCE_GROWS}",
+    "ch5.demo.regen_efficiency.baseline@1.2": f"baseline E_E/E_K 0.187 (stance flexion 0.24 of 5.8 J): {_STANCE_GROWS}",
+    "ch5.demo.extension_largest.baseline@1.0": f"stance flexion 1.02 J against swing extension's 0.59: {_STANCE_GROWS}",
+    "ch5.demo.extension_largest.baseline@1.2": f"stance flexion 1.37 J against swing extension's 0.64: {_STANCE_GROWS}",
+    "ch5.demo.extension_largest.optimized_swing@1.2": f"stance flexion 1.37 J against swing extension's 1.07: "
+                                                      f"{_STANCE_GROWS}",
+    "ch5.demo.stance_law_gain@0.8": "0.91 J: the stance kinematics held, (5.5)'s near-MPT damping (about 0.7 against "
+                                    "(5.7)'s 0.12 N·m·s/rad) raises stance flexion's joint energy from 2.8 to 6.1 J, "
+                                    "where the dissertation saw 'only a minimal impact on the mechanical energy "
+                                    "required at the knee joint'; its E_E/E_K gain, 0.190 to 0.216, is the '2 to 3%' "
+                                    "it measured",
 }
 
 

@@ -209,12 +209,23 @@ class _DemoGroup:
     regen_efficiency: float
     regeneration_j: float
     extension_regeneration_j: float
+    extension_lead_j: float  #: swing extension's regeneration less the larger of the other two phases'
     clutch_j: float
+    battery_j: float
     embedded_power_w: float
 
 
+@dataclass(frozen=True)
+class _DemoTrial:
+    """The demo trial's groups by (speed, controller) and its clutches' energy over the whole log."""
+
+    groups: dict[tuple[float, str], _DemoGroup]
+    carrier_clutch_j: float
+    ring_clutch_j: float
+
+
 @lru_cache(maxsize=4)
-def _demo(profile_json: str, params_json: str) -> dict[tuple[float, str], _DemoGroup]:
+def _demo(profile_json: str, params_json: str) -> _DemoTrial:
     from .analysis import analyze
     from .synthetic import TrialSpec, generate_trial
 
@@ -232,7 +243,11 @@ def _demo(profile_json: str, params_json: str) -> dict[tuple[float, str], _DemoG
         k = int(np.searchsorted(starts, 0.5 * (stride.t_start_s + stride.t_end_s))) - 1
         speed = SPEEDS_M_S[trial.truth[k].index // DEMO_STRIDES_PER_SPEED]
         groups.setdefault((speed, stride.controller), []).append(stride)
-    return {key: _demo_group(strides) for key, strides in groups.items()}
+    samples = trial.samples
+    clutch = {name: float(np.trapezoid(samples["battery_voltage_v"] * samples[name], samples.t_s))
+              for name in ("clutch_carrier_current_a", "clutch_ring_current_a")}
+    return _DemoTrial({key: _demo_group(strides) for key, strides in groups.items()},
+                      clutch["clutch_carrier_current_a"], clutch["clutch_ring_current_a"])
 
 
 def _demo_group(strides: list[Any]) -> _DemoGroup:
@@ -246,7 +261,10 @@ def _demo_group(strides: list[Any]) -> _DemoGroup:
         regen_efficiency=mean([s.regen_efficiency for s in strides]),
         regeneration_j=mean([-s.electrical_j for s in strides]),
         extension_regeneration_j=mean([-s.phases["swing_extension"].electrical_j for s in strides]),
+        extension_lead_j=mean([-s.phases["swing_extension"].electrical_j + min(
+            s.phases["stance_flexion"].electrical_j, s.phases["swing_flexion"].electrical_j) for s in strides]),
         clutch_j=mean([s.clutch_j for s in strides]),
+        battery_j=mean([s.battery_j for s in strides]),
         embedded_power_w=mean([s.embedded_j / s.duration_s for s in strides]),
     )
 
@@ -264,16 +282,19 @@ class _Sources:
                          "configuration": configuration, "sample_rate_hz": 1000.0,
                          "profile_sha256_16": _digest(self.profile), "params_sha256_16": _digest(self.params)}
 
-    def demo(self, speed_m_s: float, configuration: str) -> tuple[_DemoGroup, Inputs]:
-        groups = _demo(self.profile.model_dump_json(), self.params.model_dump_json())
-        group = groups.get((speed_m_s, configuration))
-        if group is None:
-            raise ParameterError("demo trial", f"no unflagged {configuration} stride at {speed_m_s} m/s")
-        return group, {"source": "demo trial (generate-trial, analyze)", "speed_m_s": speed_m_s,
-                       "configuration": configuration, "strides": group.n_strides, "seed": DEMO_SEED,
+    def demo_trial(self) -> tuple[_DemoTrial, Inputs]:
+        trial = _demo(self.profile.model_dump_json(), self.params.model_dump_json())
+        return trial, {"source": "demo trial (generate-trial, analyze)", "seed": DEMO_SEED,
                        "strides_per_speed": DEMO_STRIDES_PER_SPEED, "switch_every": DEMO_SWITCH_EVERY,
                        "sample_rate_hz": DEMO_SAMPLE_RATE_HZ,
                        "profile_sha256_16": _digest(self.profile), "params_sha256_16": _digest(self.params)}
+
+    def demo(self, speed_m_s: float, configuration: str) -> tuple[_DemoGroup, Inputs]:
+        trial, inputs = self.demo_trial()
+        group = trial.groups.get((speed_m_s, configuration))
+        if group is None:
+            raise ParameterError("demo trial", f"no unflagged {configuration} stride at {speed_m_s} m/s")
+        return group, {**inputs, "speed_m_s": speed_m_s, "configuration": configuration, "strides": group.n_strides}
 
 
 def _drive_inputs(preset: str, **extra: Any) -> Inputs:
@@ -482,6 +503,21 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
             **inputs, "configuration": "optimized_swing − baseline",
             "strides": [base_inputs["strides"], optimised.n_strides]}
 
+    def stance_gain(sources: _Sources) -> tuple[float, Inputs]:
+        stance, inputs = sources.demo(speed, "optimized_stance_swing")
+        swing, swing_inputs = sources.demo(speed, "optimized_swing")
+        return stance.regeneration_j - swing.regeneration_j, {
+            **inputs, "configuration": "optimized_stance_swing − optimized_swing",
+            "strides": [swing_inputs["strides"], stance.n_strides]}
+
+    def stance_share(sources: _Sources) -> tuple[float, Inputs]:
+        stance, inputs = sources.demo(speed, "optimized_stance_swing")
+        swing, swing_inputs = sources.demo(speed, "optimized_swing")
+        extra = stance.regeneration_j - swing.regeneration_j
+        return (swing.battery_j - stance.battery_j) / extra, {
+            **inputs, "configuration": "optimized_stance_swing − optimized_swing",
+            "strides": [swing_inputs["strides"], stance.n_strides], "extra_regeneration_j": extra}
+
     at, out = _at(speed), []
     where = f"demo trial at {at} m/s, mean of whole strides"
     for configuration in SWING_CONFIGURATIONS:
@@ -511,6 +547,14 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
                              f"Regeneration −E_E in swing extension per stride, {configuration}, {where}", "J",
                              Target(low=extension[0], high=extension[1]), _EXTENSION_REASON[configuration],
                              demo(configuration, lambda g: g.extension_regeneration_j)),
+            FigureDefinition(f"ch5.demo.extension_largest.{tag}", 5, "sections 5.3.1 and 5.4.3, Fig 5.10",
+                             f"Regeneration in swing extension less the larger of stance flexion's and swing "
+                             f"flexion's, per stride, {configuration}, {where}", "J", Target(low=0.0),
+                             "section 5.3.1: 'extension providing the largest amount of negative joint energy', and "
+                             "section 5.4.3 quotes swing extension's regeneration as the phase the laws change (0.4–0.7 "
+                             "J baseline, 1–1.7 J optimised) with stance flexion's smaller except under the stance "
+                             "law: read as swing extension regenerating the most of the three phases",
+                             demo(configuration, lambda g: g.extension_lead_j)),
             FigureDefinition(f"ch5.demo.clutch.{tag}", 5, "section 5.4.4, Figs 5.12–5.13",
                              f"Clutch energy per stride, {configuration}, {where}", "J", Target(low=4.0, high=6.0),
                              "'the clutches … and the embedded system … consume approximately twice' the 1.5–4 J "
@@ -524,6 +568,17 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
                          Target(low=0.3, high=1.5),
                          "'about 1 J per stride lower energy demand with the optimized control laws' and 'an overall "
                          "increase of about 1 J in regeneration per level walking stride': 0.3–1.5 J", gain),
+        FigureDefinition(f"ch5.demo.stance_law_battery_share@{at}", 5, "section 5.4.4, Fig 5.13",
+                         f"Share of the stance-optimised configuration's extra regeneration over optimised swing that "
+                         f"reaches the battery, {where}", "1", Target(high=0.5),
+                         "'while the stance optimized configuration causes more regeneration, … that additional power "
+                         "is not reflected in the battery because the higher motor current in stance flexion causes "
+                         "an increased demand of power in the carrier clutch': at most half of it", stance_share),
+        *([FigureDefinition(f"ch5.demo.stance_law_gain@{at}", 5, "section 5.4.3, Fig 5.10",
+                            f"Regeneration gained per stride by the stance flexion law (5.5) over optimised swing, {where}",
+                            "J", Target(value=0.35, tolerance=0.15),
+                            "'additional 0.35 J relative to optimization of swing alone at 0.8 m/s'; ±0.15 J for "
+                            "reading the per-stride scatter of Fig 5.10", stance_gain)] if speed == 0.8 else []),
         FigureDefinition(f"ch5.demo.embedded_power@{at}", 5, "section 5.4.4",
                          f"Embedded-system energy per stride over the stride's duration, baseline, {where}", "W",
                          Target(value=1.2, tolerance=0.05),
@@ -534,12 +589,24 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
     return out
 
 
+def _carrier_over_ring(sources: _Sources) -> tuple[float, Inputs]:
+    trial, inputs = sources.demo_trial()
+    return trial.carrier_clutch_j / trial.ring_clutch_j, {
+        **inputs, "carrier_clutch_j": trial.carrier_clutch_j, "ring_clutch_j": trial.ring_clutch_j}
+
+
 def _all_figures() -> tuple[FigureDefinition, ...]:
     figures = _chapter_3_4()
     for speed in SPEEDS_M_S:
         figures += _swing_figures(speed)
     for speed in SPEEDS_M_S:
         figures += _demo_figures(speed)
+    figures.append(FigureDefinition(
+        "ch5.demo.carrier_over_ring", 5, "section 5.6, Fig 5.12",
+        "Carrier clutch energy over ring clutch energy, the whole demo trial (all speeds and controllers)", "1",
+        Target(low=4.0),
+        "'the activation of the carrier clutch required at least four times more power per stride than the "
+        "activation of the ring clutch'", _carrier_over_ring))
     ids = [figure.id for figure in figures]
     assert len(set(ids)) == len(ids), "figure ids must be unique"
     return tuple(figures)
