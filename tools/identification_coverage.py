@@ -44,7 +44,8 @@ def main(seeds: int, frame: str) -> None:
     print(f"{'parameter':40s} {'covered':>8s} {'within 10%':>10s} {'mean z':>7s} {'sd z':>5s} {'mean error':>10s}")
     for name in FRICTION_FIELDS:
         zs, errors = np.array(z[name]), np.array(error[name])
-        print(f"{name:40s} {int(np.sum(np.abs(zs) <= 1.0)):>4d}/{seeds:<3d} {int(np.sum(np.abs(errors) <= 0.1)):>6d}/{seeds:<3d} "
+        covered, within = int(np.sum(np.abs(zs) <= 1.0)), int(np.sum(np.abs(errors) <= 0.1))
+        print(f"{name:40s} {covered:>4d}/{seeds:<3d} {within:>6d}/{seeds:<3d} "
               f"{zs.mean():+7.2f} {zs.std(ddof=1):5.2f} {100 * errors.mean():+9.2f}%")
 
 

@@ -551,9 +551,9 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
                              f"Regeneration in swing extension less the larger of stance flexion's and swing "
                              f"flexion's, per stride, {configuration}, {where}", "J", Target(low=0.0),
                              "section 5.3.1: 'extension providing the largest amount of negative joint energy', and "
-                             "section 5.4.3 quotes swing extension's regeneration as the phase the laws change (0.4–0.7 "
-                             "J baseline, 1–1.7 J optimised) with stance flexion's smaller except under the stance "
-                             "law: read as swing extension regenerating the most of the three phases",
+                             "section 5.4.3 quotes swing extension's regeneration as the phase the laws change "
+                             "(0.4–0.7 J baseline, 1–1.7 J optimised) with stance flexion's smaller except under "
+                             "the stance law: read as swing extension regenerating the most of the three phases",
                              demo(configuration, lambda g: g.extension_lead_j)),
             FigureDefinition(f"ch5.demo.clutch.{tag}", 5, "section 5.4.4, Figs 5.12–5.13",
                              f"Clutch energy per stride, {configuration}, {where}", "J", Target(low=4.0, high=6.0),
@@ -575,7 +575,8 @@ def _demo_figures(speed: float) -> list[FigureDefinition]:
                          "is not reflected in the battery because the higher motor current in stance flexion causes "
                          "an increased demand of power in the carrier clutch': at most half of it", stance_share),
         *([FigureDefinition(f"ch5.demo.stance_law_gain@{at}", 5, "section 5.4.3, Fig 5.10",
-                            f"Regeneration gained per stride by the stance flexion law (5.5) over optimised swing, {where}",
+                            "Regeneration gained per stride by the stance flexion law (5.5) over optimised swing, "
+                            f"{where}",
                             "J", Target(value=0.35, tolerance=0.15),
                             "'additional 0.35 J relative to optimization of swing alone at 0.8 m/s'; ±0.15 J for "
                             "reading the per-stride scatter of Fig 5.10", stance_gain)] if speed == 0.8 else []),

@@ -13,10 +13,11 @@ absolute scale: without current no leg parameter can be told from a friction one
 
 From a log: θ̈_S is the five-point derivative of the logged shank velocity, and the whole
 balance (every column) is then smoothed by one Savitzky–Golay filter per stride, the same
-linear filter on both sides, so smoothing biases nothing where (5.4) holds.  The knee joint's
-acceleration (ẍ_K, ÿ_K) is not in the log contract: it is the reference gait's at the stride's
-walking speed, timed from the heel strike (the assumption the swing simulator and the trial
-generator make); the heel strike is placed up to two samples before the load's F0 crossing, by
+linear filter on both sides, so smoothing biases nothing where (5.4) holds; |i| of the β term is
+the current times its neighbours' sign (`unbiased_current_magnitude`), so the current's noise enters
+linearly too.  The knee joint's acceleration (ẍ_K, ÿ_K) is not in the log contract: it is the
+reference gait's at the stride's walking speed, timed from the heel strike (the assumption the
+swing simulator and the trial generator make); the heel strike is placed up to two samples before the load's F0 crossing, by
 the smallest residual.  A sample is used only when its whole filter window lies in swing
 (`SwingRejection` says what is left out and why).  The fit is scipy's robust least squares
 (soft-L1 loss) with a stride-clustered sandwich covariance, so the 95 % intervals hold with
