@@ -28,7 +28,8 @@ class FidelityFigureOut(_Out):
     """One figure of the dissertation with RegenLab's value for it."""
 
     id: str = Field(description="Stable figure id, e.g. ch5.swing.reverse_drive.baseline@1.0 (text, no unit)")
-    chapter: int = Field(description="Chapter of the dissertation [1]")
+    source: str = Field(description="Whose figure it is: 'dissertation' or 'crank-slider paper' (text)")
+    chapter: int | None = Field(description="Chapter of the dissertation; null for the crank-slider paper [1]")
     reference: str = Field(description="Where the dissertation gives it: section, figure, table (text, no unit)")
     description: str = Field(description="What the figure is and what it is computed from (text, no unit)")
     unit: str = Field(description="SI unit of the values, '1' for dimensionless (text)")

@@ -65,6 +65,8 @@ NOT_PHYSICS = {
     "regenlab_core.errors": "exception types",
     "regenlab_core.fidelity": "the dissertation's published figures set beside what the other modules compute "
                               "(no equation of its own; each figure names its section, figure or table)",
+    "regenlab_core.fidelity_sources": "the appendices' and the crank-slider paper's published figures set beside "
+                                      "what optimal and crank_slider compute (equations cited there)",
     "regenlab_core.logio": "reading and writing logs (MCAP, CSV) in the log contract",
     "regenlab_core.model_files": "parameter sets read from JSON files",
     "regenlab_core.pwm.cli": "the `drive` commands: arguments in, what the pwm modules compute out",

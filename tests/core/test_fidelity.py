@@ -29,7 +29,15 @@ _STANCE_GROWS = ("stance flexion's regeneration goes with (5.7)'s damping, 0.12 
                  "0.8 m/s regeneration band needs at >= 0.57 J; swing extension staying the largest source (0.59 / "
                  "0.64 J) and baseline E_E/E_K <= 0.17 would need a stance flexion 2.1x / 2.6x slower (in the integral "
                  "of the knee velocity squared) at the faster walks")
+_TABLE_V = ("the crank-slider paper's Table V under the efficiency model; the same contradiction as "
+            "tests/core/test_crank_slider_models.py's marks and the README's sensitivity table: ")
 OUTSIDE_TODAY = {
+    "crank_slider.table_v.capacitor_energy": _TABLE_V + "6.01 J against 1.85 J, with η switching 0.9 ↔ 1/0.9 on the "
+                                             "screw's power flow (W11) the friction takes 6.31 J of 24.01 J, the paper "
+                                             "reports 9.67 J",
+    "crank_slider.table_v.rms_tracking": _TABLE_V + "the online simulation re-evaluates η from the simulated state and "
+                                         "tracks to 1.3e-7 rad, not 0.0011 rad; the paper does not give its switching "
+                                         "timing",
     "ch5.demo.reverse_drive.baseline@0.8": f"E_M/E_K 0.268: {_AT_08} (baseline: >= 1.0 J needs stance-flexion "
                                            "E_M/E_K >= 0.21)",
     "ch5.demo.reverse_drive.optimized_swing@0.8": f"E_M/E_K 0.262: {_AT_08}",
@@ -70,7 +78,9 @@ def test_figure_is_within_its_tolerance(report: FidelityReport, figure_id: str) 
 
 def test_the_marks_name_figures_of_the_report() -> None:
     assert set(OUTSIDE_TODAY) <= set(FIGURE_IDS)
-    assert not [figure_id for figure_id in OUTSIDE_TODAY if ".demo." not in figure_id]  # only the generator's
+    # only the generator's figures and the crank-slider paper's Table V
+    assert not [figure_id for figure_id in OUTSIDE_TODAY if ".demo." not in figure_id
+                and not figure_id.startswith("crank_slider.table_v.")]
 
 
 def test_every_figure_has_a_reference_a_reason_and_a_unit() -> None:
@@ -78,9 +88,15 @@ def test_every_figure_has_a_reference_a_reason_and_a_unit() -> None:
     for figure in FIGURES:
         assert figure.reference and figure.description and figure.unit
         assert len(figure.tolerance_reason) > 40, figure.id
-        assert figure.chapter in (3, 4, 5) and figure.id.startswith(f"ch{figure.chapter}.")
+        if figure.source == "dissertation":
+            assert figure.chapter in (3, 4, 5) and figure.id.startswith(f"ch{figure.chapter}.")
+        else:
+            assert figure.source == "crank-slider paper" and figure.chapter is None
+            assert figure.id.startswith("crank_slider.")
     chapters = {figure.chapter for figure in FIGURES}
-    assert chapters == {3, 4, 5}
+    assert chapters == {3, 4, 5, None}
+    appendices = {figure.id.split(".")[1] for figure in FIGURES if figure.id.startswith("ch5.app")}
+    assert appendices == {"app1", "app2"}
 
 
 def test_rows_record_the_inputs_used(report: FidelityReport) -> None:

@@ -312,9 +312,10 @@ def register_core_commands(commands: argparse._SubParsersAction) -> None:
     generate.set_defaults(run=cmd_generate_trial)
 
     fidelity = commands.add_parser(
-        "fidelity", help="the dissertation's figures against what RegenLab computes",
-        description="Every figure of the dissertation RegenLab recomputes (Fig 3.5, Table 4.1, Figs 4.4-4.5, "
-                    "the chapter 5 swing model and a demo trial) with the dissertation's value or band, "
+        "fidelity", help="the sources' figures against what RegenLab computes",
+        description="Every figure of the dissertation and the crank-slider paper RegenLab recomputes (Fig 3.5, "
+                    "Table 4.1, Figs 4.4-4.5, the chapter 5 swing model and a demo trial, Appendices I-II, the "
+                    "crank-slider paper's Tables IV-V) with the source's value or band, "
                     "RegenLab's value, the residual and the inputs used. Exit status 0 when every figure is "
                     "within its tolerance, 1 when any is outside it, 2 for an input problem.")
     fidelity.add_argument("--device", help="device profile JSON (default: the default profile)")

@@ -1,4 +1,5 @@
-"""The fidelity report: every figure of the dissertation RegenLab recomputes, against it.
+"""The fidelity report: every figure of the dissertation and the crank-slider paper RegenLab
+recomputes, against its source.
 
 A figure (`FigureDefinition`) names where the dissertation gives it, what it is, its unit (SI),
 the dissertation's value with a tolerance or its band, and why the tolerance is what it is.
@@ -12,7 +13,9 @@ Three sources feed the rows, each computed once per process for given inputs:
 - a demo trial (`synthetic.generate_trial`, then `analysis.analyze`, in memory: the log file's
   round trip is tested elsewhere): 45 strides per speed at 500 Hz, seed 1, the controller switching
   every 15 strides, whole unflagged strides grouped by the speed they were generated at;
-- the passive PWM drive of chapters 3–4 with the Table 3.2 and Table 4.1 parameter sets.
+- the passive PWM drive of chapters 3–4 with the Table 3.2 and Table 4.1 parameter sets;
+- the optimal-regeneration problems of Appendices I and II (`optimal.servo`, `optimal.swing`);
+- the crank-slider paper's Table IV and V designs on Winter's fast cadence (`crank_slider`).
 Bands written in the dissertation's words are quoted in each figure's reason.
 """
 
@@ -88,21 +91,26 @@ class Target:
         return {"value": self.value, "tolerance": self.tolerance, "low": low, "high": high}
 
 
+DISSERTATION = "dissertation"
+CRANK_SLIDER_PAPER = "crank-slider paper"
+
+
 @dataclass(frozen=True)
 class FigureDefinition:
-    """One figure of the dissertation that RegenLab recomputes."""
+    """One figure of the dissertation (or of the crank-slider paper) that RegenLab recomputes."""
 
     id: str
-    chapter: int
-    reference: str  #: where the dissertation gives it: section, figure, table
+    chapter: int | None  #: the dissertation's chapter; None for the crank-slider paper
+    reference: str  #: where the source gives it: section, figure, table
     description: str
     unit: str  #: SI unit of the value ("1" dimensionless)
     target: Target
     tolerance_reason: str
     measure: Measure = field(repr=False, compare=False)
+    source: str = DISSERTATION
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "chapter": self.chapter, "reference": self.reference, "description": self.description,
+        return {"id": self.id, "source": self.source, "chapter": self.chapter, "reference": self.reference, "description": self.description,
                 "unit": self.unit, "dissertation": self.target.to_dict(), "tolerance_reason": self.tolerance_reason}
 
 
@@ -597,11 +605,15 @@ def _carrier_over_ring(sources: _Sources) -> tuple[float, Inputs]:
 
 
 def _all_figures() -> tuple[FigureDefinition, ...]:
+    from .fidelity_sources import appendix_figures, crank_slider_figures
+
     figures = _chapter_3_4()
     for speed in SPEEDS_M_S:
         figures += _swing_figures(speed)
     for speed in SPEEDS_M_S:
         figures += _demo_figures(speed)
+    figures += appendix_figures()
+    figures += crank_slider_figures()
     figures.append(FigureDefinition(
         "ch5.demo.carrier_over_ring", 5, "section 5.6, Fig 5.12",
         "Carrier clutch energy over ring clutch energy, the whole demo trial (all speeds and controllers)", "1",
@@ -622,7 +634,8 @@ def fidelity_report(profile: DeviceProfile | None = None, params: ControllerPara
                     only: Collection[str] | None = None) -> FidelityReport:
     """Compute every figure (or those in `only`) with a device profile and controller parameters
     (default `DeviceProfile()` / `ControllerParams()`): chapter 3 Fig 3.5, chapter 4 Table 4.1 and
-    Figs 4.4–4.5, chapter 5 sections 5.3–5.6 (Figs 5.9–5.13)."""
+    Figs 4.4–4.5, chapter 5 sections 5.3–5.6 (Figs 5.9–5.13) and Appendices I–II (Figs 5.15–5.16,
+    (5.29)), and the crank-slider paper's Tables IV–V and section V-B."""
     profile = profile or DeviceProfile()
     params = params or ControllerParams()
     if only is not None:

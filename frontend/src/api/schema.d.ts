@@ -2156,10 +2156,15 @@ export interface components {
              */
             id: string;
             /**
-             * Chapter
-             * @description Chapter of the dissertation [1]
+             * Source
+             * @description Whose figure it is: 'dissertation' or 'crank-slider paper' (text)
              */
-            chapter: number;
+            source: string;
+            /**
+             * Chapter
+             * @description Chapter of the dissertation; null for the crank-slider paper [1]
+             */
+            chapter: number | null;
             /**
              * Reference
              * @description Where the dissertation gives it: section, figure, table (text, no unit)

@@ -23,7 +23,7 @@ function svg(tag: string, attrs: Record<string, string | number>): SVGElement {
 function scale(figure: FidelityFigure): SVGElement {
   const at = scalePositions(figure);
   const root = svg("svg", { width: SCALE_WIDTH, height: SCALE_HEIGHT, class: "fidelity-scale", role: "img",
-    "aria-label": `${figure.id}: value against the dissertation's band` });
+    "aria-label": `${figure.id}: value against the source's band` });
   const start = at.bandStart * SCALE_WIDTH;
   root.append(svg("line", { x1: 0, x2: SCALE_WIDTH, y1: SCALE_HEIGHT / 2, y2: SCALE_HEIGHT / 2, class: "axis" }),
     svg("rect", { x: start, y: 3, width: Math.max(1, at.bandEnd * SCALE_WIDTH - start), height: SCALE_HEIGHT - 6, class: "band" }));
@@ -41,7 +41,7 @@ function figureRow(figure: FidelityFigure): HTMLElement {
   const shown = figureUnit(figure);
   return el("tr", { "data-testid": `fidelity-row-${figure.id}`, "data-ok": String(figure.ok), class: figure.ok ? "" : "flagged" },
     el("td", { title: figure.description }, figure.id),
-    el("td", {}, figure.reference),
+    el("td", {}, figure.source === "dissertation" ? figure.reference : `${figure.source}, ${figure.reference}`),
     el("td", { class: "num", title: figure.tolerance_reason, "data-testid": "dissertation" }, targetText(figure.dissertation, shown)),
     el("td", { class: "num", "data-testid": "regenlab", "data-value": exactValue(figure.regenlab) }, shownValue(figure.regenlab, shown)),
     el("td", { class: "num", "data-testid": "residual", "data-value": exactValue(figure.residual) }, shownValue(figure.residual, shown)),
@@ -54,7 +54,7 @@ function figureRow(figure: FidelityFigure): HTMLElement {
 
 function reportView(report: FidelityReport): HTMLElement {
   const within = report.figures.filter((figure) => figure.ok).length;
-  const head = el("tr", {}, ...["figure", "reference", "dissertation", "RegenLab", "residual", "unit", "", "value against band", "inputs"]
+  const head = el("tr", {}, ...["figure", "reference", "source's value", "RegenLab", "residual", "unit", "", "value against band", "inputs"]
     .map((name) => el("th", {}, name)));
   const profile = `device profile ${inputsText(report.profile)}; controller parameters ${inputsText(report.params)}`;
   return el("section", { class: "card" },
@@ -63,15 +63,16 @@ function reportView(report: FidelityReport): HTMLElement {
     el("p", { class: "muted", "data-testid": "fidelity-inputs" }, profile),
     el("div", { class: "scroll" }, el("table", { class: "data", "data-testid": "fidelity-table" },
       el("thead", {}, head), el("tbody", {}, ...report.figures.map(figureRow)),
-      el("caption", {}, "Hover a dissertation value for the reason of its tolerance; angles are shown in degrees."))));
+      el("caption", {}, "Hover a source's value for the reason of its tolerance; angles are shown in degrees."))));
 }
 
 export function renderFidelity(root: HTMLElement): Cleanup {
   let stopped = false;
   document.title = "Fidelity – RegenLab";
   const status = el("p", { class: "muted", "data-testid": "fidelity-loading" }, "computing the report (a few seconds the first time)…");
-  root.append(el("h1", {}, "Fidelity to the dissertation"),
-    el("p", {}, "Every figure of the dissertation RegenLab recomputes, with the default device profile and controller parameters."),
+  root.append(el("h1", {}, "Fidelity to the sources"),
+    el("p", {}, "Every figure of the dissertation (chapters 3–5 and the optimal-regeneration appendices) and of the " +
+      "crank-slider paper that RegenLab recomputes, with the default device profile and controller parameters."),
     status);
   api.get("/api/fidelity").then((report) => {
     if (stopped) return;
