@@ -179,13 +179,13 @@ def _node_states(problem: ServoProblem, system: FloatArray, step_s: float, segme
     the initial state and the terminal conditions (5.22), one well-conditioned linear system."""
     step = expm(system * step_s)
     n = 4 * (segments + 1)
-    rows, cols, values, right = [], [], [], np.zeros(n)
+    right = np.zeros(n)
+    base = 4 * np.arange(segments)[:, None]  # block bidiagonal: z_{j+1} − e^{Ah}·z_j = the input's share
     block_rows, block_cols = np.meshgrid(np.arange(4), np.arange(4), indexing="ij")
-    for j in range(segments):  # block bidiagonal: z_{j+1} − e^{Ah}·z_j = the input's share
-        rows += [(4 * j + block_rows).ravel(), 4 * j + np.arange(4)]
-        cols += [(4 * j + block_cols).ravel(), 4 * j + 4 + np.arange(4)]
-        values += [-step[:4, :4].ravel(), np.ones(4)]
-        right[4 * j:4 * j + 4] = step[:4, _ONE]
+    rows = [(base + block_rows.ravel()).ravel(), (base + np.arange(4)).ravel()]
+    cols = [(base + block_cols.ravel()).ravel(), (base + 4 + np.arange(4)).ravel()]
+    values = [np.tile(-step[:4, :4].ravel(), segments), np.ones(4 * segments)]
+    right[:4 * segments] = np.tile(step[:4, _ONE], segments)
     last = 4 * segments
     position_weight = problem.position_weight_j_per_rad2 / problem.inertia_kg_m2  # (5.22) over I, as the co-states
     velocity_weight = problem.velocity_weight_j_s2_per_rad2 / problem.inertia_kg_m2
@@ -206,15 +206,17 @@ def solve_servo(problem: ServoProblem) -> dict[str, object]:
     """The optimal trajectory of (5.15)–(5.22), exactly: `ServoSolution` fields.
 
     The optimally controlled system is linear, so its two-point problem is solved by linear
-    multiple shooting on exact segment exponentials (`_node_states`), and E = ∫ zᵀQz dt is the sum
-    of each segment's exact quadratic integral (`_quadratic_integral`)."""
+    multiple shooting on exact segment exponentials (`_node_states`), whose nodes include every
+    sample, and E = ∫ zᵀQz dt is the sum of each segment's exact quadratic integral
+    (`_quadratic_integral`)."""
     system = _optimal_system(problem)
-    segments = _segments(problem)
+    intervals = problem.points - 1
+    per_sample = math.ceil(_segments(problem) / intervals)  # the samples are nodes: no exponential per sample
+    segments = per_sample * intervals
     step_s = problem.horizon_s / segments
     nodes = _node_states(problem, system, step_s, segments)
     t_s = np.linspace(0.0, problem.horizon_s, problem.points)
-    segment = np.minimum((t_s / step_s).astype(np.int64), segments - 1)
-    states = np.array([expm(system * (t - j * step_s)) @ nodes[j] for t, j in zip(t_s, segment)])
+    states = nodes[::per_sample]
     per_segment = _quadratic_integral(system, _electrical_power_form(problem, _optimal_current_row(problem), _V), step_s)
     energy_j = float(np.einsum("ji,ik,jk->", nodes[:-1], per_segment, nodes[:-1]))
     return _solution(problem, t_s, states, energy_j)
