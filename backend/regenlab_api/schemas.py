@@ -9,9 +9,11 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 from regenlab_schema import AnalysisSummary, DeviceProfile
 from regenlab_schema.identification import IdentificationRecord
+from regenlab_schema.jobs import MAX_SUGGESTION_SPEEDS, MAX_SUGGESTION_TRIALS
 from regenlab_schema.metadata import labelled
 from regenlab_schema.quantities import BodyMassKg
 from regenlab_schema.records import StrideRecord
+from regenlab_schema.suggestion import SuggestionRecord
 
 from .display_text import clean_display_text
 from .identity import normalize_email
@@ -260,3 +262,33 @@ class IdentificationOut(BaseModel):
     finished_at: UtcDateTime | None
     result: IdentificationRecord | None = Field(description="The identification; null until the job succeeded")
     adopted_device_id: str | None = Field(description="The device adopted from it, if any")
+
+
+class SuggestionIn(_In):
+    """What a suggestion is fitted on: the patient's analysed trials, or (without trials) the
+    reference gait at walking speeds; the patient's newest revision is what it is set beside."""
+
+    trial_ids: list[Annotated[str, Field(min_length=1, max_length=64)]] = Field(
+        default_factory=list, max_length=MAX_SUGGESTION_TRIALS,
+        description="The patient's analysed trials whose recorded strides to solve (each trial once)")
+    speeds_m_s: list[Annotated[float, Field(ge=0.6, le=1.6)]] = Field(
+        default_factory=list, max_length=MAX_SUGGESTION_SPEEDS,
+        description="Reference-gait walking speeds [m/s] (0.6–1.6), used when no trial is given")
+
+
+class SuggestionOut(BaseModel):
+    """A suggestion: its job's state and, once it succeeded, the record with the draft revision
+    it made.  Its id is its job's (`GET /api/jobs/{id}/events` follows its progress)."""
+
+    id: str
+    patient_id: str
+    trial_ids: list[str]
+    speeds_m_s: list[float] = Field(description="[m/s]")
+    parent_revision_id: str | None = Field(description="The revision it is set beside (null: the defaults)")
+    state: JobState
+    progress: float = Field(description="0-100 [%]")
+    message: str = Field(description="What it is doing: the phase and stride or speed being solved, its residual")
+    error: dict[str, Any] | None = Field(description="Why it failed: code, detail and where")
+    created_at: UtcDateTime
+    finished_at: UtcDateTime | None
+    result: SuggestionRecord | None = Field(description="The suggestion; null until the job succeeded")

@@ -13,11 +13,15 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from .control import ControllerParams
 from .device import DeviceProfile
 
 ANALYZE_TRIAL = "analyze_trial"
 GATED_ANALYSIS = "gated_analysis"  #: tests only: an analysis that first waits at a barrier
 IDENTIFY = "identify"
+SUGGEST = "suggest"
+MAX_SUGGESTION_TRIALS = 10
+MAX_SUGGESTION_SPEEDS = 5
 
 JobOutcomeName = Literal["succeeded", "failed", "cancelled"]
 
@@ -58,6 +62,21 @@ class IdentifyTrialParams(_Contract):
     trial: TrialRef
     limits: ReadLimitsParams
     leg: bool = Field(False, description="Also identify the leg's inertia I and m·l of (5.4)")
+
+
+class SuggestParams(_Contract):
+    """`suggest`: control-law parameters fitted to the optimal swing of Appendix II
+    (`regenlab_core.optimal.suggestion`), on the recorded strides of `trials` (each with the
+    device profile its analysis applies; the first trial's profile is the one solved with) or,
+    when none is given, on the reference gait at `speeds_m_s` with `device`."""
+
+    trials: list[TrialRef] = Field(default_factory=list, max_length=MAX_SUGGESTION_TRIALS)
+    limits: ReadLimitsParams
+    speeds_m_s: list[float] = Field(default_factory=list, max_length=MAX_SUGGESTION_SPEEDS,
+                                    description="Reference-gait walking speeds [m/s] (used when `trials` is empty)")
+    device: DeviceProfile = Field(default_factory=DeviceProfile, description="Device profile of the reference gait")
+    current: ControllerParams = Field(default_factory=ControllerParams,
+                                      description="The parameters the suggestion is set beside")
 
 
 class GatedAnalysisParams(_Contract):

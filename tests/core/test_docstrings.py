@@ -48,6 +48,7 @@ PHYSICS_MODULES = (
     "regenlab_core.optimal.servo",
     "regenlab_core.optimal.swing",
     "regenlab_core.optimal.suggest",
+    "regenlab_core.optimal.suggestion",
     "regenlab_core.crank_slider",
     "regenlab_core.crank_slider.kinematics",
     "regenlab_core.crank_slider.gait_input",

@@ -21,16 +21,20 @@ import pydantic
 from regenlab_core import LogFormatError, ParameterError
 from regenlab_core.analysis import analyze
 from regenlab_core.identify import IdentifyOptions, identification_record, identify
+from regenlab_core.optimal.suggestion import recorded_cases, reference_cases, suggestion_record
+from regenlab_core.predict import PredictionBasis, prediction_basis
 from regenlab_schema.jobs import (
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
     IDENTIFY,
+    SUGGEST,
     AnalyzeTrialParams,
     GatedAnalysisParams,
     IdentifyTrialParams,
     JobError,
     JobOutcome,
     JobSpec,
+    SuggestParams,
 )
 
 from .storage import TrialStore, read_limits
@@ -99,6 +103,43 @@ def identify_trial(params: IdentifyTrialParams, context: JobContext) -> dict[str
     return result
 
 
+READING_SHARE_PERCENT = 10.0  #: of a suggestion's progress bar: reading and analysing its trials
+
+
+def _recorded_basis(params: SuggestParams, context: JobContext) -> tuple[PredictionBasis, list[Any], list[Any]]:
+    """Every trial's recorded strides as one basis (the first trial's device profile), and its cases."""
+    swings, cases, refused, device = [], [], [], None
+    for k, ref in enumerate(params.trials):
+        context.progress(READING_SHARE_PERCENT * k / len(params.trials), f"reading and analysing {ref.filename}")
+        context.check_cancelled()
+        samples = context.store.samples(ref, read_limits(params.limits))
+        strides = [stride.to_dict() for stride in analyze(samples).strides]
+        basis = prediction_basis({"t_s": samples.t_s, **samples.signals}, strides, samples.device)
+        found, not_cases = recorded_cases(basis, ref.filename)
+        swings += basis.swings
+        cases += found
+        refused += not_cases
+        device = device or samples.device
+    assert device is not None
+    return PredictionBasis(device=device, swings=tuple(swings)), cases, refused
+
+
+def suggest(params: SuggestParams, context: JobContext) -> dict[str, Any]:
+    """Control-law parameters fitted to the optimal swing (Appendix II, (5.23)–(5.30)) of the
+    trials' recorded strides, or of the reference gait at each speed: `suggestion_record` as
+    JSON.  Progress names the phase and the stride or speed being solved and its shooting residual."""
+    start = READING_SHARE_PERCENT if params.trials else 0.0
+
+    def progress(percent: float, message: str) -> None:
+        context.check_cancelled()
+        context.progress(start + (100.0 - start) * percent / 100.0, message)
+
+    if params.trials:
+        basis, cases, refused = _recorded_basis(params, context)
+        return suggestion_record(cases, basis.device, params.current, basis=basis, refused=refused, progress=progress)
+    return suggestion_record(reference_cases(params.speeds_m_s), params.device, params.current, progress=progress)
+
+
 def gated_analysis(params: GatedAnalysisParams, context: JobContext) -> dict[str, Any]:
     """`analyze_trial` once a file exists at the barrier path (tests only: a fault can be
     injected while the attempt provably runs, and the test decides when it goes on)."""
@@ -120,6 +161,7 @@ KINDS: dict[str, Kind] = {
     ANALYZE_TRIAL: Kind(AnalyzeTrialParams, analyze_trial),
     GATED_ANALYSIS: Kind(GatedAnalysisParams, gated_analysis),
     IDENTIFY: Kind(IdentifyTrialParams, identify_trial),
+    SUGGEST: Kind(SuggestParams, suggest),
 }
 
 

@@ -19,6 +19,7 @@ from regenlab_schema.jobs import (
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
     IDENTIFY,
+    SUGGEST,
     AnalyzeTrialParams,
     GatedAnalysisParams,
     IdentifyTrialParams,
@@ -27,6 +28,7 @@ from regenlab_worker.storage import limits_params
 
 from ..config import Settings
 from ..models import Job, JobState, Stride, Trial, TrialStatus
+from ..suggestions import PatientSuggestion
 from ..trial_store import trial_ref
 
 ANALYSIS_CANCELLED: dict[str, Any] = {"code": "cancelled", "detail": "the analysis was cancelled"}
@@ -93,7 +95,7 @@ class TrialIdentification:
 
 
 SERVICE_KINDS: dict[str, ServiceKind] = {ANALYZE_TRIAL: TrialAnalysis(), GATED_ANALYSIS: GatedTrialAnalysis(),
-                                         IDENTIFY: TrialIdentification()}
+                                         IDENTIFY: TrialIdentification(), SUGGEST: PatientSuggestion()}
 
 
 def service_kind(kind: str) -> ServiceKind | None:

@@ -71,7 +71,10 @@ def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerPar
     return found.x
 
 
-def _swing_figures(speed: float, configuration: str, device: DeviceProfile, params: ControllerParams) -> dict[str, float]:
+def reference_swing_figures(speed: float, configuration: str, device: DeviceProfile, params: ControllerParams) -> dict[str, float]:
+    """The reference gait's swing at `speed` under the laws of `configuration` ((5.7)–(5.9) in
+    (5.4)): each swing phase's electrical energy (5.3) [J], peak flexion [rad], terminal knee
+    angle [rad] and velocity [rad/s]."""
     result = simulate_swing_reference(speed, configuration, device, params)
     return {"swing_flexion_electrical_j": float(np.asarray(result.swing_flexion.electrical_j)[0]),
             "swing_extension_electrical_j": float(np.asarray(result.swing_extension.electrical_j)[0]),
@@ -117,9 +120,9 @@ def suggest_parameters(speeds_m_s: Sequence[float] = SPEEDS_M_S, device: DeviceP
                                 "terminal_knee_velocity_rad_s": float(optima[(speed, phase)].knee_velocity_rad_s[-1])}
                         for phase in PHASES},
             "flexion_knee_damping_nms_rad": _flexion_knee_damping(flexion, device),
-            "suggested": _swing_figures(speed, "optimized_swing", device, suggested),
-            "current": _swing_figures(speed, "optimized_swing", device, current),
-            "baseline": _swing_figures(speed, "baseline", device, current),
+            "suggested": reference_swing_figures(speed, "optimized_swing", device, suggested),
+            "current": reference_swing_figures(speed, "optimized_swing", device, current),
+            "baseline": reference_swing_figures(speed, "baseline", device, current),
         })
     return {"parameters": suggested.model_dump(), "per_speed": per_speed}
 

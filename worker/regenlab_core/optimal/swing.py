@@ -66,6 +66,9 @@ class SwingPhaseProblem:
     position_weight: float
     velocity_weight: float
     walking_speed_m_s: float = float("nan")
+    #: the knee motion the phase is set beside in Figs 5.4–5.5: the reference gait's, or the stride's as recorded
+    nominal_knee_angle_rad: FloatArray | None = None
+    nominal_knee_velocity_rad_s: FloatArray | None = None
 
 
 def reference_phase(walking_speed_m_s: float, phase: str) -> SwingPhaseProblem:
@@ -86,7 +89,8 @@ def reference_phase(walking_speed_m_s: float, phase: str) -> SwingPhaseProblem:
         knee_accel_y_m_s2=ref.knee_accel_y_m_s2[window], initial_knee_angle_rad=float(ref.knee_angle_rad[window][0]),
         initial_knee_velocity_rad_s=0.0 if phase == "swing_extension" else float(ref.knee_velocity_rad_s[toe_off]),
         knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
-        velocity_weight=weights[1], walking_speed_m_s=walking_speed_m_s)
+        velocity_weight=weights[1], walking_speed_m_s=walking_speed_m_s,
+        nominal_knee_angle_rad=ref.knee_angle_rad[window], nominal_knee_velocity_rad_s=ref.knee_velocity_rad_s[window])
 
 
 def recorded_phases(swing: RecordedSwing) -> tuple[SwingPhaseProblem, SwingPhaseProblem]:
@@ -112,7 +116,9 @@ def recorded_phases(swing: RecordedSwing) -> tuple[SwingPhaseProblem, SwingPhase
             initial_knee_angle_rad=float(swing.recorded_knee_angle_rad[window][0]),
             initial_knee_velocity_rad_s=float(swing.recorded_knee_velocity_rad_s[window][0]),
             knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
-            velocity_weight=weights[1], walking_speed_m_s=speed)
+            velocity_weight=weights[1], walking_speed_m_s=speed,
+            nominal_knee_angle_rad=np.asarray(swing.recorded_knee_angle_rad)[window],
+            nominal_knee_velocity_rad_s=np.asarray(swing.recorded_knee_velocity_rad_s)[window])
 
     flexion = phase("swing_flexion", slice(0, peak + 1), (float(swing.recorded_knee_angle_rad[peak]), 0.0))
     extension = phase("swing_extension", slice(peak, t.shape[0]), (0.0, -TERMINAL_EXTENSION_SPEED_RAD_S))
