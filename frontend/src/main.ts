@@ -10,6 +10,7 @@ import { renderFidelity } from "./pages/fidelity";
 import { renderOptimal } from "./pages/optimal";
 import { renderLogin } from "./pages/login";
 import type { Cleanup, PageContext } from "./pages/page";
+import { renderSuggest } from "./pages/suggest";
 import { renderTrial } from "./pages/trial";
 import { renderTrials } from "./pages/trials";
 import { renderTuning } from "./pages/tuning";
@@ -71,6 +72,7 @@ async function render(): Promise<void> {
   else if (route.page === "fidelity") cleanup = renderFidelity(app);
   else if (route.page === "optimal") cleanup = renderOptimal(app, route.search);
   else if (route.page === "tuning") cleanup = renderTuning(app, route.patientId, route.search);
+  else if (route.page === "suggestions") cleanup = renderSuggest(app, route.patientId);
   else app.append(el("h1", {}, "Not found"), el("p", {}, `No page at ${route.path}. `, el("a", { href: "/trials", "data-link": true }, "Go to the trials.")));
 }
 

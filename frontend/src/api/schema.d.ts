@@ -782,6 +782,48 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/patients/{patient_id}/suggestions": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Suggestions
+         * @description The patient's suggestions, newest first.
+         */
+        get: operations["suggestions-list_suggestions"];
+        put?: never;
+        /**
+         * Start Suggestion
+         * @description Queue a suggestion: the laws fitted to the optimal swing of the trials' recorded strides, or
+         *     of the reference gait at the speeds; on success it makes a draft revision of the patient.
+         */
+        post: operations["suggestions-start_suggestion"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/suggestions/{suggestion_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Suggestion */
+        get: operations["suggestions-get_suggestion"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1009,6 +1051,32 @@ export interface components {
              * @description Sample SD at each instant; null below two strides (channel's unit)
              */
             sd: (number | null)[] | null;
+        };
+        /**
+         * ClampedParameter
+         * @description A fitted value outside its clinical range, moved to the range's nearer end.
+         */
+        ClampedParameter: {
+            /** Name */
+            name: string;
+            /**
+             * Fitted
+             * @description The fitted value (the field's unit)
+             */
+            fitted: number;
+            /**
+             * Suggested
+             * @description The value suggested instead, an end of the clinical range
+             */
+            suggested: number;
+            /**
+             * Clinical Range
+             * @description [low, high] (the field's unit)
+             */
+            clinical_range: [
+                number,
+                number
+            ];
         };
         /** ClinicOut */
         ClinicOut: {
@@ -2146,6 +2214,23 @@ export interface components {
             plane: components["schemas"]["RegionErrorOut"];
         };
         /**
+         * FailedCase
+         * @description A stride or speed left out of the fit, and why (a shooting that did not converge: its residual).
+         */
+        FailedCase: {
+            /** Case */
+            case: string;
+            /** Phase */
+            phase: string | null;
+            /** Error */
+            error: string;
+            /**
+             * Boundary Error
+             * @description Sum of squared errors of (5.29) where the shooting stopped
+             */
+            boundary_error: number | null;
+        };
+        /**
          * FidelityFigureOut
          * @description One figure of the dissertation with RegenLab's value for it.
          */
@@ -2746,6 +2831,78 @@ export interface components {
             supply_voltage: components["schemas"]["MetricSweepOut"];
             /** @description 50 Hz–200 kHz at the drive's supply voltage */
             pwm_frequency: components["schemas"]["MetricSweepOut"];
+        };
+        /** OptimalCase */
+        OptimalCase: {
+            /** Case */
+            case: string;
+            /** Phases */
+            phases: components["schemas"]["OptimalPhaseTrace"][];
+        };
+        /**
+         * OptimalPhaseTrace
+         * @description One phase's optimum beside the nominal knee motion (Figs 5.4–5.5), downsampled.
+         */
+        OptimalPhaseTrace: {
+            /** Case */
+            case: string;
+            /** Phase */
+            phase: string;
+            /**
+             * Walking Speed M S
+             * @description [m/s]
+             */
+            walking_speed_m_s: number;
+            /**
+             * T S
+             * @description Time since the phase began [s]
+             */
+            t_s: number[];
+            /**
+             * Knee Angle Rad
+             * @description Under the optimal current [rad]
+             */
+            knee_angle_rad: number[];
+            /**
+             * Nominal Knee Angle Rad
+             * @description The reference gait's or the recorded one [rad]
+             */
+            nominal_knee_angle_rad: number[] | null;
+            /**
+             * Knee Velocity Rad S
+             * @description [rad/s]
+             */
+            knee_velocity_rad_s: number[];
+            /**
+             * Nominal Knee Velocity Rad S
+             * @description [rad/s]
+             */
+            nominal_knee_velocity_rad_s: number[] | null;
+            /**
+             * Current A
+             * @description The optimal current (5.30) [A]
+             */
+            current_a: number[];
+            /**
+             * Motor Damping Nms Rad
+             * @description B*\/n² at the motor (null where θ̇_K = 0) [N·m·s/rad]
+             */
+            motor_damping_nms_rad: (number | null)[];
+            /**
+             * Energy J
+             * @description Electrical energy of the phase under the optimum [J]
+             */
+            energy_j: number;
+            /**
+             * Boundary Error
+             * @description The shooting's sum of squared errors of (5.29)
+             */
+            boundary_error: number;
+            /**
+             * Iterations
+             * @description Integrations the shooting took
+             */
+            iterations: number;
         };
         /** ParameterSetIn */
         ParameterSetIn: {
@@ -3694,6 +3851,139 @@ export interface components {
             strides: components["schemas"]["StrideRecord"][];
         };
         /**
+         * SuggestionFigures
+         * @description One case's figures: a reference-gait speed, or the mean over the recorded strides.
+         */
+        SuggestionFigures: {
+            /** Case */
+            case: string;
+            /**
+             * Walking Speed M S
+             * @description The speed, or the strides' mean speed [m/s]
+             */
+            walking_speed_m_s: number;
+            /** N Strides */
+            n_strides: number;
+            suggested: components["schemas"]["SwingFigures"];
+            current: components["schemas"]["SwingFigures"];
+            /** @description The baseline laws (5.7) with the baseline extension ramp */
+            baseline: components["schemas"]["SwingFigures"];
+        };
+        /**
+         * SuggestionIn
+         * @description What a suggestion is fitted on: the patient's analysed trials, or (without trials) the
+         *     reference gait at walking speeds; the patient's newest revision is what it is set beside.
+         */
+        SuggestionIn: {
+            /**
+             * Trial Ids
+             * @description The patient's analysed trials whose recorded strides to solve (each trial once)
+             */
+            trial_ids?: string[];
+            /**
+             * Speeds M S
+             * @description Reference-gait walking speeds [m/s] (0.6–1.6), used when no trial is given
+             */
+            speeds_m_s?: number[];
+        };
+        /**
+         * SuggestionOut
+         * @description A suggestion: its job's state and, once it succeeded, the record with the draft revision
+         *     it made.  Its id is its job's (`GET /api/jobs/{id}/events` follows its progress).
+         */
+        SuggestionOut: {
+            /** Id */
+            id: string;
+            /** Patient Id */
+            patient_id: string;
+            /** Trial Ids */
+            trial_ids: string[];
+            /**
+             * Speeds M S
+             * @description [m/s]
+             */
+            speeds_m_s: number[];
+            /**
+             * Parent Revision Id
+             * @description The revision it is set beside (null: the defaults)
+             */
+            parent_revision_id: string | null;
+            state: components["schemas"]["JobState"];
+            /**
+             * Progress
+             * @description 0-100 [%]
+             */
+            progress: number;
+            /**
+             * Message
+             * @description What it is doing: the phase and stride or speed being solved, its residual
+             */
+            message: string;
+            /**
+             * Error
+             * @description Why it failed: code, detail and where
+             */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Finished At */
+            finished_at: string | null;
+            /** @description The suggestion; null until the job succeeded */
+            result: components["schemas"]["SuggestionRecord"] | null;
+        };
+        /** SuggestionParameters */
+        SuggestionParameters: {
+            /** @description The patient's parameters the suggestion is set beside */
+            current: components["schemas"]["ControllerParams-Output"];
+            /** @description The laws as fitted, before any clamping */
+            fitted: components["schemas"]["ControllerParams-Output"];
+            /** @description The fitted laws inside their clinical ranges: the draft revision */
+            suggested: components["schemas"]["ControllerParams-Output"];
+        };
+        /**
+         * SuggestionRecord
+         * @description What a `suggest` job computes, and the draft revision it made.
+         */
+        SuggestionRecord: {
+            /**
+             * Source
+             * @enum {string}
+             */
+            source: "trials" | "reference";
+            parameters: components["schemas"]["SuggestionParameters"];
+            /**
+             * Clamped
+             * @description Every fitted value that was outside its clinical range
+             */
+            clamped: components["schemas"]["ClampedParameter"][];
+            /** Figures */
+            figures: components["schemas"]["SuggestionFigures"][];
+            /** Cases Solved */
+            cases_solved: number;
+            /** Cases Failed */
+            cases_failed: components["schemas"]["FailedCase"][];
+            /**
+             * B E Nms Rad
+             * @description B_E = k²/R at the motor: the regenerating band is 0 < B < B_E [N·m·s/rad]
+             */
+            b_e_nms_rad: number;
+            /**
+             * Optima
+             * @description The first solved cases' optimal trajectories
+             */
+            optima: components["schemas"]["OptimalCase"][];
+            /**
+             * Revision Id
+             * @description The draft revision made of `parameters.suggested`
+             */
+            revision_id?: string | null;
+        };
+        /**
          * SummaryGroup
          * @description One group of unflagged strides: their count and, per summarised field (a stride field such
          *     as `electrical_j`, or `<phase>.<field>` such as `swing_flexion.electrical_j`, its unit the
@@ -3778,6 +4068,38 @@ export interface components {
         SurfaceOut: {
             surface: components["schemas"]["DampingSurfaceOut"];
             torque_velocity: components["schemas"]["TorqueVelocityOut"];
+        };
+        /**
+         * SwingFigures
+         * @description Per phase of swing: the predicted electrical energy (negative = regenerated), peak flexion
+         *     and terminal knee velocity.
+         */
+        SwingFigures: {
+            /**
+             * Swing Flexion Electrical J
+             * @description Swing flexion electrical energy (5.3) [J]
+             */
+            swing_flexion_electrical_j: number;
+            /**
+             * Swing Extension Electrical J
+             * @description Swing extension electrical energy (5.3) [J]
+             */
+            swing_extension_electrical_j: number;
+            /**
+             * Swing Electrical J
+             * @description Both phases [J]
+             */
+            swing_electrical_j: number;
+            /**
+             * Peak Flexion Rad
+             * @description Peak knee flexion, the end of swing flexion [rad]
+             */
+            peak_flexion_rad: number;
+            /**
+             * Terminal Knee Velocity Rad S
+             * @description Knee velocity at heel strike [rad/s]
+             */
+            terminal_knee_velocity_rad_s: number;
         };
         /**
          * TableResolutionIn
@@ -5814,6 +6136,108 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "suggestions-list_suggestions": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                patient_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SuggestionOut"][];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "suggestions-start_suggestion": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                patient_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["SuggestionIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SuggestionOut"];
+                };
+            };
+            /** @description no such patient in the caller's clinic */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a trial that is not the patient's or not analysed (`trial_ids.<k>`), a speed outside 0.6–1.6 m/s, or neither or both of trial_ids and speeds_m_s */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "suggestions-get_suggestion": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                suggestion_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["SuggestionOut"];
+                };
             };
             /** @description Validation Error */
             422: {

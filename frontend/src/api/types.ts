@@ -43,3 +43,8 @@ export type FidelityTarget = Schemas["FidelityTargetOut"];
 export type Identification = Schemas["IdentificationOut"];
 export type IdentificationRecord = Schemas["IdentificationRecord"];
 export type Device = Schemas["DeviceOut"];
+
+export type Suggestion = Schemas["SuggestionOut"];
+export type SuggestionRecord = Schemas["SuggestionRecord"];
+export type SwingFigures = Schemas["SwingFigures"];
+export type OptimalPhaseTrace = Schemas["OptimalPhaseTrace"];

@@ -9,6 +9,7 @@ export type Route =
   | { page: "fidelity" }
   | { page: "optimal"; search: string }
   | { page: "tuning"; patientId: string; search: string }
+  | { page: "suggestions"; patientId: string }
   | { page: "not_found"; path: string };
 
 export function parseRoute(pathname: string, search = ""): Route {
@@ -24,6 +25,8 @@ export function parseRoute(pathname: string, search = ""): Route {
   if (path === "/optimal") return { page: "optimal", search };
   const tuning = /^\/patients\/([^/]+)\/tuning$/.exec(path);
   if (tuning?.[1]) return { page: "tuning", patientId: decodeURIComponent(tuning[1]), search };
+  const suggestions = /^\/patients\/([^/]+)\/suggestions$/.exec(path);
+  if (suggestions?.[1]) return { page: "suggestions", patientId: decodeURIComponent(suggestions[1]) };
   const trial = /^\/trials\/([^/]+)$/.exec(path);
   if (trial?.[1]) return { page: "trial", id: decodeURIComponent(trial[1]) };
   return { page: "not_found", path };
@@ -45,3 +48,7 @@ export const trialUrl = (id: string | number): string => `/trials/${encodeURICom
 /** The tuning page of a patient, with the trial to predict on when one is named. */
 export const tuningUrl = (patientId: string | number, trialId?: string | number): string =>
   `/patients/${encodeURIComponent(String(patientId))}/tuning${trialId === undefined ? "" : `?trial=${encodeURIComponent(String(trialId))}`}`;
+
+/** The suggestion page of a patient. */
+export const suggestionsUrl = (patientId: string | number): string =>
+  `/patients/${encodeURIComponent(String(patientId))}/suggestions`;

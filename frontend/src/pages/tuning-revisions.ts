@@ -38,8 +38,8 @@ export class RevisionPanel {
   private shownDiff: Revision | null = null;
 
   constructor(private readonly patientId: string, role: string, private readonly canSave: boolean, private history: Revision[],
-              private readonly hooks: RevisionHooks) {
-    this.basedOn = history[0] ?? null;
+              private readonly hooks: RevisionHooks, start: Revision | null = history[0] ?? null) {
+    this.basedOn = start;
     this.save.disabled = !canSave;
     const reason = canSave ? null
       : el("p", { class: "muted", "data-testid": "revision-save-reason" },

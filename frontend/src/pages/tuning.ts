@@ -8,6 +8,7 @@ import { FIELDS } from "../api/fields";
 import type { components } from "../api/schema";
 import type { TrialSummary } from "../api/types";
 import { Latest } from "../lib/debounce";
+import { suggestionsUrl } from "../lib/route";
 import { el, errorBox } from "../lib/dom";
 import { dateTime, exactValue, fixed, radToDeg } from "../lib/format";
 import { parameterMessages, parameterSpecs, type ParameterSpec, type Prediction } from "../lib/tuning";
@@ -81,12 +82,14 @@ class TuningPage {
       const specs = parameterSpecs(schema);
       const analysed = trials.filter((trial) => trial.patient_id === this.patientId && trial.status === "analyzed")
         .sort((a, b) => b.uploaded_at.localeCompare(a.uploaded_at));
+      const wanted = new URLSearchParams(this.search).get("revision");
+      const start = history.find((row) => row.id === wanted) ?? history[0];
       this.revisions = new RevisionPanel(this.patientId, me.role, me.permissions.includes("save_revisions"), history, {
         parameters: () => this.parameters(),
         load: (values) => this.setParameters(values),
         showErrors: (messages) => this.showParameterErrors(messages),
-      });
-      this.build(patient.code, specs, analysed, history[0]?.parameters ?? null, clinic.policy.prediction_limits ?? {});
+      }, start ?? null);
+      this.build(patient.code, specs, analysed, start?.parameters ?? null, clinic.policy.prediction_limits ?? {});
     } catch (error) {
       if (this.stopped) return;
       this.root.replaceChildren(el("h1", {}, "Tuning"), errorBox(errorMessage(error), "tuning-load-error"));
@@ -130,7 +133,9 @@ class TuningPage {
     this.root.replaceChildren(
       el("h1", {}, `Tuning: patient ${code}`),
       el("p", { class: "muted" }, "Move a parameter: every swing of the chosen trial is re-simulated under the new laws, " +
-        "driven by the stride's own thigh motion and state at toe-off (swing model (5.4)), and drawn over what was recorded."),
+        "driven by the stride's own thigh motion and state at toe-off (swing model (5.4)), and drawn over what was recorded. ",
+        el("a", { href: suggestionsUrl(this.patientId), "data-link": true, "data-testid": "tuning-suggestions-link" },
+          "Suggest parameters from the optimal swing")),
       el("div", { class: "drive-layout" }, el("aside", { class: "card drive-aside" }, form), results));
     if (trials.length === 0) {
       this.setStatus("error", "this patient has no analysed trial: upload one for the patient to predict on");
