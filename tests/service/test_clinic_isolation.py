@@ -56,6 +56,7 @@ def device_export_of(params: ControllerParams) -> dict[str, Any]:
 BODIES: dict[tuple[str, str], Any] = {
     ("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0},
     ("POST", "/api/patients/{patient_id}/parameter-sets"): {"label": "tuned", "parameters": {}},
+    ("POST", "/api/patients/{patient_id}/suggestions"): {"speeds_m_s": [1.0]},
     ("POST", "/api/patients/{patient_id}/parameter-sets/import"): device_export_of(ControllerParams()),
 }
 # What the own clinic's call answers where it is not a success, and why.
@@ -100,8 +101,11 @@ def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog,
     revision = client.post(f"/api/patients/{patient['id']}/parameter-sets", headers=bob.headers, json={
         "label": "second", "parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}, "parent_id": first["id"]}).json()
     assert client.post(f"/api/parameter-sets/{revision['id']}/approve", headers=bob.headers).status_code == 200
+    suggestion = client.post(f"/api/patients/{patient['id']}/suggestions", json={"speeds_m_s": [1.0]},
+                             headers=bob.headers).json()
     objects = {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
-               "jobs": uploaded["job_id"], "users": bob.user_id, "parameter-sets": revision["id"]}
+               "jobs": uploaded["job_id"], "users": bob.user_id, "parameter-sets": revision["id"],
+               "suggestions": suggestion["id"]}
     if services is not None:
         from regenlab_api.jobs import store
         from regenlab_api.jobs.attempts import run_in_process
@@ -141,7 +145,8 @@ def test_another_clinics_objects_are_404_on_every_route(app: FastAPI, client: Te
     assert {("GET", "/api/trials/{trial_id}/strides"), ("DELETE", "/api/patients/{patient_id}"),
             ("GET", "/api/parameter-sets/{parameter_set_id}/device-export"),
             ("POST", "/api/patients/{patient_id}/parameter-sets/import"),
-            ("POST", "/api/identifications/{identification_id}/adopt")} <= set(covered)
+            ("POST", "/api/identifications/{identification_id}/adopt"),
+            ("POST", "/api/patients/{patient_id}/suggestions"), ("GET", "/api/suggestions/{suggestion_id}")} <= set(covered)
     for method, path in covered:
         resource = path.split("/")[2]
         response = client.request(method, _fill(path, objects[resource]), headers=alice.headers,
@@ -165,7 +170,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
     _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users", "parameter-sets",
-                                                "identifications"})
+                                                "identifications", "suggestions"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 

@@ -13,15 +13,9 @@ import { clear, el, errorBox, progressBar } from "../lib/dom";
 import { dateTime, describeError } from "../lib/format";
 import { followJob, isTerminal, progressPercent, type JobFollower } from "../lib/jobs";
 import { tuningUrl } from "../lib/route";
+import { DEFAULT_SPEEDS, parseSpeeds } from "../lib/suggest";
 import type { Cleanup } from "./page";
 import { failedList, figuresTable, optimumCharts, parameterTable } from "./suggest-figures";
-
-export const DEFAULT_SPEEDS = "0.8, 1.0, 1.2";
-
-/** "0.8, 1.0 1.2" -> [0.8, 1, 1.2]; anything not a number is passed on for the server to name. */
-export function parseSpeeds(text: string): number[] {
-  return text.split(/[\s,;]+/).filter((part) => part !== "").map(Number);
-}
 
 class SuggestPage {
   private stopped = false;
