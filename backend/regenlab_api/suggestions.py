@@ -5,8 +5,8 @@ What the suggestion is set beside is fixed when it is asked for: the patient's n
 (its parameters, its device) or, without one, the defaults of Table 5.3; the stored job names
 that revision as the draft's parent.  The trials' logs are read with the profile each trial's
 analysis applies; the reference gait with the newest revision's device, else the default
-(calibrated) profile.  On success the suggested set (clamped into the clinical ranges: the
-record's `clamped` names what was moved) becomes a draft revision of the patient, audited as
+(calibrated) profile.  On success the suggested set (fitted within the clinical ranges: the
+record's `constrained` names what the unconstrained fit put outside) becomes a draft revision of the patient, audited as
 made by whoever asked, in the transaction that completes the job.
 """
 
@@ -104,8 +104,8 @@ def _source(stored: dict[str, Any]) -> str:
 def _comment(job: Job, result: dict[str, Any]) -> str:
     lines = [f"Fitted to the optimal swing (Appendix II) by suggestion {job.id}: {result['cases_solved']} cases "
              f"solved, {len(result['cases_failed'])} left out."]
-    if result["clamped"]:
-        lines.append("Clamped into the clinical range: " + "; ".join(
-            f"{item['name']} fitted {item['fitted']:.4g}, suggested {item['suggested']:.4g}"
-            for item in result["clamped"]))
+    if result["constrained"]:
+        lines.append("Fitted within the clinical ranges; outside them the unconstrained fit gave: " + "; ".join(
+            f"{item['name']} {item['fitted']:.4g} (suggested {item['suggested']:.4g})"
+            for item in result["constrained"]))
     return "\n".join(lines)

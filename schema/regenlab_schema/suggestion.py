@@ -1,5 +1,5 @@
 """A parameter suggestion's record (`regenlab_core.optimal.suggestion.suggestion_record`): the
-control laws (5.7)/(5.8) and (5.9) fitted to the optimal swing of Appendix II, clamped into their
+control laws (5.7)/(5.8) and (5.9) fitted to the optimal swing of Appendix II within their
 clinical ranges, set beside the current parameters and the baseline laws, with the optima's
 trajectories for Figs 5.4–5.5-style plots."""
 
@@ -18,16 +18,17 @@ class _Record(BaseModel):
 
 class SuggestionParameters(_Record):
     current: ControllerParams = Field(description="The patient's parameters the suggestion is set beside")
-    fitted: ControllerParams = Field(description="The laws as fitted, before any clamping")
-    suggested: ControllerParams = Field(description="The fitted laws inside their clinical ranges: the draft revision")
+    fitted: ControllerParams = Field(description="The laws as fitted without regard to the clinical ranges")
+    suggested: ControllerParams = Field(description="The laws fitted within their clinical ranges: the draft revision")
 
 
-class ClampedParameter(_Record):
-    """A fitted value outside its clinical range, moved to the range's nearer end."""
+class ConstrainedParameter(_Record):
+    """A value the unconstrained fit put outside its clinical range, and the one suggested
+    instead (from the fit within the ranges, or the range's nearer end)."""
 
     name: str
-    fitted: float = Field(description="The fitted value (the field's unit)")
-    suggested: float = Field(description="The value suggested instead, an end of the clinical range")
+    fitted: float = Field(description="The unconstrained fit's value (the field's unit)")
+    suggested: float = Field(description="The value suggested instead, inside the clinical range")
     clinical_range: tuple[float, float] = Field(description="[low, high] (the field's unit)")
 
 
@@ -59,7 +60,8 @@ class FailedCase(_Record):
     case: str
     phase: str | None
     error: str
-    boundary_error: float | None = Field(description="Sum of squared errors of (5.29) where the shooting stopped")
+    boundary_error: float | None = Field(
+        description="Sum of squared errors of (5.29) where the shooting stopped (null: not finite, or not shot)")
 
 
 class OptimalPhaseTrace(_Record):
@@ -90,7 +92,8 @@ class SuggestionRecord(_Record):
 
     source: Literal["trials", "reference"]
     parameters: SuggestionParameters
-    clamped: list[ClampedParameter] = Field(description="Every fitted value that was outside its clinical range")
+    constrained: list[ConstrainedParameter] = Field(
+        description="Every value the unconstrained fit put outside its clinical range")
     figures: list[SuggestionFigures]
     cases_solved: int
     cases_failed: list[FailedCase]

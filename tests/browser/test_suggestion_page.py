@@ -1,6 +1,6 @@
 """In headless Chromium: a patient's suggestion page starts a suggestion on the patient's analysed
 trial, follows its job on the worker pool behind a progress bar, then shows the API's record (every
-parameter current/fitted/suggested with the clamped ones flagged, the figures per phase), draws the
+parameter current/fitted/suggested with those the unconstrained fit put outside their clinical range flagged, the figures per phase), draws the
 optimal swing's four plots (knee angle and velocity against the nominal ones, the optimal current,
 the motor damping with the regenerating band) with units on every axis, and links to the draft
 revision, which the tuning page opens with the suggested values in its controls."""
@@ -78,13 +78,13 @@ def test_suggest_parameters_from_the_patients_trial(browser, live_server: LiveSe
         record = found["result"]
         assert record["source"] == "trials" and record["cases_solved"] >= 1
 
-        clamped = {item["name"] for item in record["clamped"]}
+        constrained = {item["name"] for item in record["constrained"]}
         for name, value in record["parameters"]["suggested"].items():
             assert float(page.get_by_test_id(f"suggested-value-{name}").get_attribute("data-value")) == value
             row = page.get_by_test_id(f"suggested-{name}")
             assert re.search(r"\[[^\]]+\]", row.inner_text()), name  # the parameter names its unit
-            assert ("flagged" in (row.get_attribute("class") or "")) == (name in clamped)
-            assert (page.get_by_test_id(f"clamped-{name}").inner_text() != "") == (name in clamped)
+            assert ("flagged" in (row.get_attribute("class") or "")) == (name in constrained)
+            assert (page.get_by_test_id(f"constrained-{name}").inner_text() != "") == (name in constrained)
         figures = record["figures"][0]
         assert figures["n_strides"] == 6
         for key, value in figures["suggested"].items():

@@ -19,6 +19,8 @@ from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
 from regenlab_api import crud
+from regenlab_api.auth_cache import AuthenticatedUser
+from regenlab_api.suggestions import queue_suggestion
 from regenlab_api.db import session_scope
 from regenlab_api.models import Job, JobState, ParameterSet, Patient, Trial
 from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGNED_IN, Permission
@@ -49,6 +51,7 @@ BODIES: dict[tuple[str, str], dict[str, Any]] = {
                                                             "parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}},
     ("POST", "/api/patients/{patient_id}/parameter-sets/import"): device_export_of(ControllerParams()),
     ("PUT", "/api/clinic/policy"): {"two_person_approval": False},
+    ("POST", "/api/patients/{patient_id}/suggestions"): {"speeds_m_s": [1.0]},
 }
 
 # What the role matrix says, written out once more by hand so that the test does not merely
@@ -116,6 +119,14 @@ class Objects:
             with session_scope(self.services.session_factory) as session:
                 trial = session.get(Trial, self.trial_id)
                 return crud.queue_identification(session, trial=trial, leg=False).id
+        if name == "suggestion_id":
+            with session_scope(self.services.session_factory) as session:
+                patient = crud.create_patient(session, clinic_id=self.owner.clinic_id, code=f"S-{self.count}",
+                                              body_mass_kg=70, side="left")
+                owner = AuthenticatedUser(id=self.owner.user_id, clinic_id=self.owner.clinic_id,
+                                          email=self.owner.email, role=Role.clinician)
+                return queue_suggestion(session, patient=patient, user=owner, trials=[], speeds_m_s=[1.0],
+                                        max_attempts=1).id
         if name == "trial_id":
             return self.trial_id
         raise AssertionError(f"no object factory for path parameter {name!r}: add one")

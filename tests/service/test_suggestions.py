@@ -1,6 +1,6 @@
 """Suggestions as jobs, on SQLite and PostgreSQL, with real uploaded logs: the stored record is
 the core's `suggestion_record` on the same input, number for number; it makes a draft revision
-of the suggested (clamped) set, audited, whose parent is the revision it was set beside; the
+of the suggested set (fitted within the clinical ranges), audited, whose parent is the revision it was set beside; the
 progress names the phase, the stride or speed and the shooting residual; another clinic's patient
 or suggestion is 404; bad input is a 422 naming the field and stores nothing."""
 
@@ -21,6 +21,7 @@ from regenlab_api.services import Services
 from regenlab_api.trial_store import trial_ref, trial_store
 from regenlab_core.analysis import analyze
 from regenlab_core.logio import read_trial
+from regenlab_core.optimal.suggest import EXTENSION_FIELDS
 from regenlab_core.optimal.suggestion import recorded_cases, reference_cases, suggestion_record
 from regenlab_core.predict import prediction_basis
 from regenlab_schema import ControllerParams, DeviceProfile
@@ -104,14 +105,15 @@ def test_a_reference_suggestion_stores_the_cores_record_and_a_draft_revision(
     for name, value in revision["parameters"].items():
         assert value in clinical_range(name)
     fitted = result["parameters"]["fitted"]
-    clamped = {item["name"]: item for item in result["clamped"]}
+    constrained = {item["name"]: item for item in result["constrained"]}
+    assert constrained, "on the reference gait the unconstrained fit leaves (5.9)'s clinical ranges"
     for name, value in fitted.items():
-        if name in clamped:  # moved to the nearer end of its range, and said so
-            low, high = clamped[name]["clinical_range"]
-            assert value not in clinical_range(name) and clamped[name]["fitted"] == value
-            assert revision["parameters"][name] == (low if value < low else high)
+        if name in constrained:  # outside its range as fitted, inside as suggested, and said so
+            assert value not in clinical_range(name) and constrained[name]["fitted"] == value
+            assert constrained[name]["suggested"] == revision["parameters"][name]
+            assert constrained[name]["clinical_range"] == [clinical_range(name).low, clinical_range(name).high]
             assert name in revision["comment"]
-        else:
+        elif name not in EXTENSION_FIELDS:  # only (5.9) is refitted within the ranges
             assert revision["parameters"][name] == value
     with services.session_factory() as session:
         events = session.scalars(select(AuditEvent).where(AuditEvent.object_id == result["revision_id"])).all()

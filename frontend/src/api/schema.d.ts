@@ -1052,32 +1052,6 @@ export interface components {
              */
             sd: (number | null)[] | null;
         };
-        /**
-         * ClampedParameter
-         * @description A fitted value outside its clinical range, moved to the range's nearer end.
-         */
-        ClampedParameter: {
-            /** Name */
-            name: string;
-            /**
-             * Fitted
-             * @description The fitted value (the field's unit)
-             */
-            fitted: number;
-            /**
-             * Suggested
-             * @description The value suggested instead, an end of the clinical range
-             */
-            suggested: number;
-            /**
-             * Clinical Range
-             * @description [low, high] (the field's unit)
-             */
-            clinical_range: [
-                number,
-                number
-            ];
-        };
         /** ClinicOut */
         ClinicOut: {
             /** Id */
@@ -1280,6 +1254,33 @@ export interface components {
              * @enum {string}
              */
             time_base: "stride" | "toe_off";
+        };
+        /**
+         * ConstrainedParameter
+         * @description A value the unconstrained fit put outside its clinical range, and the one suggested
+         *     instead (from the fit within the ranges, or the range's nearer end).
+         */
+        ConstrainedParameter: {
+            /** Name */
+            name: string;
+            /**
+             * Fitted
+             * @description The unconstrained fit's value (the field's unit)
+             */
+            fitted: number;
+            /**
+             * Suggested
+             * @description The value suggested instead, inside the clinical range
+             */
+            suggested: number;
+            /**
+             * Clinical Range
+             * @description [low, high] (the field's unit)
+             */
+            clinical_range: [
+                number,
+                number
+            ];
         };
         /**
          * ControllabilityOut
@@ -2226,7 +2227,7 @@ export interface components {
             error: string;
             /**
              * Boundary Error
-             * @description Sum of squared errors of (5.29) where the shooting stopped
+             * @description Sum of squared errors of (5.29) where the shooting stopped (null: not finite, or not shot)
              */
             boundary_error: number | null;
         };
@@ -3940,9 +3941,9 @@ export interface components {
         SuggestionParameters: {
             /** @description The patient's parameters the suggestion is set beside */
             current: components["schemas"]["ControllerParams-Output"];
-            /** @description The laws as fitted, before any clamping */
+            /** @description The laws as fitted without regard to the clinical ranges */
             fitted: components["schemas"]["ControllerParams-Output"];
-            /** @description The fitted laws inside their clinical ranges: the draft revision */
+            /** @description The laws fitted within their clinical ranges: the draft revision */
             suggested: components["schemas"]["ControllerParams-Output"];
         };
         /**
@@ -3957,10 +3958,10 @@ export interface components {
             source: "trials" | "reference";
             parameters: components["schemas"]["SuggestionParameters"];
             /**
-             * Clamped
-             * @description Every fitted value that was outside its clinical range
+             * Constrained
+             * @description Every value the unconstrained fit put outside its clinical range
              */
-            clamped: components["schemas"]["ClampedParameter"][];
+            constrained: components["schemas"]["ConstrainedParameter"][];
             /** Figures */
             figures: components["schemas"]["SuggestionFigures"][];
             /** Cases Solved */

@@ -1,5 +1,5 @@
 // What a suggestion shows once it succeeded: the parameter table (current, fitted, suggested,
-// clinical range, clamped), the figures per phase (baseline, current and suggested laws), the
+// and the clinical range where the unconstrained fit left it), the figures per phase (baseline, current and suggested laws), the
 // cases left out, and plots of one case's optimal swing in the style of Figs 5.4–5.5: knee
 // angle and velocity under the optimum beside the nominal ones, the optimal current (5.30), and
 // the motor damping B*/n² with the regenerating band 0 < B < B_E shaded.  Value cells carry the
@@ -23,22 +23,22 @@ function cell(value: number | null, shown: string, testid?: string): HTMLElement
 /** Current, fitted and suggested value of every control-law parameter, with its clinical range. */
 export function parameterTable(record: SuggestionRecord): HTMLElement {
   const meta = FIELDS.ControllerParams as Record<string, FieldMeta | undefined>;
-  const clamped = new Map(record.clamped.map((item) => [item.name, item]));
+  const constrained = new Map(record.constrained.map((item) => [item.name, item]));
   const { current, fitted, suggested } = record.parameters as unknown as Record<string, Record<string, number>>;
   const rows = Object.keys(suggested ?? {}).map((name) => {
     const field = meta[name];
     const now = current?.[name] ?? Number.NaN, fit = fitted?.[name] ?? Number.NaN, next = suggested?.[name] ?? Number.NaN;
-    const moved = clamped.get(name);
+    const moved = constrained.get(name);
     const label = field ? `${field.symbol} ${field.label} [${field.unit}]` : name;
     return el("tr", { "data-testid": `suggested-${name}`, class: moved ? "flagged" : null, "data-changed": String(next !== now) },
       el("th", { scope: "row" }, label), cell(now, now.toPrecision(4)), cell(fit, fit.toPrecision(4)),
       cell(next, next.toPrecision(4), `suggested-value-${name}`),
-      el("td", { "data-testid": `clamped-${name}` }, moved
-        ? `clamped into [${moved.clinical_range[0].toPrecision(3)}, ${moved.clinical_range[1].toPrecision(3)}]` : ""));
+      el("td", { "data-testid": `constrained-${name}` }, moved
+        ? `fit outside [${moved.clinical_range[0].toPrecision(3)}, ${moved.clinical_range[1].toPrecision(3)}]: fitted within it` : ""));
   });
   return el("table", { class: "data compact", "data-testid": "suggestion-parameters" },
-    el("caption", {}, "laws (5.7)/(5.8) and (5.9) fitted to the optimal swing; a fitted value outside its clinical " +
-      "range is moved to the range's nearer end (flagged), and the suggested column is the draft revision"),
+    el("caption", {}, "laws (5.7)/(5.8) and (5.9) fitted to the optimal swing; where the unconstrained fit leaves a " +
+      "clinical range (flagged) the suggestion is the fit within the ranges; the suggested column is the draft revision"),
     el("thead", {}, el("tr", {}, el("th", {}, "parameter"), el("th", {}, "current"), el("th", {}, "fitted"),
       el("th", {}, "suggested"), el("th", {}, "clinical range"))),
     el("tbody", {}, ...rows));

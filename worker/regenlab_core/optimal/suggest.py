@@ -55,7 +55,13 @@ def _extension_law(x: FloatArray, knee: FloatArray, peak: FloatArray, speed: Flo
     return x[0] * speed * ramp
 
 
-def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerParams) -> FloatArray:
+#: (5.9)'s (δ_M, δ0, δ1) bounds of the unconstrained fit: [lows], [highs]
+EXTENSION_FIT_BOUNDS = ((0.0, -np.pi, -np.pi), (100.0, np.pi, np.pi))
+EXTENSION_FIELDS = ("extension_delta_m_nms_rad_per_m_s", "extension_delta0_rad", "extension_delta1_rad_per_m_s")
+
+
+def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerParams,
+                   bounds: tuple[Sequence[float], Sequence[float]] = EXTENSION_FIT_BOUNDS) -> FloatArray:
     knee, peak, speed, target = [], [], [], []
     for solution in solutions:
         kept = np.isfinite(solution.knee_damping_nms_rad) & (solution.knee_velocity_rad_s < 0.0)
@@ -64,10 +70,8 @@ def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerPar
         peak.append(np.full(int(kept.sum()), solution.problem.initial_knee_angle_rad))
         speed.append(np.full(int(kept.sum()), solution.problem.walking_speed_m_s))
     knee_a, peak_a, speed_a, target_a = (np.concatenate(part) for part in (knee, peak, speed, target))
-    x0 = np.array([start.extension_delta_m_nms_rad_per_m_s, start.extension_delta0_rad,
-                   start.extension_delta1_rad_per_m_s])
-    found = least_squares(lambda x: _extension_law(x, knee_a, peak_a, speed_a) - target_a, x0,
-                          bounds=([0.0, -np.pi, -np.pi], [100.0, np.pi, np.pi]))
+    x0 = np.clip([getattr(start, name) for name in EXTENSION_FIELDS], bounds[0], bounds[1])
+    found = least_squares(lambda x: _extension_law(x, knee_a, peak_a, speed_a) - target_a, x0, bounds=bounds)
     return found.x
 
 
@@ -85,16 +89,18 @@ def reference_swing_figures(speed: float, configuration: str, device: DeviceProf
 
 
 def fit_laws(optima: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], device: DeviceProfile,
-             current: ControllerParams) -> ControllerParams:
+             current: ControllerParams,
+             extension_bounds: tuple[Sequence[float], Sequence[float]] = EXTENSION_FIT_BOUNDS) -> ControllerParams:
     """`current` with (5.7)/(5.8)'s γ0, γ1 and (5.9)'s δ_M, δ0, δ1 fitted to optimal (flexion,
-    extension) pairs of any speeds (module docstring); one speed alone fits γ1 = 0."""
+    extension) pairs of any speeds (module docstring), (5.9)'s within `extension_bounds`; one
+    speed alone fits γ1 = 0."""
     speeds = np.array([flexion.problem.walking_speed_m_s for flexion, _ in optima], dtype=np.float64)
     flexion = np.array([_flexion_knee_damping(solution, device) for solution, _ in optima])
     if np.ptp(speeds) > 0.0:
         gamma1, gamma0 = np.polyfit(speeds, flexion, 1)
     else:
         gamma1, gamma0 = 0.0, float(np.mean(flexion))
-    delta_m, delta0, delta1 = _fit_extension([extension for _, extension in optima], current)
+    delta_m, delta0, delta1 = _fit_extension([extension for _, extension in optima], current, extension_bounds)
     return ControllerParams(**{**current.model_dump(), "flexion_gamma0_nms_rad": float(gamma0),
                                "flexion_gamma1_nms_rad_per_m_s": float(gamma1),
                                "extension_delta_m_nms_rad_per_m_s": float(delta_m),

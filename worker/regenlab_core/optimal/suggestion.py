@@ -1,14 +1,18 @@
 """A suggestion as the service runs it: the optimal swing of every case solved with progress,
-the laws fitted to it (`suggest.fit_laws`), clamped into their clinical ranges, and the record
+the laws fitted to it (`suggest.fit_laws`) within their clinical ranges, and the record
 a clinician reads.
 
 A case is one swing split into its two phases: the reference gait at one walking speed
 (`reference_cases`), or one recorded stride (`recorded_cases`, from a `predict.PredictionBasis`).
 Each phase is solved by shooting (`swing.solve_swing_phase`, Appendix II, (5.23)–(5.30)); a
 stride whose shooting does not converge is reported with its residual and left out of the fit,
-never used.  A fitted value outside its clinical range (`x-clinical-range` of `ControllerParams`)
-is clamped to the nearer end and named in `clamped`, and the figures are those of the clamped
-set, the one that becomes the draft revision.  The record also carries, for up to
+never used.  When a fitted value lies outside its clinical range (`x-clinical-range` of
+`ControllerParams`), the suggestion is the fit within the ranges: (5.9)'s δ_M, δ0, δ1 fitted
+again with the ranges as bounds (clamping them one by one would throw away what the others could
+make up: on the reference gait the unconstrained δ0, δ1 lie far outside, and clamping them costs
+7–13 % of the swing's regeneration at 0.8–1.2 m/s, refitting none), anything else still outside clamped to the
+nearer end; `constrained` names every value the unconstrained fit put outside, and the figures
+are those of the suggested set, the one that becomes the draft revision.  The record also carries, for up to
 `PLOTTED_CASES` cases, the optimal trajectories in the style of Figs 5.4–5.5 (knee angle and
 velocity beside the nominal ones, the optimal current, the motor damping B*/n² against the
 regenerating band 0 < B < B_E = k²/R).
@@ -16,6 +20,7 @@ regenerating band 0 < B < B_E = k²/R).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -23,13 +28,13 @@ from typing import Any
 import numpy as np
 
 from regenlab_schema import ControllerParams, DeviceProfile
-from regenlab_schema.control import clinical_range
+from regenlab_schema.control import clinical_range, outside_clinical_range
 
 from .. import drive as drive_model
 from ..errors import ParameterError
 from ..predict import PredictionBasis, predict_basis
 from .servo import ShootingError
-from .suggest import fit_laws, reference_swing_figures
+from .suggest import EXTENSION_FIELDS, fit_laws, reference_swing_figures
 from .swing import SwingPhaseProblem, SwingPhaseSolution, recorded_phases, reference_phase, solve_swing_phase
 
 Progress = Callable[[float, str], None]  #: (percent done, what is being done)
@@ -83,7 +88,7 @@ def _solve_cases(cases: Sequence[SuggestionCase], device: DeviceProfile, progres
                 solution = solve_swing_phase(problem, device)
             except ShootingError as error:
                 failed.append({"case": case.label, "phase": problem.phase, "error": str(error),
-                               "boundary_error": error.residual})
+                               "boundary_error": error.residual if math.isfinite(error.residual) else None})
                 progress(SOLVING_SHARE_PERCENT * done / total, f"{what}: not converged, residual {error.residual:.2g}")
                 break
             pair.append(solution)
@@ -96,18 +101,31 @@ def _solve_cases(cases: Sequence[SuggestionCase], device: DeviceProfile, progres
     return solved, failed
 
 
-def clamped_to_clinical(params: ControllerParams) -> tuple[ControllerParams, list[dict[str, Any]]]:
+def clamped_to_clinical(params: ControllerParams) -> ControllerParams:
     """`params` with every value outside its clinical range (Table 5.3's value and the sense of
-    its law, `regenlab_schema.control`) moved to the nearer end, and a list of those:
-    {"name", "fitted", "suggested", "clinical_range": [low, high]}."""
-    values, clamped = params.model_dump(), []
-    for name in ControllerParams.model_fields:
-        allowed, value = clinical_range(name), getattr(params, name)
-        if value not in allowed:
-            values[name] = min(max(value, allowed.low), allowed.high)
-            clamped.append({"name": name, "fitted": value, "suggested": values[name],
-                            "clinical_range": [allowed.low, allowed.high]})
-    return ControllerParams(**values), clamped
+    its law, `regenlab_schema.control`) moved to the nearer end."""
+    values = params.model_dump()
+    for name, value, allowed in outside_clinical_range(params):
+        values[name] = min(max(value, allowed.low), allowed.high)
+    return ControllerParams(**values)
+
+
+def fit_within_clinical(pairs: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], device: DeviceProfile,
+                        current: ControllerParams) -> tuple[ControllerParams, ControllerParams, list[dict[str, Any]]]:
+    """The laws (5.7)/(5.8) and (5.9) fitted to the optima (`suggest.fit_laws`), then, if that
+    fit leaves a clinical range, fitted within them (module docstring): (fitted, suggested, the
+    values the fit put outside: {"name", "fitted", "suggested", "clinical_range": [low, high]})."""
+    fitted = fit_laws(pairs, device, current)
+    outside = outside_clinical_range(fitted)
+    suggested = fitted
+    if any(name in EXTENSION_FIELDS for name, _, _ in outside):
+        bounds = ([clinical_range(name).low for name in EXTENSION_FIELDS],
+                  [clinical_range(name).high for name in EXTENSION_FIELDS])
+        suggested = fit_laws(pairs, device, current, extension_bounds=bounds)
+    suggested = clamped_to_clinical(suggested)
+    constrained = [{"name": name, "fitted": value, "suggested": getattr(suggested, name),
+                    "clinical_range": [allowed.low, allowed.high]} for name, value, allowed in outside]
+    return fitted, suggested, constrained
 
 
 def _downsampled(values: np.ndarray, every: int) -> list[float | None]:
@@ -174,8 +192,8 @@ def _recorded_rows(basis: PredictionBasis, current: ControllerParams,
 def suggestion_record(cases: Sequence[SuggestionCase], device: DeviceProfile, current: ControllerParams, *,
                       basis: PredictionBasis | None = None, refused: Sequence[dict[str, Any]] = (),
                       progress: Progress = lambda percent, message: None) -> dict[str, Any]:
-    """Solve every case's two phases, fit (5.7)/(5.8) and (5.9) to the optima (`suggest.fit_laws`),
-    clamp into the clinical ranges, and set the suggestion beside `current` and the baseline laws:
+    """Solve every case's two phases, fit (5.7)/(5.8) and (5.9) to the optima within the clinical
+    ranges (`fit_within_clinical`), and set the suggestion beside `current` and the baseline laws:
     on the recorded strides of `basis` when given (`predict.predict_basis`), else on the reference
     gait at each case's speed.  Raises ParameterError naming `cases` when no case converges."""
     if not cases:
@@ -186,8 +204,8 @@ def suggestion_record(cases: Sequence[SuggestionCase], device: DeviceProfile, cu
         raise ParameterError("cases", "no case's optimal swing converged: "
                              + "; ".join(item["error"] for item in failed[:3]))
     progress(SOLVING_SHARE_PERCENT + 2.0, f"fitting the laws to {len(solved)} optimal swings")
-    fitted = fit_laws([(flexion, extension) for _, flexion, extension in solved], device, current)
-    suggested, clamped = clamped_to_clinical(fitted)
+    fitted, suggested, constrained = fit_within_clinical([(flexion, extension) for _, flexion, extension in solved],
+                                                         device, current)
     progress(SOLVING_SHARE_PERCENT + 5.0, "simulating the suggestion beside the current and baseline laws")
     rows = (_recorded_rows(basis, current, suggested) if basis is not None else
             _reference_rows([case.flexion.walking_speed_m_s for case, _, _ in solved], device, current, suggested))
@@ -195,7 +213,7 @@ def suggestion_record(cases: Sequence[SuggestionCase], device: DeviceProfile, cu
         "source": "trials" if basis is not None else "reference",
         "parameters": {"current": current.model_dump(), "fitted": fitted.model_dump(),
                        "suggested": suggested.model_dump()},
-        "clamped": clamped, "figures": rows,
+        "constrained": constrained, "figures": rows,
         "cases_solved": len(solved), "cases_failed": failed,
         "b_e_nms_rad": device.drive.winding_short_circuit_damping_nms_rad,
         "optima": [{"case": case.label, "phases": [_plotted_phase(case, flexion, device),

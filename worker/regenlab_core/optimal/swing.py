@@ -307,6 +307,10 @@ def solve_swing_phase(problem: SwingPhaseProblem, device: DeviceProfile = Device
         states = _run(problem, device, x / scale, OPTIMAL)[0]
         return _terminal_errors(problem, states)[2]
 
+    if not np.all(np.isfinite(residual(np.zeros(2)))):
+        raise ShootingError(float("inf"), f"shooting cannot start on {problem.phase} at {problem.walking_speed_m_s:g} "
+                            "m/s: the integration of (5.4) from p(0) = 0 is not finite (a gap or an overflow in the "
+                            "phase's inputs); sum of squared errors inf")
     found = least_squares(residual, np.zeros(2), method="trf", x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12,
                           max_nfev=200)
     costates = found.x / scale
