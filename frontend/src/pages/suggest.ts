@@ -60,15 +60,15 @@ class SuggestPage {
       : el("div", {}, ...trials.map((trial, k) => {
         const box = el("input", { type: "checkbox", value: trial.id, checked: k === 0, "data-testid": `suggest-trial-${trial.id}` });
         this.trialBoxes.set(trial.id, box);
-        return el("label", { class: "field" }, box, ` ${trial.filename || trial.id} — ${dateTime(trial.uploaded_at)} (${trial.n_strides ?? "?"} strides)`);
+        return el("label", { class: "choice" }, box, ` ${trial.filename || trial.id} — ${dateTime(trial.uploaded_at)} (${trial.n_strides ?? "?"} strides)`);
       }));
     (trials.length > 0 ? this.useTrials : this.useSpeeds).checked = true;
     this.useTrials.disabled = trials.length === 0;
     this.start.disabled = !canStart;
     this.start.addEventListener("click", () => void this.begin());
     const form = el("form", { class: "drive-form", "data-testid": "suggest-form", novalidate: true },
-      el("label", {}, this.useTrials, " the recorded strides of these trials"), trialList,
-      el("label", {}, this.useSpeeds, " the reference gait at walking speeds [m/s]"), this.speeds,
+      el("label", { class: "choice" }, this.useTrials, " the recorded strides of these trials"), trialList,
+      el("label", { class: "choice" }, this.useSpeeds, " the reference gait at walking speeds [m/s]"), this.speeds,
       el("p", {}, this.start), canStart ? null : el("p", { class: "muted", "data-testid": "suggest-start-reason" },
         `A suggestion makes a draft revision, which needs the clinician role: you are signed in as a ${role}.`),
       this.error);
