@@ -6,10 +6,12 @@ or suggestion is 404; bad input is a 422 naming the field and stores nothing."""
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from sqlalchemy import func, select
@@ -20,7 +22,8 @@ from regenlab_api.models import AuditEvent, Job, Trial
 from regenlab_api.services import Services
 from regenlab_api.trial_store import trial_ref, trial_store
 from regenlab_core.analysis import analyze
-from regenlab_core.logio import read_trial
+from regenlab_core import TrialSamples
+from regenlab_core.logio import read_trial, write_mcap
 from regenlab_core.optimal.suggest import EXTENSION_FIELDS
 from regenlab_core.optimal.suggestion import recorded_cases, reference_cases, suggestion_record
 from regenlab_core.predict import prediction_basis
@@ -190,6 +193,10 @@ def test_another_clinics_patient_or_suggestion_is_unknown(client: TestClient, se
     assert client.get(f"/api/suggestions/{queued['id']}", headers=bob.headers).status_code == 404
     assert client.get("/api/suggestions/nope", headers=alice.headers).status_code == 404
     assert _job_count(services) == before
+    # a patient's suggestions go with the patient
+    assert client.delete(f"/api/patients/{patient_id}", headers=alice.headers).status_code == 204
+    assert client.get(f"/api/suggestions/{queued['id']}", headers=alice.headers).status_code == 404
+    assert _job_count(services) == before - 1
 
 
 @pytest.mark.parametrize(("body", "field"), [
@@ -229,6 +236,34 @@ def test_a_trial_must_be_the_patients_and_analysed(client: TestClient, services:
                            headers=alice.headers)
     assert response.status_code == 422 and response.json()["code"] == "trial_not_analyzed"
     assert response.json()["field"] == "trial_ids.0"
+    assert _job_count(services) == before
+
+
+def _standing_log() -> bytes:
+    """Five seconds of standing still at 500 Hz: a log that analyses to no stride."""
+    t = np.arange(0.0, 5.0, 1 / 500)
+    rng = np.random.default_rng(3)
+    signals = {name: np.zeros_like(t) for name in ("knee_angle_rad", "knee_velocity_rad_s", "shank_angle_rad",
+                                                   "shank_velocity_rad_s", "motor_current_a")}
+    signals |= {"axial_force_n": 450.0 + 15.0 * rng.standard_normal(t.shape), "battery_current_a": np.full_like(t, 0.1),
+                "battery_voltage_v": np.full_like(t, 24.0)}
+    buffer = io.BytesIO()
+    write_mcap(buffer, TrialSamples(t_s=t, signals=signals))
+    return buffer.getvalue()
+
+
+def test_a_trial_without_a_complete_stride_is_refused_naming_it(client: TestClient, services: Services,
+                                                                 alice: Account) -> None:
+    patient_id = _patient(client, alice)
+    accepted = upload(client, alice, _standing_log(), filename="standing.mcap", patient_id=patient_id)
+    assert accepted.status_code == 202, accepted.text
+    trial_id = accepted.json()["trial_id"]
+    assert analyze_into_db(services, trial_id).strides == ()
+    before = _job_count(services)
+    response = client.post(f"/api/patients/{patient_id}/suggestions", json={"trial_ids": [trial_id]},
+                           headers=alice.headers)
+    assert response.status_code == 422 and response.json()["code"] == "no_strides"
+    assert response.json()["field"] == "trial_ids.0" and "standing.mcap" in response.json()["detail"]
     assert _job_count(services) == before
 
 

@@ -47,13 +47,16 @@ def _trials(session: Session, patient: Patient, trial_ids: list[str]) -> list[Tr
         if trial.status is not TrialStatus.analyzed:
             raise invalid_request(where, f"trial {trial.filename!r} is {trial.status.value}, not analysed: its "
                                          "strides are not known yet", code="trial_not_analyzed")
+        if not trial.n_strides:
+            raise invalid_request(where, f"trial {trial.filename!r} has no complete stride to solve",
+                                  code="no_strides")
         found.append(trial)
     return found
 
 
 @router.post("/patients/{patient_id}/suggestions", response_model=SuggestionOut, status_code=202,
              responses={404: {"description": "no such patient in the caller's clinic"},
-                        422: {"description": "a trial that is not the patient's or not analysed (`trial_ids.<k>`), "
+                        422: {"description": "a trial that is not the patient's, not analysed or without a complete stride (`trial_ids.<k>`), "
                                              "a speed outside 0.6–1.6 m/s, or neither or both of trial_ids and "
                                              "speeds_m_s"}})
 def start_suggestion(patient_id: str, body: SuggestionIn, user: CanSaveRevisions, session: SessionDep,
