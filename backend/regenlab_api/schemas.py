@@ -268,6 +268,8 @@ class SuggestionIn(_In):
     """What a suggestion is fitted on: the patient's analysed trials, or (without trials) the
     reference gait at walking speeds; the patient's newest revision is what it is set beside."""
 
+    model_config = ConfigDict(json_schema_extra=labelled(speeds_m_s=("walking speeds", "w")))
+
     trial_ids: list[Annotated[str, Field(min_length=1, max_length=64)]] = Field(
         default_factory=list, max_length=MAX_SUGGESTION_TRIALS,
         description="The patient's analysed trials whose recorded strides to solve (each trial once)")

@@ -257,6 +257,9 @@ export const FIELDS = {
     index: { label: "stride", symbol: "j", unit: "1", type: "integer", description: "Stride number in the trial (0 = the first complete stride)" },
     t_start_s: { label: "stride start", symbol: "t_0", unit: "s", type: "number", description: "Time of the stride's heel strike [s]" },
   },
+  SuggestionIn: {
+    speeds_m_s: { label: "walking speeds", symbol: "w", unit: "m/s", type: "number", list: true, description: "Reference-gait walking speeds [m/s] (0.6–1.6), used when no trial is given", minimum: 0.6, maximum: 1.6 },
+  },
   SummaryGroup: {
     n: { label: "strides", symbol: "n", unit: "1", type: "integer", description: "Strides in the group [1]" },
   },
@@ -311,6 +314,7 @@ export const FIELDS = {
   readonly StridePhases: Fields<Schemas["StridePhases"]>;
   readonly StrideRecord: Fields<Schemas["StrideRecord"]>;
   readonly StrideRejectionRecord: Fields<Schemas["StrideRejectionRecord"]>;
+  readonly SuggestionIn: Fields<Schemas["SuggestionIn"]>;
   readonly SummaryGroup: Fields<Schemas["SummaryGroup"]>;
   readonly SurfaceIn: Fields<Schemas["SurfaceIn"]>;
   readonly TableResolutionIn: Fields<Schemas["TableResolutionIn"]>;

@@ -6211,7 +6211,7 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description a trial that is not the patient's or not analysed (`trial_ids.<k>`), a speed outside 0.6–1.6 m/s, or neither or both of trial_ids and speeds_m_s */
+            /** @description a trial that is not the patient's, not analysed or without a complete stride (`trial_ids.<k>`), a speed outside 0.6–1.6 m/s, or neither or both of trial_ids and speeds_m_s */
             422: {
                 headers: {
                     [name: string]: unknown;
