@@ -16,7 +16,7 @@ from sqlalchemy.orm import Session
 from regenlab_core.logio import ReadLimits
 from regenlab_core import TrialSamples
 from regenlab_schema import DeviceProfile
-from regenlab_schema.jobs import ANALYZE_TRIAL, GATED_ANALYSIS, IDENTIFY
+from regenlab_schema.jobs import ACTUATOR_OPTIMIZE, ANALYZE_TRIAL, GATED_ANALYSIS, IDENTIFY, ActuatorOptimizeParams
 
 #: The kinds whose job is a trial's analysis (a trial's `job_id`), not another job about the trial.
 ANALYSIS_KINDS = (ANALYZE_TRIAL, GATED_ANALYSIS)
@@ -293,6 +293,32 @@ def owned_identification(session: Session, *, identification_id: str, clinic_id:
     """The clinic's `identify` job with this id, else None (another clinic's, or another kind of job)."""
     return session.scalar(select(Job).where(Job.id == identification_id, Job.clinic_id == clinic_id,
                                             Job.kind == IDENTIFY))
+
+
+#: how many runs `GET /api/actuator/optimizations` lists, newest first
+ACTUATOR_OPTIMIZATIONS_LISTED = 50
+
+
+def queue_actuator_optimization(session: Session, *, clinic_id: str, params: ActuatorOptimizeParams,
+                                max_attempts: int = 3) -> Job:
+    """A queued `actuator_optimize` job of the clinic (the run: its id is the job's)."""
+    job = Job(clinic_id=clinic_id, kind=ACTUATOR_OPTIMIZE, params=params.model_dump(mode="json"),
+              state=JobState.queued, max_attempts=max_attempts, message="queued")
+    session.add(job)
+    session.flush()
+    return job
+
+
+def owned_actuator_optimization(session: Session, *, optimization_id: str, clinic_id: str) -> Job | None:
+    """The clinic's `actuator_optimize` job with this id, else None (another clinic's, or another kind)."""
+    return session.scalar(select(Job).where(Job.id == optimization_id, Job.clinic_id == clinic_id,
+                                            Job.kind == ACTUATOR_OPTIMIZE))
+
+
+def actuator_optimizations(session: Session, *, clinic_id: str) -> list[Job]:
+    """The clinic's newest `actuator_optimize` jobs, newest first."""
+    return list(session.scalars(select(Job).where(Job.clinic_id == clinic_id, Job.kind == ACTUATOR_OPTIMIZE)
+                                .order_by(Job.created_at.desc(), Job.id.desc()).limit(ACTUATOR_OPTIMIZATIONS_LISTED)))
 
 
 def adopted_device(session: Session, *, identification_id: str) -> Device | None:

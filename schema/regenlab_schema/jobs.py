@@ -11,13 +11,18 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
+from .crank_slider import ActuatorModelName, BallscrewFriction, CrankSliderFixed
 from .device import DeviceProfile
 
 ANALYZE_TRIAL = "analyze_trial"
 GATED_ANALYSIS = "gated_analysis"  #: tests only: an analysis that first waits at a barrier
 IDENTIFY = "identify"
+ACTUATOR_OPTIMIZE = "actuator_optimize"
+#: the largest BBO budget one job may ask for: population × (generations + 1) cost evaluations
+#: (Table I's 200 × 101 is 20,200; this is ~3× that, a few seconds on one core)
+MAX_BBO_EVALUATIONS = 60_400
 
 JobOutcomeName = Literal["succeeded", "failed", "cancelled"]
 
@@ -58,6 +63,44 @@ class IdentifyTrialParams(_Contract):
     trial: TrialRef
     limits: ReadLimitsParams
     leg: bool = Field(False, description="Also identify the leg's inertia I and m·l of (5.4)")
+
+
+class ActuatorOptimizeParams(_Contract):
+    """`actuator_optimize`: BBO (Simon 2008, Table I) of a crank-slider design over Table II, cost
+    (W18), on one stride of Winter's cadence average (`regenlab_core.crank_slider`).  The budget is
+    bounded (`MAX_BBO_EVALUATIONS`) so that no job holds a worker for minutes."""
+
+    model: ActuatorModelName = Field("basic", description="Actuator model: basic (W4)-(W6), coulomb (W7)-(W9) or "
+                                     "efficiency (W10)-(W12)")
+    cadence: Literal["slow", "natural", "fast"] = Field("fast", description="Winter (1983) cadence average")
+    body_mass_kg: float = Field(75.0, ge=10.0, le=400.0, description="Body mass scaling Winter's per-kg knee "
+                                "moment [kg] (75 kg reproduces Table IV)")
+    population: int = Field(200, ge=4, le=400, description="Habitats per generation (Table I: 200)")
+    generations: int = Field(100, ge=1, le=300, description="Generations (Table I: 100)")
+    elites: int = Field(2, ge=0, le=20, description="Best habitats kept across generations (Table I: 2)")
+    mutation_probability: float = Field(0.02, ge=0.0, le=1.0, description="Mutation probability per habitat per "
+                                        "generation (Table I: 0.02)")
+    seed: int = Field(0, ge=0, le=2**32 - 1, description="Seed of the random generator (same seed, same run)")
+    fixed: CrankSliderFixed = Field(default_factory=CrankSliderFixed, description="Table III's fixed parameters")
+    ballscrew: BallscrewFriction = Field(default_factory=BallscrewFriction,
+                                         description="The ballscrew beyond its lead (W8), (W10)-(W12)")
+
+    @field_validator("generations")
+    @classmethod
+    def _bounded_budget(cls, generations: int, info: ValidationInfo) -> int:
+        population = info.data.get("population")
+        if population is not None and population * (generations + 1) > MAX_BBO_EVALUATIONS:
+            raise ValueError(f"population × (generations + 1) = {population * (generations + 1)} cost evaluations "
+                             f"is more than the {MAX_BBO_EVALUATIONS} one run may take; lower population or generations")
+        return generations
+
+    @field_validator("elites")
+    @classmethod
+    def _fewer_elites_than_habitats(cls, elites: int, info: ValidationInfo) -> int:
+        population = info.data.get("population")
+        if population is not None and elites >= population:
+            raise ValueError(f"elites ({elites}) must be fewer than the population ({population})")
+        return elites
 
 
 class GatedAnalysisParams(_Contract):

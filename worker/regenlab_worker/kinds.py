@@ -20,11 +20,16 @@ import pydantic
 
 from regenlab_core import LogFormatError, ParameterError
 from regenlab_core.analysis import analyze
+from regenlab_core.crank_slider.bbo import optimization_record
+from regenlab_core.crank_slider.design import finite_json
 from regenlab_core.identify import IdentifyOptions, identification_record, identify
+from regenlab_schema import BboSettings
 from regenlab_schema.jobs import (
+    ACTUATOR_OPTIMIZE,
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
     IDENTIFY,
+    ActuatorOptimizeParams,
     AnalyzeTrialParams,
     GatedAnalysisParams,
     IdentifyTrialParams,
@@ -99,6 +104,30 @@ def identify_trial(params: IdentifyTrialParams, context: JobContext) -> dict[str
     return result
 
 
+#: progress of an `actuator_optimize` run at its start and at the end of its last generation [%]
+BBO_PROGRESS_START, BBO_PROGRESS_END = 2.0, 95.0
+
+
+def actuator_optimize(params: ActuatorOptimizeParams, context: JobContext) -> dict[str, Any]:
+    """BBO of a crank-slider design (Tables I–II, cost (W18)), progress and a cancellation check
+    after every generation; the run's record (`optimization_record`) as JSON."""
+    settings = BboSettings(population=params.population, generations=params.generations, elites=params.elites,
+                           mutation_probability=params.mutation_probability, seed=params.seed)
+
+    def on_generation(generation: int, generations: int, best_cost_c: float) -> None:
+        context.check_cancelled()
+        share = generation / generations
+        context.progress(BBO_PROGRESS_START + (BBO_PROGRESS_END - BBO_PROGRESS_START) * share,
+                         f"generation {generation} of {generations}: best cost {best_cost_c:.6g} C")
+
+    context.progress(1, f"BBO of the {params.model} model: {params.population} habitats × {params.generations} "
+                     "generations")
+    record = optimization_record(params.model, params.cadence, params.body_mass_kg, settings, params.fixed,
+                                 params.ballscrew, on_generation)
+    context.progress(98, "handing back the best designs")
+    return finite_json(record)
+
+
 def gated_analysis(params: GatedAnalysisParams, context: JobContext) -> dict[str, Any]:
     """`analyze_trial` once a file exists at the barrier path (tests only: a fault can be
     injected while the attempt provably runs, and the test decides when it goes on)."""
@@ -120,6 +149,7 @@ KINDS: dict[str, Kind] = {
     ANALYZE_TRIAL: Kind(AnalyzeTrialParams, analyze_trial),
     GATED_ANALYSIS: Kind(GatedAnalysisParams, gated_analysis),
     IDENTIFY: Kind(IdentifyTrialParams, identify_trial),
+    ACTUATOR_OPTIMIZE: Kind(ActuatorOptimizeParams, actuator_optimize),
 }
 
 

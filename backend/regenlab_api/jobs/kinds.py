@@ -16,9 +16,11 @@ from sqlalchemy import delete, insert, select, update
 from sqlalchemy.orm import Session
 
 from regenlab_schema.jobs import (
+    ACTUATOR_OPTIMIZE,
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
     IDENTIFY,
+    ActuatorOptimizeParams,
     AnalyzeTrialParams,
     GatedAnalysisParams,
     IdentifyTrialParams,
@@ -92,8 +94,22 @@ class TrialIdentification:
         return result
 
 
+class ActuatorOptimization:
+    """`actuator_optimize`: a BBO run of a crank-slider design with no subject but its clinic; the
+    run's record is its result, kept on the job's row (`GET /api/actuator/optimizations/{id}`)."""
+
+    def worker_params(self, session: Session, job: Job, settings: Settings) -> BaseModel:
+        return ActuatorOptimizeParams.model_validate(job.params or {})
+
+    def subject_changed(self, session: Session, job: Job, state: JobState, error: dict[str, Any] | None) -> None:
+        return None
+
+    def store_result(self, session: Session, job: Job, result: dict[str, Any]) -> dict[str, Any] | None:
+        return result
+
+
 SERVICE_KINDS: dict[str, ServiceKind] = {ANALYZE_TRIAL: TrialAnalysis(), GATED_ANALYSIS: GatedTrialAnalysis(),
-                                         IDENTIFY: TrialIdentification()}
+                                         IDENTIFY: TrialIdentification(), ACTUATOR_OPTIMIZE: ActuatorOptimization()}
 
 
 def service_kind(kind: str) -> ServiceKind | None:

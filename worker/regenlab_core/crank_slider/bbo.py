@@ -53,6 +53,10 @@ PENALTY_UNREAL_U = 1e5
 PENALTY_U_ABOVE_ONE = 1e4
 
 CostFunction = Callable[[FloatArray], FloatArray]
+#: called after the start (generation 0) and after every generation: (generation k, of N, best cost so far)
+GenerationCallback = Callable[[int, int, float], None]
+#: how many of the final population's best distinct designs a result keeps
+TOP_DESIGNS = 5
 
 
 @dataclass(frozen=True)
@@ -63,6 +67,8 @@ class BboResult:
     best_cost: float
     cost_history: FloatArray
     evaluations: int
+    #: the final population's best distinct designs with their costs, best first (the best design first)
+    top_designs: tuple[tuple[CrankSliderDesign, float], ...] = ()
 
 
 def design_costs(model: ActuatorModel, x: FloatArray, gait: KneeGait) -> FloatArray:
@@ -94,8 +100,11 @@ def _random_designs(rng: np.random.Generator, count: int, low: FloatArray, high:
     return x
 
 
-def bbo_minimise(cost: CostFunction, settings: BboSettings) -> BboResult:
-    """Simon's BBO of a cost such as (W18) over Table II (the module docstring's generation), seeded by `settings.seed`."""
+def bbo_minimise(cost: CostFunction, settings: BboSettings, on_generation: GenerationCallback | None = None) -> BboResult:
+    """Simon's BBO of a cost such as (W18) over Table II (the module docstring's generation), seeded by `settings.seed`.
+
+    `on_generation` hears the best cost after the start and after each generation (it may raise to stop the run)."""
+    report = on_generation or (lambda generation, generations, best: None)
     rng = np.random.default_rng(settings.seed)
     low = np.array([DESIGN_SEARCH_SPACE[v][0] for v in VARIABLES])
     high = np.array([DESIGN_SEARCH_SPACE[v][1] for v in VARIABLES])
@@ -105,6 +114,7 @@ def bbo_minimise(cost: CostFunction, settings: BboSettings) -> BboResult:
     order = np.argsort(costs, kind="stable")
     population, costs = population[order], costs[order]
     history = [float(costs[0])]
+    report(0, settings.generations, history[0])
     rank = np.arange(1, size + 1)
     emigration = (size + 1 - rank) / (size + 1)
     immigration = 1.0 - emigration
@@ -122,8 +132,17 @@ def bbo_minimise(cost: CostFunction, settings: BboSettings) -> BboResult:
         order = np.argsort(offspring_costs, kind="stable")
         population, costs = offspring[order], offspring_costs[order]
         history.append(float(costs[0]))
-    best = CrankSliderDesign(**{v: float(population[0, j]) for j, v in enumerate(VARIABLES)})
-    return BboResult(best, float(costs[0]), np.array(history), size * (settings.generations + 1))
+        report(len(history) - 1, settings.generations, history[-1])
+    top = _top_designs(population, costs)
+    return BboResult(top[0][0], float(costs[0]), np.array(history), size * (settings.generations + 1), top)
+
+
+def _top_designs(population: FloatArray, costs: FloatArray) -> tuple[tuple[CrankSliderDesign, float], ...]:
+    """The first TOP_DESIGNS distinct rows of a population sorted by cost, as designs with their costs."""
+    _, first = np.unique(population, axis=0, return_index=True)
+    rows = np.sort(first)[:TOP_DESIGNS]
+    return tuple((CrankSliderDesign(**{v: float(population[i, j]) for j, v in enumerate(VARIABLES)}), float(costs[i]))
+                 for i in rows)
 
 
 def _mutate(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray, high: FloatArray) -> FloatArray:
@@ -136,10 +155,31 @@ def _mutate(rng: np.random.Generator, x: FloatArray, probability: float, low: Fl
 
 
 def optimise_design(name: str, gait: KneeGait, settings: BboSettings | None = None,
-                    fixed: CrankSliderFixed | None = None, ballscrew: BallscrewFriction | None = None) -> BboResult:
+                    fixed: CrankSliderFixed | None = None, ballscrew: BallscrewFriction | None = None,
+                    on_generation: GenerationCallback | None = None) -> BboResult:
     """BBO of the named model's design on the gait, cost (W18) with penalties (section IV, Tables I–II).
 
     The Coulomb model without a given preload takes 10 % of each design's own peak (W20) force."""
     ballscrew = ballscrew or BallscrewFriction()
     model = ActuatorModel(name, fixed or CrankSliderFixed(), ballscrew, ballscrew.preload_n or 0.0)
-    return bbo_minimise(lambda x: design_costs(model, x, gait), settings or BboSettings())
+    return bbo_minimise(lambda x: design_costs(model, x, gait), settings or BboSettings(), on_generation)
+
+
+def optimization_record(name: str, cadence: str, body_mass_kg: float, settings: BboSettings,
+                        fixed: CrankSliderFixed | None = None, ballscrew: BallscrewFriction | None = None,
+                        on_generation: GenerationCallback | None = None) -> dict[str, object]:
+    """BBO (Tables I–II, cost (W18)) on Winter's cadence average at `BBO_STEP_S`, and the best
+    designs re-evaluated on the finer evaluation grid (`evaluate_design`): what a run stores."""
+    from .design import evaluate_design
+    from .gait_input import winter_knee_gait
+
+    result = optimise_design(name, winter_knee_gait(cadence, body_mass_kg, BBO_STEP_S), settings, fixed, ballscrew,
+                             on_generation)
+    gait = winter_knee_gait(cadence, body_mass_kg)
+    return {
+        "model": name, "cadence": cadence, "body_mass_kg": body_mass_kg, "settings": settings.model_dump(),
+        "best_design": result.best_design.model_dump(), "best_cost_c": result.best_cost,
+        "cost_history_c": result.cost_history.tolist(), "evaluations": result.evaluations,
+        "evaluation": evaluate_design(name, result.best_design, gait, fixed, ballscrew).to_dict(),
+        "top_designs": [{"design": design.model_dump(), "cost_c": cost} for design, cost in result.top_designs],
+    }

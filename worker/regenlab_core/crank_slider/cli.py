@@ -100,8 +100,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 def cmd_optimize(args: argparse.Namespace) -> int:
     """`regenlab actuator optimize`: BBO (Table I) over Table II, cost (W18); the best design re-evaluated."""
-    from .bbo import BBO_STEP_S, optimise_design
-    from .design import evaluate_design
+    from .bbo import optimization_record
 
     settings = _validated(BboSettings, {"population": args.population, "generations": args.generations,
                                         "elites": args.elites, "mutation_probability": args.mutation,
@@ -109,14 +108,11 @@ def cmd_optimize(args: argparse.Namespace) -> int:
                           {"population": "--population", "generations": "--generations", "elites": "--elites",
                            "mutation_probability": "--mutation", "seed": "--seed"})
     fixed, ballscrew = _fixed(args), _ballscrew(args)
-    result = optimise_design(args.model, _gait(args, BBO_STEP_S), settings, fixed, ballscrew)
-    evaluation = evaluate_design(args.model, result.best_design, _gait(args), fixed, ballscrew).to_dict()
-    payload = {"model": args.model, "cadence": args.cadence, "body_mass_kg": args.body_mass_kg,
-               "settings": settings.model_dump(), "best_design": result.best_design.model_dump(),
-               "best_cost_c": result.best_cost, "evaluation": evaluation,
-               "cost_history_c": result.cost_history.tolist(), "evaluations": result.evaluations}
-    _emit(args, payload, f"{args.model}: best cost {result.best_cost:.4f} C after {settings.generations} generations "
-          f"× {settings.population}\n  {result.best_design}\n  {_summary_line(evaluation)}")
+    _gait(args)  # the body mass and cadence checked with the options' names before the run
+    record = optimization_record(args.model, args.cadence, args.body_mass_kg, settings, fixed, ballscrew)
+    best = CrankSliderDesign(**record["best_design"])  # type: ignore[arg-type]
+    _emit(args, record, f"{args.model}: best cost {record['best_cost_c']:.4f} C after {settings.generations} "
+          f"generations × {settings.population}\n  {best}\n  {_summary_line(record['evaluation'])}")  # type: ignore[arg-type]
     return 0
 
 

@@ -7,6 +7,7 @@ selects its ballscrew (section V-B).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from regenlab_schema import BallscrewFriction, CrankSliderDesign, CrankSliderFix
 from .gait_input import KneeGait
 from .inversion import Inversion, invert
 from .models import ActuatorModel, DesignBatch
-from .simulation import ENERGY_ELEMENTS, simulate
+from .simulation import ENERGY_ELEMENTS, Simulation, simulate
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -80,13 +81,19 @@ def evaluate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed:
                     ballscrew: BallscrewFriction | None = None) -> DesignEvaluation:
     """u-inversion (W13)–(W17) of the model, then its simulation: Δq_C, Δ capacitor energy, human
     input, (W19) tracking, peak (W20) force, max |u| and every element's energy (Figs 5–6)."""
+    return simulate_design(name, design, gait, fixed, ballscrew)[0]
+
+
+def simulate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed: CrankSliderFixed | None = None,
+                    ballscrew: BallscrewFriction | None = None) -> tuple[DesignEvaluation, Simulation | None]:
+    """`evaluate_design`'s evaluation and the simulation it came from (None for an infeasible design)."""
     model = actuator_model(name, design, gait, fixed, ballscrew)
     batch = DesignBatch.of([design])
     inversion = invert(model, batch, gait)
     preload = model.preload_n if name == "coulomb" else None
     if not bool(inversion.feasible[0]):
         return DesignEvaluation(name, False, str(inversion.reason[0]), preload_n=preload,
-                                u_max=_finite_or_none(inversion.u_max[0]))
+                                u_max=_finite_or_none(inversion.u_max[0])), None
     simulation = simulate(model, batch, gait, inversion)
     energy = simulation.energy
     return DesignEvaluation(
@@ -102,8 +109,19 @@ def evaluate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed:
         preload_n=preload,
         energy_j={element: float(getattr(energy, element)[0]) for element in ENERGY_ELEMENTS}
         | {"balance_residual_j": float(energy.balance_residual_j[0])},
-    )
+    ), simulation
 
 
 def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
+
+
+def finite_json(value: object) -> object:
+    """The value with every non-finite float as None (JSON, and PostgreSQL's json, have no NaN or ∞)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {key: finite_json(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(item) for item in value]
+    return value

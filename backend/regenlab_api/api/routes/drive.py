@@ -96,12 +96,13 @@ def _section(section: str) -> Iterator[None]:
 
 
 @contextmanager
-def _compute_slot(services: Services) -> Iterator[None]:
-    """One of the process's COMPUTE_SLOTS; 503 when none frees up within COMPUTE_WAIT_S."""
+def compute_slot(services: Services, what: str = "the drive designer") -> Iterator[None]:
+    """One of the process's COMPUTE_SLOTS (shared by the synchronous designers); 503 naming `what`
+    when none frees up within COMPUTE_WAIT_S."""
     slots = services.extras.setdefault(COMPUTE_SLOTS_KEY, threading.BoundedSemaphore(COMPUTE_SLOTS))
     assert isinstance(slots, threading.BoundedSemaphore)
     if not slots.acquire(timeout=COMPUTE_WAIT_S):
-        raise Problem(503, "Busy", "the drive designer is busy with other computations; try again in a few seconds",
+        raise Problem(503, "Busy", f"{what} is busy with other computations; try again in a few seconds",
                       code="drive_busy")
     try:
         yield
@@ -120,7 +121,7 @@ def _request_key(route: str, body: BaseModel, variant: str = "") -> tuple[str, s
 
 def _cached(services: Services, key: tuple[str, str, str], build: Callable[[], bytes]) -> bytes:
     def guarded() -> bytes:
-        with _compute_slot(services):
+        with compute_slot(services):
             return build()
 
     return services.response_cache.get_or_build(key, guarded)
