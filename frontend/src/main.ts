@@ -4,6 +4,7 @@ import "./style.css";
 import { api, setUnauthorizedHandler } from "./api/client";
 import { clear, el } from "./lib/dom";
 import { loginUrl, parseRoute } from "./lib/route";
+import { renderActuator } from "./pages/actuator";
 import { renderCompare } from "./pages/compare";
 import { renderDrive } from "./pages/drive";
 import { renderFidelity } from "./pages/fidelity";
@@ -32,6 +33,7 @@ function renderNav(): void {
   nav.append(el("a", { href: "/trials", "data-link": true }, "Trials"),
     el("a", { href: "/compare", "data-link": true, "data-testid": "nav-compare" }, "Compare"),
     el("a", { href: "/drive", "data-link": true, "data-testid": "nav-drive" }, "Drive designer"),
+    el("a", { href: "/actuator", "data-link": true, "data-testid": "nav-actuator" }, "Actuator designer"),
     el("a", { href: "/optimal", "data-link": true, "data-testid": "nav-optimal" }, "Optimal"),
     el("a", { href: "/fidelity", "data-link": true, "data-testid": "nav-fidelity" }, "Fidelity"), el("span", { class: "muted", "data-testid": "user-email" }, userEmail), out);
 }
@@ -67,6 +69,7 @@ async function render(): Promise<void> {
   if (route.page === "trials") cleanup = renderTrials(app);
   else if (route.page === "trial") cleanup = renderTrial(app, route.id);
   else if (route.page === "drive") cleanup = renderDrive(app, route.search);
+  else if (route.page === "actuator") cleanup = renderActuator(app);
   else if (route.page === "compare") cleanup = renderCompare(app, route.search, ctx.navigate);
   else if (route.page === "fidelity") cleanup = renderFidelity(app);
   else if (route.page === "optimal") cleanup = renderOptimal(app, route.search);

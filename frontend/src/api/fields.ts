@@ -46,6 +46,13 @@ export const FIELDS = {
   AverageStrides: {
     stride_percent: { label: "time in stride", symbol: "t", unit: "1", type: "number", list: true, description: "The normalised instants, 0 to 100 % of the stride [1]" },
   },
+  BallscrewFriction: {
+    friction_coefficient: { label: "friction coefficient", symbol: "μ", unit: "1", type: "number", description: "μ of (W8), high-precision lightly preloaded", minimum: 0.0, maximum: 1.0, default: 0.005 },
+    thread_angle_rad: { label: "thread angle", symbol: "α", unit: "rad", type: "number", description: "Thread angle α of (W8) [rad] (45° for a ballscrew)", minimum: 0.0, maximum: 1.5, default: 0.7853981633974483 },
+    pitch_radius_m: { label: "pitch radius", symbol: "R_pitch", unit: "m", type: "number", description: "R_pitch of (W8), the ball circle radius [m]", exclusiveMinimum: 0.0, maximum: 0.1, default: 0.0080137 },
+    preload_n: { label: "preload", symbol: "F_P", unit: "N", type: "number", nullable: true, description: "Preload F_P of (W8) [N]; None: 10 % of the peak axial force", minimum: 0.0, maximum: 10000.0 },
+    force_driven_efficiency: { label: "efficiency, force driving the screw", symbol: "η_F", unit: "1", type: "number", description: "η_F of (W11) when the force drives the screw; 1/η_F when the torque does", minimum: 0.01, maximum: 1.0, default: 0.9 },
+  },
   ClinicPolicy: {
     swing_duration_min_s: { label: "shortest swing", symbol: "t_sw,min", unit: "s", type: "number", description: "Shortest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.3 },
     swing_duration_max_s: { label: "longest swing", symbol: "t_sw,max", unit: "s", type: "number", description: "Longest predicted swing, toe-off to heel strike [s] (Fig 5.9: about 0.4-0.5 s)", minimum: 0.05, maximum: 5.0, default: 0.7 },
@@ -84,6 +91,23 @@ export const FIELDS = {
     baseline_extension_onset_knee_angle_rad: { label: "baseline extension onset angle", symbol: "θ_on", unit: "rad", type: "number", description: "Baseline swing extension: knee angle below which the motor is switched on [rad] (later in extension than the (5.9) onset; not given by the dissertation, README)", exclusiveMinimum: 0.0, maximum: 3.141592653589793, default: 0.4363323129985824 },
     baseline_extension_time_constant_s: { label: "baseline extension time constant", symbol: "T_ext", unit: "s", type: "number", description: "Baseline swing extension: time constant of the first-order rise of damping [s]", minimum: 0.001, maximum: 10.0, default: 0.02 },
     baseline_extension_terminal_damping_nms_rad: { label: "baseline extension terminal damping", symbol: "b_ext", unit: "N·m·s/rad", type: "number", description: "Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)", minimum: 0.0, maximum: 100.0, default: 1.1 },
+  },
+  CrankSliderDesign: {
+    capacitance_f: { label: "capacitance", symbol: "C", unit: "F", type: "number", description: "Supercapacitor capacitance C [F]", exclusiveMinimum: 0.0, maximum: 10000.0, default: 221.54 },
+    spring_nm_rad: { label: "spring constant", symbol: "K", unit: "N·m/rad", type: "number", description: "Knee torsion spring constant K [N·m/rad]", minimum: 0.0, maximum: 10000.0, default: 47.64 },
+    a_m: { label: "link length", symbol: "a", unit: "m", type: "number", description: "Link length a of Fig 2 [m]", exclusiveMinimum: 0.0, maximum: 1.0, default: 0.055 },
+    d_m: { label: "link length", symbol: "d", unit: "m", type: "number", description: "Link length d of Fig 2 [m]", exclusiveMinimum: 0.0, maximum: 1.0, default: 0.25 },
+    gamma_rad: { label: "angle", symbol: "γ", unit: "rad", type: "number", description: "Angle γ of Fig 2 [rad]", minimum: 0.0, maximum: 6.283185307179586, default: 1.32 },
+    phi_l_rad: { label: "angle", symbol: "ϕ_l", unit: "rad", type: "number", description: "Angle ϕ_l of (W2) [rad]", minimum: 0.0, maximum: 6.283185307179586, default: 1.17 },
+    lead_mm_per_rev: { label: "screw lead", symbol: "l", unit: "mm/rev", type: "number", description: "Ballscrew lead l [mm/rev]", exclusiveMinimum: 0.0, maximum: 100.0, default: 5.08 },
+    charge0_c: { label: "initial capacitor charge", symbol: "q_C0", unit: "C", type: "number", description: "Initial capacitor charge q_C0 [C]", minimum: 0.0, maximum: 1000000.0, default: 6726.0 },
+  },
+  CrankSliderFixed: {
+    motor_constant_nm_per_a: { label: "motor constant", symbol: "α", unit: "N·m/A", type: "number", description: "Motor constant α [N·m/A] (Table III)", minimum: 0.0001, maximum: 10.0, default: 0.054 },
+    armature_resistance_ohm: { label: "armature resistance", symbol: "R", unit: "Ω", type: "number", description: "Armature resistance R [Ω] (Table III)", minimum: 0.001, maximum: 100.0, default: 0.0821 },
+    motor_inertia_kg_m2: { label: "motor inertia", symbol: "J_m", unit: "kg·m²", type: "number", description: "Motor inertia J_m [kg·m²] (Table III)", minimum: 0.0001, maximum: 50.0, default: 0.000129 },
+    nut_mass_kg: { label: "estimated nut mass", symbol: "m", unit: "kg", type: "number", description: "Estimated ballnut mass m [kg] (Table III)", minimum: 0.0, maximum: 50.0, default: 2.1 },
+    offset_c_m: { label: "link length", symbol: "c", unit: "m", type: "number", description: "Link length c of Fig 2 [m] (Table III: 0)", minimum: 0.0, maximum: 1.0, default: 0.0 },
   },
   DeviceParameterExport: {
     format_version: { label: "device format version", symbol: "", unit: "1", type: "integer", default: 1 },
@@ -280,12 +304,15 @@ export const FIELDS = {
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
   readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;
   readonly AverageStrides: Fields<Schemas["AverageStrides"]>;
+  readonly BallscrewFriction: Fields<Schemas["BallscrewFriction-Input"]>;
   readonly ClinicPolicy: Fields<Schemas["ClinicPolicy-Input"]>;
   readonly ComparisonGroup: Fields<Schemas["ComparisonGroup"]>;
   readonly ComparisonIn: Fields<Schemas["ComparisonIn"]>;
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
   readonly ControllerParams: Fields<Schemas["ControllerParams-Input"]>;
+  readonly CrankSliderDesign: Fields<Schemas["CrankSliderDesign-Input"]>;
+  readonly CrankSliderFixed: Fields<Schemas["CrankSliderFixed-Input"]>;
   readonly DeviceParameterExport: Fields<Schemas["DeviceParameterExport-Input"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile-Input"]>;
   readonly DriveParams: Fields<Schemas["DriveParams-Input"]>;

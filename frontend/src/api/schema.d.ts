@@ -782,10 +782,316 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/actuator/evaluate": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Evaluate
+         * @description u-inversion (W13)–(W17) of the design, its simulation, every element's energy, (W19) tracking,
+         *     peak (W20) force, and the mechanism of Fig 2 over the stride's knee angles.
+         */
+        post: operations["actuator-evaluate"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/actuator/optimizations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * List Optimizations
+         * @description The clinic's newest runs (at most 50), newest first, without their records (`best_cost_c` says how good).
+         */
+        get: operations["actuator-list_optimizations"];
+        put?: never;
+        /**
+         * Start Optimization
+         * @description Queue a BBO run (Table I's settings by default) of the model's design over Table II, cost (W18).
+         */
+        post: operations["actuator-start_optimization"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/actuator/optimizations/{optimization_id}": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Get Optimization */
+        get: operations["actuator-get_optimization"];
+        put?: never;
+        post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
     schemas: {
+        /**
+         * ActuatorEvaluateIn
+         * @description One design of one model on one stride of Winter's cadence average.
+         */
+        ActuatorEvaluateIn: {
+            /**
+             * Model
+             * @description basic (W4)-(W6), coulomb (W7)-(W9) or efficiency (W10)-(W12)
+             * @default basic
+             * @enum {string}
+             */
+            model?: "basic" | "coulomb" | "efficiency";
+            /** @description Table II's variables (default: Table IV) */
+            design?: components["schemas"]["CrankSliderDesign-Input"];
+            /**
+             * Cadence
+             * @description Winter (1983) cadence average
+             * @default fast
+             * @enum {string}
+             */
+            cadence?: "slow" | "natural" | "fast";
+            /**
+             * Body Mass Kg
+             * @description Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)
+             * @default 75
+             */
+            body_mass_kg?: number;
+            /** @description Table III's fixed parameters */
+            fixed?: components["schemas"]["CrankSliderFixed-Input"];
+            /** @description The ballscrew beyond its lead (W8), (W10)-(W12) */
+            ballscrew?: components["schemas"]["BallscrewFriction-Input"];
+        };
+        /** ActuatorEvaluateOut */
+        ActuatorEvaluateOut: {
+            evaluation: components["schemas"]["DesignEvaluationOut"];
+            /** @description The simulated stride; null for an infeasible design */
+            series: components["schemas"]["TrackingSeriesOut"] | null;
+            geometry: components["schemas"]["MechanismGeometryOut"];
+        };
+        /**
+         * ActuatorOptimizationOut
+         * @description A BBO run: its job's state and, once it succeeded, its record.  Its id is its job's
+         *     (`GET /api/jobs/{id}/events` follows its progress).
+         */
+        ActuatorOptimizationOut: {
+            /** Id */
+            id: string;
+            state: components["schemas"]["JobState"];
+            /**
+             * Progress
+             * @description 0-100 [%]
+             */
+            progress: number;
+            /**
+             * Message
+             * @description What it is doing: the generation and its best cost while it runs
+             */
+            message: string;
+            /** Error */
+            error: {
+                [key: string]: unknown;
+            } | null;
+            /**
+             * Created At
+             * Format: date-time
+             */
+            created_at: string;
+            /** Finished At */
+            finished_at: string | null;
+            params: components["schemas"]["ActuatorOptimizeParams-Output"];
+            /**
+             * Best Cost C
+             * @description The best cost once it succeeded [C]
+             */
+            best_cost_c: number | null;
+            /** @description null until it succeeded, and in lists */
+            result: components["schemas"]["ActuatorOptimizationRecord"] | null;
+        };
+        /**
+         * ActuatorOptimizationRecord
+         * @description A finished BBO run: the best design, its re-evaluation and the convergence history.
+         */
+        ActuatorOptimizationRecord: {
+            /**
+             * Model
+             * @enum {string}
+             */
+            model: "basic" | "coulomb" | "efficiency";
+            /** Cadence */
+            cadence: string;
+            /** Body Mass Kg */
+            body_mass_kg: number;
+            /**
+             * Settings
+             * @description Table I's settings the run used
+             */
+            settings: {
+                [key: string]: unknown;
+            };
+            best_design: components["schemas"]["CrankSliderDesign-Output"];
+            /**
+             * Best Cost C
+             * @description Cost (W18) of the best design, −Δq_C [C]
+             */
+            best_cost_c: number | null;
+            /**
+             * Cost History C
+             * @description Best cost at the start and after each generation [C]
+             */
+            cost_history_c: (number | null)[];
+            /** Evaluations */
+            evaluations: number;
+            /** @description The best design on the evaluation grid */
+            evaluation: components["schemas"]["DesignEvaluationOut"];
+            /**
+             * Top Designs
+             * @description The final population's best distinct designs
+             */
+            top_designs: components["schemas"]["TopDesignOut"][];
+        };
+        /**
+         * ActuatorOptimizeParams
+         * @description `actuator_optimize`: BBO (Simon 2008, Table I) of a crank-slider design over Table II, cost
+         *     (W18), on one stride of Winter's cadence average (`regenlab_core.crank_slider`).  The budget is
+         *     bounded (`MAX_BBO_EVALUATIONS`) so that no job holds a worker for minutes.
+         */
+        "ActuatorOptimizeParams-Input": {
+            /**
+             * Model
+             * @description Actuator model: basic (W4)-(W6), coulomb (W7)-(W9) or efficiency (W10)-(W12)
+             * @default basic
+             * @enum {string}
+             */
+            model?: "basic" | "coulomb" | "efficiency";
+            /**
+             * Cadence
+             * @description Winter (1983) cadence average
+             * @default fast
+             * @enum {string}
+             */
+            cadence?: "slow" | "natural" | "fast";
+            /**
+             * Body Mass Kg
+             * @description Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)
+             * @default 75
+             */
+            body_mass_kg?: number;
+            /**
+             * Population
+             * @description Habitats per generation (Table I: 200)
+             * @default 200
+             */
+            population?: number;
+            /**
+             * Generations
+             * @description Generations (Table I: 100)
+             * @default 100
+             */
+            generations?: number;
+            /**
+             * Elites
+             * @description Best habitats kept across generations (Table I: 2)
+             * @default 2
+             */
+            elites?: number;
+            /**
+             * Mutation Probability
+             * @description Mutation probability per habitat per generation (Table I: 0.02)
+             * @default 0.02
+             */
+            mutation_probability?: number;
+            /**
+             * Seed
+             * @description Seed of the random generator (same seed, same run)
+             * @default 0
+             */
+            seed?: number;
+            /** @description Table III's fixed parameters */
+            fixed?: components["schemas"]["CrankSliderFixed-Input"];
+            /** @description The ballscrew beyond its lead (W8), (W10)-(W12) */
+            ballscrew?: components["schemas"]["BallscrewFriction-Input"];
+        };
+        /**
+         * ActuatorOptimizeParams
+         * @description `actuator_optimize`: BBO (Simon 2008, Table I) of a crank-slider design over Table II, cost
+         *     (W18), on one stride of Winter's cadence average (`regenlab_core.crank_slider`).  The budget is
+         *     bounded (`MAX_BBO_EVALUATIONS`) so that no job holds a worker for minutes.
+         */
+        "ActuatorOptimizeParams-Output": {
+            /**
+             * Model
+             * @description Actuator model: basic (W4)-(W6), coulomb (W7)-(W9) or efficiency (W10)-(W12)
+             * @default basic
+             * @enum {string}
+             */
+            model?: "basic" | "coulomb" | "efficiency";
+            /**
+             * Cadence
+             * @description Winter (1983) cadence average
+             * @default fast
+             * @enum {string}
+             */
+            cadence?: "slow" | "natural" | "fast";
+            /**
+             * Body Mass Kg
+             * @description Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)
+             * @default 75
+             */
+            body_mass_kg?: number;
+            /**
+             * Population
+             * @description Habitats per generation (Table I: 200)
+             * @default 200
+             */
+            population?: number;
+            /**
+             * Generations
+             * @description Generations (Table I: 100)
+             * @default 100
+             */
+            generations?: number;
+            /**
+             * Elites
+             * @description Best habitats kept across generations (Table I: 2)
+             * @default 2
+             */
+            elites?: number;
+            /**
+             * Mutation Probability
+             * @description Mutation probability per habitat per generation (Table I: 0.02)
+             * @default 0.02
+             */
+            mutation_probability?: number;
+            /**
+             * Seed
+             * @description Seed of the random generator (same seed, same run)
+             * @default 0
+             */
+            seed?: number;
+            /** @description Table III's fixed parameters */
+            fixed?: components["schemas"]["CrankSliderFixed-Output"];
+            /** @description The ballscrew beyond its lead (W8), (W10)-(W12) */
+            ballscrew?: components["schemas"]["BallscrewFriction-Output"];
+        };
         /**
          * AnalysisSummary
          * @description What `regenlab_core.summary.summarize` makes of a trial's strides: counts, and the
@@ -969,6 +1275,84 @@ export interface components {
             stride_percent: number[];
             /** @description Per group (units in the channel names) */
             groups: components["schemas"]["AverageStrideGroups"];
+        };
+        /**
+         * BallscrewFriction
+         * @description The ballscrew beyond its lead: (W8)'s μ, α, R_pitch and preload F_P, and (W10)–(W12)'s η_F.
+         *
+         *     The pitch radius default is half the 0.631 in nominal diameter of the PowerTrac 0631-0200
+         *     screw the paper selects (its ball circle radius is not given in the paper).  A preload of
+         *     None is 10 % of the basic model's peak axial force (W20), as the paper chooses it.
+         */
+        "BallscrewFriction-Input": {
+            /**
+             * Friction Coefficient
+             * @description μ of (W8), high-precision lightly preloaded
+             * @default 0.005
+             */
+            friction_coefficient?: number;
+            /**
+             * Thread Angle Rad
+             * @description Thread angle α of (W8) [rad] (45° for a ballscrew)
+             * @default 0.7853981633974483
+             */
+            thread_angle_rad?: number;
+            /**
+             * Pitch Radius M
+             * @description R_pitch of (W8), the ball circle radius [m]
+             * @default 0.0080137
+             */
+            pitch_radius_m?: number;
+            /**
+             * Preload N
+             * @description Preload F_P of (W8) [N]; None: 10 % of the peak axial force
+             */
+            preload_n?: number | null;
+            /**
+             * Force Driven Efficiency
+             * @description η_F of (W11) when the force drives the screw; 1/η_F when the torque does
+             * @default 0.9
+             */
+            force_driven_efficiency?: number;
+        };
+        /**
+         * BallscrewFriction
+         * @description The ballscrew beyond its lead: (W8)'s μ, α, R_pitch and preload F_P, and (W10)–(W12)'s η_F.
+         *
+         *     The pitch radius default is half the 0.631 in nominal diameter of the PowerTrac 0631-0200
+         *     screw the paper selects (its ball circle radius is not given in the paper).  A preload of
+         *     None is 10 % of the basic model's peak axial force (W20), as the paper chooses it.
+         */
+        "BallscrewFriction-Output": {
+            /**
+             * Friction Coefficient
+             * @description μ of (W8), high-precision lightly preloaded
+             * @default 0.005
+             */
+            friction_coefficient: number;
+            /**
+             * Thread Angle Rad
+             * @description Thread angle α of (W8) [rad] (45° for a ballscrew)
+             * @default 0.7853981633974483
+             */
+            thread_angle_rad: number;
+            /**
+             * Pitch Radius M
+             * @description R_pitch of (W8), the ball circle radius [m]
+             * @default 0.0080137
+             */
+            pitch_radius_m: number;
+            /**
+             * Preload N
+             * @description Preload F_P of (W8) [N]; None: 10 % of the peak axial force
+             */
+            preload_n: number | null;
+            /**
+             * Force Driven Efficiency
+             * @description η_F of (W11) when the force drives the screw; 1/η_F when the torque does
+             * @default 0.9
+             */
+            force_driven_efficiency: number;
         };
         /** Body_auth-token */
         "Body_auth-token": {
@@ -1479,6 +1863,186 @@ export interface components {
                 [key: string]: components["schemas"]["SummaryGroup"];
             };
         };
+        /**
+         * CrankSliderDesign
+         * @description The optimised variables of Table II (defaults: Table IV, the basic model's example optimum).
+         */
+        "CrankSliderDesign-Input": {
+            /**
+             * Capacitance F
+             * @description Supercapacitor capacitance C [F]
+             * @default 221.54
+             */
+            capacitance_f?: number;
+            /**
+             * Spring Nm Rad
+             * @description Knee torsion spring constant K [N·m/rad]
+             * @default 47.64
+             */
+            spring_nm_rad?: number;
+            /**
+             * A M
+             * @description Link length a of Fig 2 [m]
+             * @default 0.055
+             */
+            a_m?: number;
+            /**
+             * D M
+             * @description Link length d of Fig 2 [m]
+             * @default 0.25
+             */
+            d_m?: number;
+            /**
+             * Gamma Rad
+             * @description Angle γ of Fig 2 [rad]
+             * @default 1.32
+             */
+            gamma_rad?: number;
+            /**
+             * Phi L Rad
+             * @description Angle ϕ_l of (W2) [rad]
+             * @default 1.17
+             */
+            phi_l_rad?: number;
+            /**
+             * Lead Mm Per Rev
+             * @description Ballscrew lead l [mm/rev]
+             * @default 5.08
+             */
+            lead_mm_per_rev?: number;
+            /**
+             * Charge0 C
+             * @description Initial capacitor charge q_C0 [C]
+             * @default 6726
+             */
+            charge0_c?: number;
+        };
+        /**
+         * CrankSliderDesign
+         * @description The optimised variables of Table II (defaults: Table IV, the basic model's example optimum).
+         */
+        "CrankSliderDesign-Output": {
+            /**
+             * Capacitance F
+             * @description Supercapacitor capacitance C [F]
+             * @default 221.54
+             */
+            capacitance_f: number;
+            /**
+             * Spring Nm Rad
+             * @description Knee torsion spring constant K [N·m/rad]
+             * @default 47.64
+             */
+            spring_nm_rad: number;
+            /**
+             * A M
+             * @description Link length a of Fig 2 [m]
+             * @default 0.055
+             */
+            a_m: number;
+            /**
+             * D M
+             * @description Link length d of Fig 2 [m]
+             * @default 0.25
+             */
+            d_m: number;
+            /**
+             * Gamma Rad
+             * @description Angle γ of Fig 2 [rad]
+             * @default 1.32
+             */
+            gamma_rad: number;
+            /**
+             * Phi L Rad
+             * @description Angle ϕ_l of (W2) [rad]
+             * @default 1.17
+             */
+            phi_l_rad: number;
+            /**
+             * Lead Mm Per Rev
+             * @description Ballscrew lead l [mm/rev]
+             * @default 5.08
+             */
+            lead_mm_per_rev: number;
+            /**
+             * Charge0 C
+             * @description Initial capacitor charge q_C0 [C]
+             * @default 6726
+             */
+            charge0_c: number;
+        };
+        /**
+         * CrankSliderFixed
+         * @description Table III: the parameters fixed for all actuator models.
+         */
+        "CrankSliderFixed-Input": {
+            /**
+             * Motor Constant Nm Per A
+             * @description Motor constant α [N·m/A] (Table III)
+             * @default 0.054
+             */
+            motor_constant_nm_per_a?: number;
+            /**
+             * Armature Resistance Ohm
+             * @description Armature resistance R [Ω] (Table III)
+             * @default 0.0821
+             */
+            armature_resistance_ohm?: number;
+            /**
+             * Motor Inertia Kg M2
+             * @description Motor inertia J_m [kg·m²] (Table III)
+             * @default 0.000129
+             */
+            motor_inertia_kg_m2?: number;
+            /**
+             * Nut Mass Kg
+             * @description Estimated ballnut mass m [kg] (Table III)
+             * @default 2.1
+             */
+            nut_mass_kg?: number;
+            /**
+             * Offset C M
+             * @description Link length c of Fig 2 [m] (Table III: 0)
+             * @default 0
+             */
+            offset_c_m?: number;
+        };
+        /**
+         * CrankSliderFixed
+         * @description Table III: the parameters fixed for all actuator models.
+         */
+        "CrankSliderFixed-Output": {
+            /**
+             * Motor Constant Nm Per A
+             * @description Motor constant α [N·m/A] (Table III)
+             * @default 0.054
+             */
+            motor_constant_nm_per_a: number;
+            /**
+             * Armature Resistance Ohm
+             * @description Armature resistance R [Ω] (Table III)
+             * @default 0.0821
+             */
+            armature_resistance_ohm: number;
+            /**
+             * Motor Inertia Kg M2
+             * @description Motor inertia J_m [kg·m²] (Table III)
+             * @default 0.000129
+             */
+            motor_inertia_kg_m2: number;
+            /**
+             * Nut Mass Kg
+             * @description Estimated ballnut mass m [kg] (Table III)
+             * @default 2.1
+             */
+            nut_mass_kg: number;
+            /**
+             * Offset C M
+             * @description Link length c of Fig 2 [m] (Table III: 0)
+             * @default 0
+             */
+            offset_c_m: number;
+        };
         /** CurrentAxisOut */
         CurrentAxisOut: {
             /** Min A */
@@ -1522,6 +2086,66 @@ export interface components {
             bridge_short_circuit_damping_nms_rad: number;
             /** Regime Names */
             regime_names: string[];
+        };
+        /**
+         * DesignEvaluationOut
+         * @description `regenlab actuator evaluate --json`'s fields, the Coulomb preload and every element's energy.
+         */
+        DesignEvaluationOut: {
+            /**
+             * Model
+             * @enum {string}
+             */
+            model: "basic" | "coulomb" | "efficiency";
+            /** Feasible */
+            feasible: boolean;
+            /**
+             * Reason
+             * @description Why the design is infeasible (empty when feasible)
+             */
+            reason: string;
+            /**
+             * Delta Charge C
+             * @description Capacitor charge gained over the stride, (W16) [C]
+             */
+            delta_charge_c: number | null;
+            /**
+             * Delta Energy J
+             * @description Capacitor energy gained over the stride [J]
+             */
+            delta_energy_j: number | null;
+            /**
+             * Human Energy J
+             * @description Energy the human puts in over the stride [J]
+             */
+            human_energy_j: number | null;
+            /**
+             * Rms Tracking Rad
+             * @description (W19) tracking error of the simulated knee angle [rad]
+             */
+            rms_tracking_rad: number | null;
+            /**
+             * Peak Axial Force N
+             * @description Peak |F_axial| of (W20) [N]
+             */
+            peak_axial_force_n: number | null;
+            /**
+             * U Max
+             * @description Max |u| of the inverted control (W13)-(W17) [1]
+             */
+            u_max: number | null;
+            /**
+             * Preload N
+             * @description Ballscrew preload of (W8) (Coulomb model) [N]
+             */
+            preload_n: number | null;
+            /**
+             * Energy J
+             * @description Energy per element over the stride [J], positive = taken up (human: put in): human_j, spring_j, inertia_j, resistance_j, friction_j, capacitor_j and balance_residual_j
+             */
+            energy_j: {
+                [key: string]: number | null;
+            };
         };
         /** DeviceIn */
         DeviceIn: {
@@ -2703,6 +3327,54 @@ export interface components {
             clinic: components["schemas"]["ClinicOut"];
         };
         /**
+         * MechanismGeometryOut
+         * @description Fig 2 at each sampled knee angle: points [m], x forward, y up, knee at the origin; d along the
+         *     thigh, a turned from d by θ_2 of (W2); the screw from d's end along c, then b, to a's end.
+         */
+        MechanismGeometryOut: {
+            /** Knee Angle Rad */
+            knee_angle_rad: number[];
+            /**
+             * Crank Angle Rad
+             * @description θ_2 of (W2) [rad]
+             */
+            crank_angle_rad: number[];
+            /**
+             * Screw Length M
+             * @description b of (W1), null where not real [m]
+             */
+            screw_length_m: (number | null)[];
+            /**
+             * Feasible
+             * @description b real and positive at this knee angle (W1)
+             */
+            feasible: boolean[];
+            /**
+             * Thigh Mount M
+             * @description End of link d on the thigh [m]
+             */
+            thigh_mount_m: [
+                number,
+                number
+            ][];
+            /**
+             * Offset End M
+             * @description End of link c, where the screw starts [m]
+             */
+            offset_end_m: ([
+                number,
+                number
+            ] | null)[];
+            /**
+             * Crank End M
+             * @description End of link a on the shank, the nut's pivot [m]
+             */
+            crank_end_m: [
+                number,
+                number
+            ][];
+        };
+        /**
          * MetricSweepOut
          * @description Fig 3.5: the three metrics along one design axis (`axis` names the swept field of
          *     `PwmDriveParams`, `values` its values), the duty of maximum supply power at each, the
@@ -3860,6 +4532,15 @@ export interface components {
              */
             expires_in: number;
         };
+        /** TopDesignOut */
+        TopDesignOut: {
+            design: components["schemas"]["CrankSliderDesign-Output"];
+            /**
+             * Cost C
+             * @description Cost (W18) with the penalties [C]
+             */
+            cost_c: number | null;
+        };
         /**
          * TorqueVelocityOut
          * @description Fig 4.12: the passively reachable torque band at the gear output against output speed.
@@ -3895,6 +4576,39 @@ export interface components {
             output_max_speed_rad_s: number;
             /** Output Bridge Short Circuit Damping Nms Rad */
             output_bridge_short_circuit_damping_nms_rad: number;
+        };
+        /**
+         * TrackingSeriesOut
+         * @description The stride under the inverted u, thinned for plotting.
+         */
+        TrackingSeriesOut: {
+            /** T S */
+            t_s: (number | null)[];
+            /**
+             * Reference Knee Angle Rad
+             * @description Winter's knee angle, the target of (W19) [rad]
+             */
+            reference_knee_angle_rad: (number | null)[];
+            /**
+             * Simulated Knee Angle Rad
+             * @description The simulated knee angle [rad]
+             */
+            simulated_knee_angle_rad: (number | null)[];
+            /**
+             * U
+             * @description Converter modulation u of (W13)-(W17) [1]
+             */
+            u: (number | null)[];
+            /**
+             * Charge C
+             * @description Capacitor charge q_C of (W6) [C]
+             */
+            charge_c: (number | null)[];
+            /**
+             * Knee Moment Nm
+             * @description Knee moment M_k, the human input [N·m]
+             */
+            knee_moment_nm: (number | null)[];
         };
         /**
          * Trend
@@ -5814,6 +6528,123 @@ export interface operations {
                     [name: string]: unknown;
                 };
                 content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "actuator-evaluate": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ActuatorEvaluateIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ActuatorEvaluateOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "actuator-list_optimizations": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ActuatorOptimizationOut"][];
+                };
+            };
+        };
+    };
+    "actuator-start_optimization": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ActuatorOptimizeParams-Input"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            202: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ActuatorOptimizationOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "actuator-get_optimization": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                optimization_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ActuatorOptimizationOut"];
+                };
             };
             /** @description Validation Error */
             422: {

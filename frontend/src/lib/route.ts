@@ -5,6 +5,7 @@ export type Route =
   | { page: "trials" }
   | { page: "trial"; id: string }
   | { page: "drive"; search: string }
+  | { page: "actuator" }
   | { page: "compare"; search: string }
   | { page: "fidelity" }
   | { page: "optimal"; search: string }
@@ -19,6 +20,7 @@ export function parseRoute(pathname: string, search = ""): Route {
   }
   if (path === "/" || path === "/trials") return { page: "trials" };
   if (path === "/drive") return { page: "drive", search };
+  if (path === "/actuator") return { page: "actuator" };
   if (path === "/compare") return { page: "compare", search };
   if (path === "/fidelity") return { page: "fidelity" };
   if (path === "/optimal") return { page: "optimal", search };
