@@ -4,8 +4,14 @@ population one design at a time.
 
 Run: python benchmarks/bench_actuator.py  (one line per figure; `run()` returns them as dicts with
 the keys of benchmarks/run.py).  Target (issue 13): a full basic-model BBO run <= 2 s on one core.
-The issue's peer, mealpy's BBO, is not run: mealpy 3.0.3 (PyPI) requires numpy <= 1.26.0 and
-RegenLab requires numpy >= 2.0, so it cannot be installed beside RegenLab.
+
+The peer is mealpy's `OriginalBBO` (Simon's BBO) on the same objective (`design_costs`, one design
+per call: mealpy evaluates one solution at a time), the same budget (200 habitats × 100
+generations, 2 elites, mutation 0.02) and the same search space (Table II's box, the lead as an
+index into its set).  mealpy 3.0.3 declares numpy <= 1.26.0 but runs on numpy 2, so it is a
+benchmark-only peer installed without its declared dependencies (benchmarks/requirements-peers.txt);
+without it the peer's figures are skipped with the reason printed.  mealpy's p_m is per variable
+(ours per habitat, as Table I says), so the two searches are not step for step the same.
 """
 
 from __future__ import annotations
@@ -27,13 +33,26 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "worker"), str(ROOT / "schema")]
 
-from regenlab_core.crank_slider.bbo import BBO_STEP_S, design_costs, optimise_design  # noqa: E402
+from regenlab_core.crank_slider.bbo import (  # noqa: E402
+    BBO_STEP_S,
+    LEAD_COLUMN,
+    VARIABLES,
+    design_costs,
+    optimise_design,
+)
 from regenlab_core.crank_slider.gait_input import winter_knee_gait  # noqa: E402
 from regenlab_core.crank_slider.models import ActuatorModel  # noqa: E402
-from regenlab_schema import BallscrewFriction, BboSettings, CrankSliderFixed  # noqa: E402
+from regenlab_schema import (  # noqa: E402
+    DESIGN_SEARCH_SPACE,
+    LEAD_SET_MM_PER_REV,
+    BallscrewFriction,
+    BboSettings,
+    CrankSliderFixed,
+)
 
 REPEATS = 3
 SEEDS = (0, 1, 2)
+PEER_INSTALL = ".venv/bin/pip install -r benchmarks/requirements-peers.txt && .venv/bin/pip install --no-deps mealpy==3.0.3"
 
 
 def _median_s(work: Callable[[], object], repeats: int = REPEATS) -> float:
@@ -63,7 +82,7 @@ def run() -> list[dict[str, object]]:
     batch_s = _median_s(lambda: design_costs(model, population, gait), repeats=5)
     loop_s = _median_s(lambda: [design_costs(model, population[i : i + 1], gait) for i in range(200)], repeats=3)
     costs = [results[("basic", s)] for s in SEEDS]
-    return [
+    return _peer_figures(gait, basic_s, costs) + [_dask_fan_out(model, population, gait, batch_s)] + [
         {"name": "actuator_bbo_basic_200x100", "value": basic_s, "unit": "s", "target": "<= 2 s on one core",
          "note": f"Table I BBO on the basic model, fast cadence, 2 ms grid, one core, median over seeds {SEEDS}; "
                  f"best costs {np.round(costs, 4).tolist()} C (Table IV: -0.3935 C)"},
@@ -72,6 +91,67 @@ def run() -> list[dict[str, object]]:
         {"name": "actuator_cost_batch_200", "value": 200 / batch_s, "unit": "designs/s", "peer": "one design at a time",
          "ratio": loop_s / batch_s, "note": "design_costs on 200 random Table II designs as one batch vs 200 calls"},
     ]
+
+
+def _dask_fan_out(model: ActuatorModel, population: np.ndarray, gait: object, in_process_s: float) -> dict[str, object]:
+    """One generation's 200 designs costed as two 100-design tasks on a 2-worker Dask cluster (gait
+    and model scattered once), against the whole batch in one process: why BBO does not fan out."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        shared_gait, shared_model = client.scatter([gait, model], broadcast=True)
+
+        def generation() -> None:
+            halves = (population[:100], population[100:])
+            client.gather([client.submit(design_costs, shared_model, half, shared_gait, pure=False) for half in halves])
+
+        fan_out_s = _median_s(generation, repeats=20)
+    return {"name": "actuator_bbo_generation_dask_2_workers", "value": fan_out_s * 1e3, "unit": "ms",
+            "peer": "the whole batch in one process", "ratio": fan_out_s / in_process_s,
+            "note": f"one generation (200 designs) over two Dask worker processes vs {in_process_s * 1e3:.2f} ms in one "
+                    "process; ratio > 1: the round trip costs more than the work it spreads"}
+
+
+def _mealpy_bbo(gait: object, seed: int) -> float:
+    """mealpy's OriginalBBO on the basic model's cost (W18), Table I's budget; its best cost [C]."""
+    from mealpy import BBO, FloatVar, IntegerVar
+
+    model = ActuatorModel("basic", CrankSliderFixed(), BallscrewFriction())
+    continuous = [v for v in VARIABLES if v != "lead_mm_per_rev"]
+    leads = np.array(LEAD_SET_MM_PER_REV)
+
+    def cost(solution: np.ndarray) -> float:
+        row = np.insert(np.asarray(solution[:-1], dtype=np.float64), LEAD_COLUMN, leads[int(round(solution[-1]))])
+        return float(design_costs(model, row[None, :], gait)[0])  # type: ignore[arg-type]
+
+    bounds = [FloatVar(lb=[DESIGN_SEARCH_SPACE[v][0] for v in continuous], ub=[DESIGN_SEARCH_SPACE[v][1] for v in continuous]),
+              IntegerVar(lb=0, ub=leads.size - 1)]
+    settings = BboSettings()
+    optimiser = BBO.OriginalBBO(epoch=settings.generations, pop_size=settings.population,
+                                p_m=settings.mutation_probability, n_elites=settings.elites)
+    best = optimiser.solve({"obj_func": cost, "bounds": bounds, "minmax": "min", "log_to": None}, seed=seed)
+    return float(best.target.fitness)
+
+
+def _peer_figures(gait: object, ours_s: float, our_costs: list[float]) -> list[dict[str, object]]:
+    """mealpy's BBO beside ours (median time over SEEDS), or nothing with the reason printed."""
+    try:
+        import mealpy  # noqa: F401
+    except ImportError as error:
+        print(f"actuator: mealpy peer skipped ({error}); install it with: {PEER_INSTALL}")
+        return []
+    peer_costs: list[float] = []
+    times = []
+    for seed in SEEDS:
+        start = time.perf_counter()
+        peer_costs.append(_mealpy_bbo(gait, seed))
+        times.append(time.perf_counter() - start)
+    peer_s = median(times)
+    return [{"name": "actuator_bbo_basic_200x100_vs_mealpy", "value": ours_s, "unit": "s",
+             "peer": "mealpy 3.0.3 OriginalBBO", "ratio": peer_s / ours_s, "target": ">= 20x, equal or better cost",
+             "note": f"mealpy {peer_s:.2f} s (median over seeds {SEEDS}); best costs ours "
+                     f"{np.round(our_costs, 4).tolist()} C, mealpy {np.round(peer_costs, 4).tolist()} C"}]
 
 
 if __name__ == "__main__":

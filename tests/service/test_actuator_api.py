@@ -97,6 +97,8 @@ def test_an_infeasible_design_is_an_answer_with_its_reason(client: TestClient, a
     ("evaluate", {"model": "viscous"}, "model"),
     ("evaluate", {"body_mass_kg": 5.0}, "body_mass_kg"),
     ("evaluate", {"ballscrew": {"force_driven_efficiency": 0.0}}, "ballscrew.force_driven_efficiency"),
+    # found by the fuzz test: R so small that the electrical mode outruns the simulation's RK4 step
+    ("evaluate", {"fixed": {"armature_resistance_ohm": 0.001}}, "fixed.armature_resistance_ohm"),
     ("optimizations", {"population": 400, "generations": 300}, "generations"),
     ("optimizations", {"population": 10, "elites": 10}, "elites"),
     ("optimizations", {"seed": -1}, "seed"),

@@ -42,6 +42,7 @@ from regenlab_api.app import create_app
 from regenlab_api.config import Settings
 from regenlab_api.db import session_scope
 from regenlab_api.jobs import store
+from regenlab_api.jobs.attempts import run_in_process
 from regenlab_api.services import Services
 
 #: Schemathesis settings (its `schemathesis.toml` format).  Derandomized: the same cases every
@@ -58,6 +59,10 @@ max-examples = 100
 
 [[operations]]
 include-path-regex = "^/api/drive/(surface|metrics|lookup-table)$"
+generation.max-examples = 20
+
+[[operations]]
+include-path-regex = "^/api/actuator/evaluate$"
 generation.max-examples = 20
 
 [[operations]]
@@ -103,7 +108,8 @@ class FuzzTarget:
 
 
 def _real_objects(client: TestClient, services: Services, admin: Account, log: TrialLog) -> dict[str, str]:
-    """A patient, a device and an analysed trial whose job has finished: the path ids to try."""
+    """A patient, a device, an analysed trial whose job has finished and a finished actuator BBO
+    run: the path ids to try."""
     patient = client.post("/api/patients", json={"code": "FZ-1", "body_mass_kg": 80.0, "side": "left"},
                           headers=admin.headers).json()
     device = client.post("/api/devices", json={"name": "fuzz knee"}, headers=admin.headers).json()
@@ -113,8 +119,12 @@ def _real_objects(client: TestClient, services: Services, admin: Account, log: T
     analyze_into_db(services, trial["trial_id"])
     with session_scope(services.session_factory) as session:
         store.mark_succeeded(session, trial["job_id"])  # a finished job: its event stream ends
+    run = client.post("/api/actuator/optimizations", json={"population": 10, "generations": 3},
+                      headers=admin.headers).json()
+    claimed = store.claim(services.session_factory, run["id"], "fuzz", lease_s=120.0)
+    assert claimed is not None and run_in_process(services.session_factory, claimed, services.settings) == "succeeded"
     return {"patient_id": patient["id"], "device_id": device["id"], "trial_id": trial["trial_id"],
-            "job_id": trial["job_id"]}
+            "job_id": trial["job_id"], "optimization_id": run["id"]}
 
 
 @pytest.fixture

@@ -15,6 +15,7 @@ import numpy.typing as npt
 
 from regenlab_schema import BallscrewFriction, CrankSliderDesign, CrankSliderFixed
 
+from ..errors import ParameterError
 from .gait_input import KneeGait
 from .inversion import Inversion, invert
 from .models import ActuatorModel, DesignBatch
@@ -87,13 +88,16 @@ def evaluate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed:
 def simulate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed: CrankSliderFixed | None = None,
                     ballscrew: BallscrewFriction | None = None) -> tuple[DesignEvaluation, Simulation | None]:
     """`evaluate_design`'s evaluation and the simulation it came from (None for an infeasible design)."""
-    model = actuator_model(name, design, gait, fixed, ballscrew)
-    batch = DesignBatch.of([design])
-    inversion = invert(model, batch, gait)
+    # overflow on the way to an infeasible design is expected: the feasibility checks judge the result
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        model = actuator_model(name, design, gait, fixed, ballscrew)
+        batch = DesignBatch.of([design])
+        inversion = invert(model, batch, gait)
     preload = model.preload_n if name == "coulomb" else None
     if not bool(inversion.feasible[0]):
         return DesignEvaluation(name, False, str(inversion.reason[0]), preload_n=preload,
                                 u_max=_finite_or_none(inversion.u_max[0])), None
+    _check_step_stable(model, design, gait, float(inversion.u_max[0]))
     simulation = simulate(model, batch, gait, inversion)
     energy = simulation.energy
     return DesignEvaluation(
@@ -110,6 +114,27 @@ def simulate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed:
         energy_j={element: float(getattr(energy, element)[0]) for element in ENERGY_ELEMENTS}
         | {"balance_residual_j": float(energy.balance_residual_j[0])},
     ), simulation
+
+
+#: RK4 is stable on y' = −λy for λh up to 2.785 (the edge of its stability region on the real axis)
+RK4_REAL_STABILITY_LIMIT = 2.785
+
+
+def _check_step_stable(model: ActuatorModel, design: CrankSliderDesign, gait: KneeGait, u_max: float) -> None:
+    """Refuse a design whose electrical damping is too fast for the simulation's RK4 step.
+
+    Linearised, (W5)/(W9)/(W12) and (W6) couple θ̇_m and q_C through a matrix of determinant 0 and
+    trace −λ, λ = (1/R)(α²/(J_m + η m l²) + u²/C): its fast mode decays at λ, which the step 2h must resolve."""
+    fixed = model.fixed
+    eta = model.ballscrew.force_driven_efficiency if model.name == "efficiency" else 1.0
+    inertia = fixed.motor_inertia_kg_m2 + eta * fixed.nut_mass_kg * design.lead_m_per_rad**2
+    rate = (fixed.motor_constant_nm_per_a**2 / inertia + u_max**2 / design.capacitance_f) / fixed.armature_resistance_ohm
+    step = 2.0 * gait.step_s
+    if rate * step > RK4_REAL_STABILITY_LIMIT:
+        raise ParameterError("fixed.armature_resistance_ohm", (
+            f"the electrical time constant 1/λ = {1.0 / rate:.3g} s (λ = (α²/(J_m + η m l²) + u²/C)/R) is too short for "
+            f"the simulation's {step:g} s RK4 step (it needs at least {step / RK4_REAL_STABILITY_LIMIT:.3g} s): raise "
+            "R, J_m or C, or lower α"))
 
 
 def _finite_or_none(value: float) -> float | None:

@@ -87,7 +87,8 @@ def explore_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed: 
     fixed = fixed or CrankSliderFixed()
     evaluation, simulation = simulate_design(name, design, gait, fixed, ballscrew)
     angles = np.linspace(float(np.min(gait.knee_angle_rad)), float(np.max(gait.knee_angle_rad)), GEOMETRY_SAMPLES)
-    geometry = mechanism_geometry(design, fixed.offset_c_m, angles)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # a degenerate design draws as not real
+        geometry = mechanism_geometry(design, fixed.offset_c_m, angles)
     if simulation is None:
         return Exploration(evaluation, None, geometry)
     keep = np.unique(np.linspace(0, simulation.t_s.size - 1, SERIES_POINTS).round().astype(int))
