@@ -77,7 +77,7 @@ def test_the_actuator_designer(browser, live_server: LiveServer) -> None:
         page.get_by_test_id("actuator-evaluate").click()
         error = page.get_by_test_id("error-design.a_m")
         error.wait_for(timeout=PAGE_TIMEOUT_MS)
-        assert "greater than 0" in error.inner_text()
+        assert error.inner_text() == "-0.1 is outside the allowed range (0, 1] m"  # the API's message
         assert page.get_by_test_id("design-a_m").get_attribute("aria-invalid") == "true"
 
         # an infeasible design: its reason, no plots
