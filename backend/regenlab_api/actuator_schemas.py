@@ -17,6 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from regenlab_schema import BallscrewFriction, CrankSliderDesign, CrankSliderFixed
 from regenlab_schema.crank_slider import ActuatorModelName
 from regenlab_schema.jobs import ActuatorOptimizeParams
+from regenlab_schema.metadata import labelled
+from regenlab_schema.quantities import BodyMassKg
 
 from .models import JobState
 from .schemas import UtcDateTime
@@ -25,14 +27,15 @@ from .schemas import UtcDateTime
 class ActuatorEvaluateIn(BaseModel):
     """One design of one model on one stride of Winter's cadence average."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True)
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True,
+                              json_schema_extra=labelled(body_mass_kg=("body mass", "m_B")))
 
     model: ActuatorModelName = Field("basic", description="basic (W4)-(W6), coulomb (W7)-(W9) or efficiency (W10)-(W12)")
     design: CrankSliderDesign = Field(default_factory=CrankSliderDesign, description="Table II's variables "
                                       "(default: Table IV)")
     cadence: Literal["slow", "natural", "fast"] = Field("fast", description="Winter (1983) cadence average")
-    body_mass_kg: float = Field(75.0, ge=10.0, le=400.0, description="Body mass scaling Winter's per-kg knee "
-                                "moment [kg] (75 kg reproduces Table IV)")
+    body_mass_kg: BodyMassKg = Field(75.0, description="Body mass scaling Winter's per-kg knee moment [kg] "
+                                     "(75 kg reproduces Table IV)")
     fixed: CrankSliderFixed = Field(default_factory=CrankSliderFixed, description="Table III's fixed parameters")
     ballscrew: BallscrewFriction = Field(default_factory=BallscrewFriction,
                                          description="The ballscrew beyond its lead (W8), (W10)-(W12)")

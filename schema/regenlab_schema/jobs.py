@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from .crank_slider import ActuatorModelName, BallscrewFriction, CrankSliderFixed
 from .device import DeviceProfile
+from .metadata import labelled
+from .quantities import BodyMassKg
 
 ANALYZE_TRIAL = "analyze_trial"
 GATED_ANALYSIS = "gated_analysis"  #: tests only: an analysis that first waits at a barrier
@@ -70,11 +72,15 @@ class ActuatorOptimizeParams(_Contract):
     (W18), on one stride of Winter's cadence average (`regenlab_core.crank_slider`).  The budget is
     bounded (`MAX_BBO_EVALUATIONS`) so that no job holds a worker for minutes."""
 
+    model_config = ConfigDict(json_schema_extra=labelled(
+        body_mass_kg=("body mass", "m_B"), population=("population", "P"), generations=("generations", "N"),
+        elites=("elites", "n_e"), mutation_probability=("mutation probability", "p_m"), seed=("seed", "s")))
+
     model: ActuatorModelName = Field("basic", description="Actuator model: basic (W4)-(W6), coulomb (W7)-(W9) or "
                                      "efficiency (W10)-(W12)")
     cadence: Literal["slow", "natural", "fast"] = Field("fast", description="Winter (1983) cadence average")
-    body_mass_kg: float = Field(75.0, ge=10.0, le=400.0, description="Body mass scaling Winter's per-kg knee "
-                                "moment [kg] (75 kg reproduces Table IV)")
+    body_mass_kg: BodyMassKg = Field(75.0, description="Body mass scaling Winter's per-kg knee moment [kg] "
+                                     "(75 kg reproduces Table IV)")
     population: int = Field(200, ge=4, le=400, description="Habitats per generation (Table I: 200)")
     generations: int = Field(100, ge=1, le=300, description="Generations (Table I: 100)")
     elites: int = Field(2, ge=0, le=20, description="Best habitats kept across generations (Table I: 2)")

@@ -57,12 +57,14 @@ PHYSICS_MODULES = (
     "regenlab_core.crank_slider.design",
     "regenlab_core.crank_slider.bbo",
     "regenlab_core.crank_slider.cost_kernel",
+    "regenlab_core.crank_slider.explorer",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {
     "regenlab_core._compiled_cache": "where the compiled kernels are cached, keyed by the sources' fingerprint",
     "regenlab_core.cli": "the command line: arguments in, what other modules compute out",
     "regenlab_core.errors": "exception types",
+    "regenlab_core.jsonable": "non-finite floats as null, for JSON and the database",
     "regenlab_core.fidelity": "the dissertation's published figures set beside what the other modules compute "
                               "(no equation of its own; each figure names its section, figure or table)",
     "regenlab_core.logio": "reading and writing logs (MCAP, CSV) in the log contract",

@@ -44,6 +44,9 @@ ROUTES_WITHOUT_IDS = {
     ("GET", "/api/clinic/policy"): "the caller's clinic's policy only (test_parameter_sets)",
     ("PUT", "/api/clinic/policy"): "changes the caller's clinic's policy only (test_parameter_sets)",
     ("GET", "/api/audit"): "the caller's clinic's events only (test_parameter_sets)",
+    ("POST", "/api/actuator/evaluate"): "computed from the request body alone (test_actuator_api)",
+    ("POST", "/api/actuator/optimizations"): "creates in the caller's clinic",
+    ("GET", "/api/actuator/optimizations"): "list of the caller's clinic's runs (test_actuator_api)",
 }
 
 
@@ -101,7 +104,9 @@ def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog,
         "label": "second", "parameters": {"flexion_gamma1_nms_rad_per_m_s": 1.0}, "parent_id": first["id"]}).json()
     assert client.post(f"/api/parameter-sets/{revision['id']}/approve", headers=bob.headers).status_code == 200
     objects = {"patients": patient["id"], "devices": device["id"], "trials": uploaded["trial_id"],
-               "jobs": uploaded["job_id"], "users": bob.user_id, "parameter-sets": revision["id"]}
+               "jobs": uploaded["job_id"], "users": bob.user_id, "parameter-sets": revision["id"],
+               "actuator": client.post("/api/actuator/optimizations", json={"population": 10, "generations": 2},
+                                       headers=bob.headers).json()["id"]}
     if services is not None:
         from regenlab_api.jobs import store
         from regenlab_api.jobs.attempts import run_in_process
@@ -165,7 +170,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
     _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users", "parameter-sets",
-                                                "identifications"})
+                                                "identifications", "actuator"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 

@@ -25,6 +25,7 @@ from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGN
 from regenlab_api.models import Role
 from regenlab_api.services import Services
 from regenlab_schema import ControllerParams, DeviceProfile
+from regenlab_schema.jobs import ActuatorOptimizeParams
 from service_support import Account, TrialLog, make_account, upload
 from test_clinic_isolation import device_export_of
 
@@ -116,6 +117,10 @@ class Objects:
             with session_scope(self.services.session_factory) as session:
                 trial = session.get(Trial, self.trial_id)
                 return crud.queue_identification(session, trial=trial, leg=False).id
+        if name == "optimization_id":
+            with session_scope(self.services.session_factory) as session:
+                return crud.queue_actuator_optimization(session, clinic_id=self.owner.clinic_id,
+                                                        params=ActuatorOptimizeParams()).id
         if name == "trial_id":
             return self.trial_id
         raise AssertionError(f"no object factory for path parameter {name!r}: add one")

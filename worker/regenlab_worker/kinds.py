@@ -21,7 +21,7 @@ import pydantic
 from regenlab_core import LogFormatError, ParameterError
 from regenlab_core.analysis import analyze
 from regenlab_core.crank_slider.bbo import optimization_record
-from regenlab_core.crank_slider.design import finite_json
+from regenlab_core.jsonable import finite_json
 from regenlab_core.identify import IdentifyOptions, identification_record, identify
 from regenlab_schema import BboSettings
 from regenlab_schema.jobs import (

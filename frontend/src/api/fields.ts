@@ -28,6 +28,17 @@ export interface FieldMeta {
 
 /** Labelled fields of the API's schemas, by model and field, in field order. */
 export const FIELDS = {
+  ActuatorEvaluateIn: {
+    body_mass_kg: { label: "body mass", symbol: "m_B", unit: "kg", type: "number", description: "Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)", minimum: 10.0, maximum: 400.0, default: 75.0 },
+  },
+  ActuatorOptimizeParams: {
+    body_mass_kg: { label: "body mass", symbol: "m_B", unit: "kg", type: "number", description: "Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)", minimum: 10.0, maximum: 400.0, default: 75.0 },
+    population: { label: "population", symbol: "P", unit: "1", type: "integer", description: "Habitats per generation (Table I: 200)", minimum: 4.0, maximum: 400.0, default: 200 },
+    generations: { label: "generations", symbol: "N", unit: "1", type: "integer", description: "Generations (Table I: 100)", minimum: 1.0, maximum: 300.0, default: 100 },
+    elites: { label: "elites", symbol: "n_e", unit: "1", type: "integer", description: "Best habitats kept across generations (Table I: 2)", minimum: 0.0, maximum: 20.0, default: 2 },
+    mutation_probability: { label: "mutation probability", symbol: "p_m", unit: "1", type: "number", description: "Mutation probability per habitat per generation (Table I: 0.02)", minimum: 0.0, maximum: 1.0, default: 0.02 },
+    seed: { label: "seed", symbol: "s", unit: "1", type: "integer", description: "Seed of the random generator (same seed, same run)", minimum: 0.0, maximum: 4294967295.0, default: 0 },
+  },
   AnalysisSummary: {
     bin_width_m_s: { label: "speed bin width", symbol: "Δw", unit: "m/s", type: "number", description: "Width of the walking-speed bins [m/s]" },
     n_strides: { label: "strides", symbol: "N", unit: "1", type: "integer", description: "Complete strides, flagged or not [1]" },
@@ -300,6 +311,8 @@ export const FIELDS = {
     n_velocity: { label: "speed columns", symbol: "N_ω", unit: "1", type: "integer", description: "Speed columns", minimum: 2.0, maximum: 512.0, default: 130 },
   },
 } as const satisfies {
+  readonly ActuatorEvaluateIn: Fields<Schemas["ActuatorEvaluateIn"]>;
+  readonly ActuatorOptimizeParams: Fields<Schemas["ActuatorOptimizeParams-Input"]>;
   readonly AnalysisSummary: Fields<Schemas["AnalysisSummary"]>;
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
   readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;

@@ -7,7 +7,6 @@ selects its ballscrew (section V-B).
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -87,7 +86,8 @@ def evaluate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed:
 
 def simulate_design(name: str, design: CrankSliderDesign, gait: KneeGait, fixed: CrankSliderFixed | None = None,
                     ballscrew: BallscrewFriction | None = None) -> tuple[DesignEvaluation, Simulation | None]:
-    """`evaluate_design`'s evaluation and the simulation it came from (None for an infeasible design)."""
+    """`evaluate_design`'s evaluation ((W13)–(W17), simulation, (W19), (W20)) and the simulation it came from
+    (None for an infeasible design)."""
     # overflow on the way to an infeasible design is expected: the feasibility checks judge the result
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         model = actuator_model(name, design, gait, fixed, ballscrew)
@@ -140,13 +140,3 @@ def _check_step_stable(model: ActuatorModel, design: CrankSliderDesign, gait: Kn
 def _finite_or_none(value: float) -> float | None:
     return float(value) if np.isfinite(value) else None
 
-
-def finite_json(value: object) -> object:
-    """The value with every non-finite float as None (JSON, and PostgreSQL's json, have no NaN or ∞)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {key: finite_json(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite_json(item) for item in value]
-    return value

@@ -16,7 +16,7 @@ from typing import Any
 from fastapi import APIRouter
 from sqlalchemy.orm import Session
 
-from regenlab_core.crank_slider.design import finite_json
+from regenlab_core.jsonable import finite_json
 from regenlab_core.crank_slider.explorer import explore_design
 from regenlab_core.crank_slider.gait_input import winter_knee_gait
 from regenlab_schema.jobs import ActuatorOptimizeParams
