@@ -20,14 +20,19 @@ import pydantic
 
 from regenlab_core import LogFormatError, ParameterError
 from regenlab_core.analysis import analyze
+from regenlab_core.crank_slider.bbo import optimization_record
+from regenlab_core.jsonable import finite_json
 from regenlab_core.identify import IdentifyOptions, identification_record, identify
 from regenlab_core.optimal.suggestion import recorded_cases, reference_cases, suggestion_record
 from regenlab_core.predict import PredictionBasis, prediction_basis
+from regenlab_schema import BboSettings
 from regenlab_schema.jobs import (
+    ACTUATOR_OPTIMIZE,
     ANALYZE_TRIAL,
     GATED_ANALYSIS,
     IDENTIFY,
     SUGGEST,
+    ActuatorOptimizeParams,
     AnalyzeTrialParams,
     GatedAnalysisParams,
     IdentifyTrialParams,
@@ -138,6 +143,28 @@ def suggest(params: SuggestParams, context: JobContext) -> dict[str, Any]:
         basis, cases, refused = _recorded_basis(params, context)
         return suggestion_record(cases, basis.device, params.current, basis=basis, refused=refused, progress=progress)
     return suggestion_record(reference_cases(params.speeds_m_s), params.device, params.current, progress=progress)
+#: progress of an `actuator_optimize` run at its start and at the end of its last generation [%]
+BBO_PROGRESS_START, BBO_PROGRESS_END = 2.0, 95.0
+
+
+def actuator_optimize(params: ActuatorOptimizeParams, context: JobContext) -> dict[str, Any]:
+    """BBO of a crank-slider design (Tables I–II, cost (W18)), progress and a cancellation check
+    after every generation; the run's record (`optimization_record`) as JSON."""
+    settings = BboSettings(population=params.population, generations=params.generations, elites=params.elites,
+                           mutation_probability=params.mutation_probability, seed=params.seed)
+
+    def on_generation(generation: int, generations: int, best_cost_c: float) -> None:
+        context.check_cancelled()
+        share = generation / generations
+        context.progress(BBO_PROGRESS_START + (BBO_PROGRESS_END - BBO_PROGRESS_START) * share,
+                         f"generation {generation} of {generations}: best cost {best_cost_c:.6g} C")
+
+    context.progress(1, f"BBO of the {params.model} model: {params.population} habitats × {params.generations} "
+                     "generations")
+    record = optimization_record(params.model, params.cadence, params.body_mass_kg, settings, params.fixed,
+                                 params.ballscrew, on_generation)
+    context.progress(98, "handing back the best designs")
+    return finite_json(record)
 
 
 def gated_analysis(params: GatedAnalysisParams, context: JobContext) -> dict[str, Any]:
@@ -162,6 +189,7 @@ KINDS: dict[str, Kind] = {
     GATED_ANALYSIS: Kind(GatedAnalysisParams, gated_analysis),
     IDENTIFY: Kind(IdentifyTrialParams, identify_trial),
     SUGGEST: Kind(SuggestParams, suggest),
+    ACTUATOR_OPTIMIZE: Kind(ActuatorOptimizeParams, actuator_optimize),
 }
 
 
