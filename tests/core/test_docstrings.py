@@ -30,6 +30,7 @@ PHYSICS_MODULES = (
     "regenlab_core.gait",
     "regenlab_core.identify",
     "regenlab_core.leg",
+    "regenlab_core.leg_scene",
     "regenlab_core.strides",
     "regenlab_core.synthetic",
     "regenlab_core.pwm",
