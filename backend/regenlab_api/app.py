@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from typing import Any
 
 from fastapi import FastAPI
 from fastapi.routing import APIRoute
@@ -30,8 +31,9 @@ def sweep_leftovers(settings: Settings) -> None:
     ColumnCache.in_data_dir(settings.regenlab_data_dir).sweep_unfinished()
 
 
-def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> FastAPI:
-    """Build the app.  `run_jobs=False` leaves job dispatch to another process (or a test)."""
+def create_app(settings: Settings | None = None, *, run_jobs: bool = True, viewer: Any = None) -> FastAPI:
+    """Build the app.  `run_jobs=False` leaves job dispatch to another process (or a test);
+    `viewer` is the viewer process's client (`regenlab serve`), else the app keeps its own sessions."""
     settings = settings or Settings()
     engine = make_engine(settings)
     upgrade_to_head(engine)
@@ -41,6 +43,12 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
         from .jobs import make_job_runner
 
         services.job_runner = make_job_runner(services)
+    own_viewer = viewer is None
+    if own_viewer:
+        from .viewer.hub import ViewerHub
+
+        viewer = ViewerHub()
+    services.viewer = viewer
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
@@ -51,6 +59,8 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
         finally:
             if services.job_runner is not None:
                 services.job_runner.stop()
+            if own_viewer:
+                services.viewer.stop()
             engine.dispose()
 
     app = FastAPI(title="RegenLab", version="0.1.0", lifespan=lifespan, generate_unique_id_function=_operation_id)
@@ -68,6 +78,9 @@ def create_app(settings: Settings | None = None, *, run_jobs: bool = True) -> Fa
     from .security_headers import SecurityHeaders
 
     app.add_middleware(SecurityHeaders, production=settings.regenlab_env == "production")  # outermost
+    from .viewer.proxy import mount_viewer
+
+    mount_viewer(app)
     from .frontend import mount_frontend
 
     mount_frontend(app)

@@ -4,6 +4,7 @@
 The supervisor runs the machine's one job dispatcher (and with it the embedded Dask cluster
 unless `REGENLAB_SCHEDULER_ADDRESS` is set) and restarts workers that die; the workers only
 serve HTTP, and wake the dispatcher with a loopback datagram when they queue or cancel a job.
+The 3D viewer's sessions live in one more process beside them (`viewer.process`).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from .jobs import make_job_runner
 from .jobs.wake import RemoteWake, WakeListener
 from .migrate import upgrade_to_head
 from .services import Services
+from .viewer.process import RemoteViewer, ViewerProcess
 
 log = logging.getLogger("regenlab.serve")
 GRACEFUL_SHUTDOWN_S = 10
@@ -58,7 +60,8 @@ def serve(host: str, port: int, settings: Settings | None = None, *, workers: in
     services = Services(settings=settings, engine=engine, session_factory=make_session_factory(engine))
     dispatcher = make_job_runner(services)
     waker = WakeListener(dispatcher.notify)
-    app_factory = functools.partial(worker_app, settings, waker.address, os.getpid())
+    viewer = ViewerProcess()
+    app_factory = functools.partial(worker_app, settings, waker.address, os.getpid(), viewer.address, viewer.authkey)
     config = uvicorn.Config(app_factory, factory=True, host=host, port=port, workers=workers or default_workers(),
                             log_level="info", access_log=access_log, timeout_graceful_shutdown=GRACEFUL_SHUTDOWN_S,
                             timeout_worker_healthcheck=WORKER_HEALTHCHECK_TIMEOUT_S,
@@ -66,6 +69,7 @@ def serve(host: str, port: int, settings: Settings | None = None, *, workers: in
     # A port in use ends this here, before any job is claimed; from here SIGINT/SIGTERM are queued
     # for the supervisor, so a stop during the cluster's start-up still hands the jobs back.
     supervisor = Multiprocess(config, sockets=[config.bind_socket()])
+    viewer.start()
     dispatcher.start()
     waker.start()
     try:
@@ -73,14 +77,17 @@ def serve(host: str, port: int, settings: Settings | None = None, *, workers: in
     finally:
         waker.stop()
         dispatcher.stop()
+        viewer.stop()
         engine.dispose()
 
 
-def worker_app(settings: Settings, wake_address: str, supervisor_pid: int) -> FastAPI:
+def worker_app(settings: Settings, wake_address: str, supervisor_pid: int, viewer_address: str,
+               viewer_authkey: bytes) -> FastAPI:
     """The app of one HTTP worker process of `serve`: no dispatcher of its own, jobs it queues
-    wake the supervisor's.  The worker ends when the supervisor does, even if it was killed."""
+    wake the supervisor's, viewer sessions live in the supervisor's viewer process.  The worker
+    ends when the supervisor does, even if it was killed."""
     _end_with(supervisor_pid)
-    app = create_app(settings, run_jobs=False)
+    app = create_app(settings, run_jobs=False, viewer=RemoteViewer(viewer_address, viewer_authkey))
     app.state.services.job_runner = RemoteWake(wake_address)
     return app
 

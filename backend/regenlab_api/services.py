@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
@@ -35,6 +35,7 @@ class Services:
     response_cache: ResponseCache = field(default_factory=ResponseCache)
     prediction_bases: PredictionBases = field(default_factory=PredictionBases)
     extras: dict[str, object] = field(default_factory=dict)
+    viewer: Any = None  #: the viewer sessions: a `viewer.hub.ViewerHub` or `viewer.process.RemoteViewer`
     token_cache: TokenCache = field(init=False)
     login_throttle: LoginThrottle = field(init=False)
 

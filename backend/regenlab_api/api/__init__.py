@@ -12,7 +12,7 @@ from fastapi.routing import APIRoute
 from ..permissions import OPENAPI_KEY
 from .deps import AccessRule
 from .routes import (auth, comparisons, devices, drive, fidelity, health, identifications, jobs, optimal,
-                     parameter_sets, patients, predictions, strides, timeseries, trials, uploads, users)
+                     parameter_sets, patients, predictions, strides, timeseries, trials, uploads, users, viewer)
 
 
 def access_rules(dependant: Dependant) -> list[str]:
@@ -38,5 +38,5 @@ def publish_access_rules(router: APIRouter) -> APIRouter:
 
 api_router = APIRouter()
 for _module in (health, auth, users, patients, devices, parameter_sets, uploads, trials, strides, timeseries, comparisons,
-                predictions, jobs, drive, fidelity, optimal, identifications):
+                predictions, jobs, drive, fidelity, optimal, identifications, viewer):
     api_router.include_router(publish_access_rules(_module.router))

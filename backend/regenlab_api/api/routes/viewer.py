@@ -1,0 +1,125 @@
+"""`POST /api/trials/{trial_id}/viewer`: a 3D replay session of an analysed trial, owned by the
+caller, and `/api/viewer-sessions/{session_id}/cursor` to move it and read where it is (the
+page's plots and the viewer share one time cursor).  The session itself is served under
+`/viewer/{session_id}/` (`viewer.proxy`)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import orjson
+from fastapi import APIRouter
+from pydantic import BaseModel, ConfigDict, Field
+
+from regenlab_worker.storage import ColumnsUnavailable
+
+from ... import crud
+from ...models import Trial, TrialStatus
+from ...problems import Problem, not_found
+from ...trial_store import trial_ref, trial_store
+from ...viewer.process import ViewerUnavailable
+from ...viewer.replay import build_replay
+from ..deps import CanRead, ServicesDep, SessionDep, get_owned, not_analysed
+
+router = APIRouter(tags=["viewer"])
+
+StrideIndex = Annotated[int, Field(ge=0, le=1_000_000)]
+StrideList = Annotated[list[StrideIndex], Field(min_length=1, max_length=1000)]
+
+
+class ViewerIn(BaseModel):
+    """Which strides to replay: one index (that recorded stride), several (their average), none
+    (the average of the trial's unflagged strides); `comparison_strides` adds a translucent leg."""
+
+    model_config = ConfigDict(extra="forbid")
+    strides: StrideList | None = Field(None, description="Stride indices to replay (their average if several)")
+    comparison_strides: StrideList | None = Field(None, description="Stride indices of the comparison leg")
+
+
+class ViewerOut(BaseModel):
+    viewer_url: str = Field(description="Where the session is served (this site, the login cookie)")
+    session_id: str
+    frames: int = Field(description="Frames of the replayed stride")
+    duration_s: float = Field(description="Duration of the replayed stride [s]")
+
+
+class CursorIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    action: Literal["seek", "play", "pause", "speed"]
+    value: float | None = Field(None, ge=0.0, le=100.0, description="seek: time into the stride [s]; speed: [×], "
+                                "0.1–2")
+
+
+class CursorOut(BaseModel):
+    cursor_s: float = Field(description="The viewer's time into the stride [s]")
+    playing: bool
+    speed: float = Field(description="Playback speed [×]")
+    frames_sent: int = Field(description="Frames the session has posed since it opened")
+
+
+def _unavailable(error: ViewerUnavailable) -> Problem:
+    return Problem(503, "Service unavailable", f"the 3D viewer is not available: {error}", code="viewer_unavailable")
+
+
+@router.post("/trials/{trial_id}/viewer", response_model=ViewerOut, status_code=201, responses={
+    404: {"description": "no such trial in the caller's clinic"}, 409: {"description": "the trial is not analysed yet"},
+    422: {"description": "a stride the trial does not have"}, 503: {"description": "the viewer is not available"}})
+def open_viewer(trial_id: str, user: CanRead, session: SessionDep, services: ServicesDep,
+                body: ViewerIn | None = None) -> ViewerOut:
+    """Open a replay of the trial's strides for the caller (see `ViewerIn`); a reload opens a new one."""
+    body = body or ViewerIn()
+    trial = get_owned(session, Trial, trial_id, user)
+    if trial.status is not TrialStatus.analyzed:
+        raise not_analysed("trial_id", trial, "replayed")
+    ref = trial_ref(session, trial)
+    rows = crud.stride_json_rows(session, trial_id=trial.id, clinic_id=user.clinic_id) or []
+    records = [record for record in orjson.loads(b"[" + ",".join(row for row in rows if row).encode() + b"]")]
+    session.close()
+    store, limits = trial_store(services.settings), services.settings.read_limits
+    try:
+        columns = store.numeric_columns(ref, limits)
+    except ColumnsUnavailable:
+        raise Problem(503, "Service unavailable", f"the decoded columns of {ref.filename} cannot be stored; try again",
+                      code="column_cache_unavailable") from None
+    replay = build_replay(columns, records, store.device(ref, limits), body.strides, body.comparison_strides)
+    try:
+        info = services.viewer.open(replay, user_id=user.id, clinic_id=user.clinic_id)
+    except ViewerUnavailable as error:
+        raise _unavailable(error) from None
+    return ViewerOut(viewer_url=f"/viewer/{info.session_id}/", session_id=info.session_id, frames=info.frames,
+                     duration_s=info.duration_s)
+
+
+def _own(services, user, session_id: str):
+    try:
+        info = services.viewer.lookup(session_id)
+    except ViewerUnavailable as error:
+        raise _unavailable(error) from None
+    if info is None or info.user_id != user.id or info.clinic_id != user.clinic_id:
+        raise not_found("viewer session", session_id)
+    return info
+
+
+@router.get("/viewer-sessions/{session_id}/cursor", response_model=CursorOut,
+            responses={404: {"description": "no such session of the caller's"}})
+def get_cursor(session_id: str, user: CanRead, services: ServicesDep) -> CursorOut:
+    """Where the session's time cursor is, and whether it plays."""
+    _own(services, user, session_id)
+    return CursorOut(**services.viewer.command(session_id, "state"))
+
+
+@router.post("/viewer-sessions/{session_id}/cursor", response_model=CursorOut,
+             responses={404: {"description": "no such session of the caller's"}})
+def move_cursor(session_id: str, body: CursorIn, user: CanRead, services: ServicesDep) -> CursorOut:
+    """Seek (to `value` [s]), play, pause or set the speed (`value` [×], 0.1–2) of the session."""
+    _own(services, user, session_id)
+    if body.action in ("seek", "speed") and body.value is None:
+        raise Problem(422, "Invalid request", f"value: {body.action} needs a value", code="invalid_request",
+                      field="value")
+    if body.action == "speed" and not 0.1 <= body.value <= 2.0:
+        raise Problem(422, "Invalid request", f"value: the speed must be 0.1–2×, not {body.value}",
+                      code="invalid_request", field="value")
+    state = services.viewer.command(session_id, body.action, body.value)
+    if state is None:
+        raise not_found("viewer session", session_id)
+    return CursorOut(**state)
