@@ -5,7 +5,7 @@ built files, it talks to its own API, and no page may frame it.  A route that ne
 its own policy in `ROUTE_POLICIES` (longest matching path prefix wins): the interactive API
 documentation loads Swagger UI from its CDN, and the 3D viewer (viser's bundled client, served
 under `/viewer/`) needs inline scripts (its bundle unpacks itself), WebAssembly (its zstd
-decoder), blob workers and its websocket to this origin, and may be framed by the app's own
+decoder, fetched from a data: URL), blob workers and its websocket to this origin, and may be framed by the app's own
 pages (the trial page embeds it), on its route only.  HSTS is sent in production, where
 RegenLab is served over HTTPS.  The server banner is switched off where uvicorn is configured.
 """
@@ -23,7 +23,7 @@ DOCS_POLICY = (f"default-src 'self'; script-src 'self' 'unsafe-inline' {_SWAGGER
                "connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'")
 VIEWER_POLICY = ("default-src 'self'; script-src 'self' 'unsafe-inline' 'wasm-unsafe-eval'; "
                  "style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; font-src 'self' data:; "
-                 "connect-src 'self'; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; "
+                 "connect-src 'self' data: blob:; worker-src 'self' blob:; object-src 'none'; base-uri 'none'; "
                  "form-action 'none'; frame-ancestors 'self'")
 ROUTE_POLICIES: dict[str, str] = {"/docs": DOCS_POLICY, "/redoc": DOCS_POLICY, "/viewer": VIEWER_POLICY}
 #: X-Frame-Options of the routes the app's own pages frame (frame-ancestors 'self' above)

@@ -24,6 +24,9 @@ from regenlab_api.models import Job, JobState, ParameterSet, Patient, Trial
 from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGNED_IN, Permission
 from regenlab_api.models import Role
 from regenlab_api.services import Services
+from regenlab_api.viewer.replay import Replay, build_replay
+from regenlab_core.analysis import analyze
+from regenlab_core.synthetic import TrialSpec, generate_trial
 from regenlab_schema import ControllerParams, DeviceProfile
 from service_support import Account, TrialLog, make_account, upload
 from test_clinic_isolation import device_export_of
@@ -33,6 +36,7 @@ _PARAM = re.compile(r"\{(\w+)\}")
 
 # A request each route accepts when the role may call it (routes absent here get `{}`).
 BODIES: dict[tuple[str, str], dict[str, Any]] = {
+    ("POST", "/api/viewer-sessions/{session_id}/cursor"): {"action": "pause"},
     ("POST", "/api/users"): {"email": "new-{n}@north.example", "password": "a long password", "role": "researcher"},
     ("PATCH", "/api/users/{user_id}"): {"is_active": True},
     ("POST", "/api/patients"): {"code": "P-{n}", "body_mass_kg": 80, "side": "left"},
@@ -118,10 +122,20 @@ class Objects:
                 return crud.queue_identification(session, trial=trial, leg=False).id
         if name == "trial_id":
             return self.trial_id
+        if name == "session_id":
+            return self.services.viewer.open(small_replay(), user_id=self.owner.user_id,
+                                             clinic_id=self.owner.clinic_id).session_id
         raise AssertionError(f"no object factory for path parameter {name!r}: add one")
 
     def fill(self, path: str) -> str:
         return _PARAM.sub(lambda match: self.fresh(match.group(1)), path)
+
+
+def small_replay() -> Replay:
+    """A viewer session's replay of a generated trial's average stride."""
+    trial = generate_trial(TrialSpec(speeds_m_s=(1.0,), strides_per_speed=3, switch_every=3, seed=5))
+    records = [record.to_dict() for record in analyze(trial.samples).strides]
+    return build_replay({"t_s": trial.samples.t_s, **trial.samples.signals}, records, DeviceProfile(), None, None)
 
 
 def _body(method: str, path: str, n: int) -> dict[str, Any]:

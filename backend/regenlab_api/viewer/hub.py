@@ -53,8 +53,6 @@ class ViewerHub:
 
     def open(self, replay: Replay, *, user_id: str, clinic_id: str) -> SessionInfo:
         """A new session replaying `replay` for this user (the user's oldest ends beyond the limit)."""
-        if self._stop.is_set():
-            raise RuntimeError("the viewer is shutting down")
         self._start_reaper()
         session_id = secrets.token_urlsafe(18)
         session = ViewerSession(replay, on_clients=lambda count: self._clients_changed(session_id, count))
@@ -124,9 +122,11 @@ class ViewerHub:
                 self.close(session_id)
 
     def stop(self) -> None:
-        """End every session (their connections close) and the reaper."""
+        """End every session (their connections close) and the reaper; a later `open` starts anew."""
         self._stop.set()
         for session_id in self.session_ids():
             self.close(session_id)
         if self._reaper is not None:
             self._reaper.join(timeout=5)
+        with self._lock:
+            self._reaper, self._stop = None, threading.Event()

@@ -782,6 +782,50 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/trials/{trial_id}/viewer": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Open Viewer
+         * @description Open a replay of the trial's strides for the caller (see `ViewerIn`); a reload opens a new one.
+         */
+        post: operations["viewer-open_viewer"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/viewer-sessions/{session_id}/cursor": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /**
+         * Get Cursor
+         * @description Where the session's time cursor is, and whether it plays.
+         */
+        get: operations["viewer-get_cursor"];
+        put?: never;
+        /**
+         * Move Cursor
+         * @description Seek (to `value` [s]), play, pause or set the speed (`value` [×], 0.1–2) of the session.
+         */
+        post: operations["viewer-move_cursor"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
 }
 export type webhooks = Record<string, never>;
 export interface components {
@@ -1489,6 +1533,39 @@ export interface components {
             count: number;
             /** Max A */
             max_a: number;
+        };
+        /** CursorIn */
+        CursorIn: {
+            /**
+             * Action
+             * @enum {string}
+             */
+            action: "seek" | "play" | "pause" | "speed";
+            /**
+             * Value
+             * @description seek: time into the stride [s]; speed: [×], 0.1–2
+             */
+            value?: number | null;
+        };
+        /** CursorOut */
+        CursorOut: {
+            /**
+             * Cursor S
+             * @description The viewer's time into the stride [s]
+             */
+            cursor_s: number;
+            /** Playing */
+            playing: boolean;
+            /**
+             * Speed
+             * @description Playback speed [×]
+             */
+            speed: number;
+            /**
+             * Frames Sent
+             * @description Frames the session has posed since it opened
+             */
+            frames_sent: number;
         };
         /**
          * DampingSurfaceOut
@@ -4088,6 +4165,43 @@ export interface components {
             max_rad_s: number;
         };
         /**
+         * ViewerIn
+         * @description Which strides to replay: one index (that recorded stride), several (their average), none
+         *     (the average of the trial's unflagged strides); `comparison_strides` adds a translucent leg.
+         */
+        ViewerIn: {
+            /**
+             * Strides
+             * @description Stride indices to replay (their average if several)
+             */
+            strides?: number[] | null;
+            /**
+             * Comparison Strides
+             * @description Stride indices of the comparison leg
+             */
+            comparison_strides?: number[] | null;
+        };
+        /** ViewerOut */
+        ViewerOut: {
+            /**
+             * Viewer Url
+             * @description Where the session is served (this site, the login cookie)
+             */
+            viewer_url: string;
+            /** Session Id */
+            session_id: string;
+            /**
+             * Frames
+             * @description Frames of the replayed stride
+             */
+            frames: number;
+            /**
+             * Duration S
+             * @description Duration of the replayed stride [s]
+             */
+            duration_s: number;
+        };
+        /**
          * ControllerParams
          * @description Parameters of the baseline (5.7) and optimised (5.5), (5.6), (5.8), (5.9) control laws.
          */
@@ -5810,6 +5924,140 @@ export interface operations {
             };
             /** @description not succeeded, or already adopted */
             409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "viewer-open_viewer": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                trial_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: {
+            content: {
+                "application/json": components["schemas"]["ViewerIn"] | null;
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewerOut"];
+                };
+            };
+            /** @description no such trial in the caller's clinic */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the trial is not analysed yet */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a stride the trial does not have */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the viewer is not available */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "viewer-get_cursor": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CursorOut"];
+                };
+            };
+            /** @description no such session of the caller's */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+        };
+    };
+    "viewer-move_cursor": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["CursorIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["CursorOut"];
+                };
+            };
+            /** @description no such session of the caller's */
+            404: {
                 headers: {
                     [name: string]: unknown;
                 };

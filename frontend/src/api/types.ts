@@ -43,3 +43,5 @@ export type FidelityTarget = Schemas["FidelityTargetOut"];
 export type Identification = Schemas["IdentificationOut"];
 export type IdentificationRecord = Schemas["IdentificationRecord"];
 export type Device = Schemas["DeviceOut"];
+export type ViewerSession = Schemas["ViewerOut"];
+export type ViewerCursor = Schemas["CursorOut"];

@@ -15,7 +15,27 @@ import {
   type ChartConfiguration,
 } from "chart.js";
 
-Chart.register(BarController, BarElement, CategoryScale, LinearScale, LineController, LineElement, PointElement, Legend, Title, Tooltip);
+/** A vertical line at `options.plugins.timeCursor.x` (the x value), on charts that set it. */
+const timeCursor = {
+  id: "timeCursor",
+  afterDatasetsDraw(chart: Chart, _args: unknown, options: { x?: number }) {
+    const { x } = options;
+    if (typeof x !== "number" || !chart.scales.x) return;
+    const px = chart.scales.x.getPixelForValue(x);
+    const { top, bottom } = chart.chartArea;
+    const context = chart.ctx;
+    context.save();
+    context.strokeStyle = "#222";
+    context.lineWidth = 1.5;
+    context.beginPath();
+    context.moveTo(px, top);
+    context.lineTo(px, bottom);
+    context.stroke();
+    context.restore();
+  },
+};
+
+Chart.register(BarController, BarElement, CategoryScale, LinearScale, LineController, LineElement, PointElement, Legend, Title, Tooltip, timeCursor);
 Chart.defaults.animation = false;
 Chart.defaults.maintainAspectRatio = false;
 
@@ -44,4 +64,10 @@ export function chartIn(parent: HTMLElement, testid: string, config: ChartConfig
   box.appendChild(canvas);
   parent.appendChild(box);
   return new Chart(canvas, config);
+}
+
+/** Draw (or move) the time cursor of a chart at `x` in its x-axis unit. */
+export function setTimeCursor(chart: Chart, x: number): void {
+  (chart.options.plugins as Record<string, unknown>)["timeCursor"] = { x };
+  chart.update("none");
 }

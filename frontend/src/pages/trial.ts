@@ -1,5 +1,5 @@
 // /trials/{id}: status, warnings, summary, strides (table, stacked phase energies,
-// overlays) and the CSV download.  A trial still being analysed is followed live.
+// overlays), the 3D replay sharing the overlays' time cursor, and the CSV download.  A trial still being analysed is followed live.
 
 import type { Chart } from "chart.js";
 import { api, errorMessage } from "../api/client";
@@ -12,6 +12,7 @@ import type { Cleanup } from "./page";
 import { phaseBars, speedSummaryChart, strideOverlays } from "./trial-charts";
 import { IdentificationPanel } from "./trial-identify";
 import { strideTable, summaryTable } from "./trial-tables";
+import { ViewerPanel } from "./trial-viewer";
 
 function section(title: string, testid: string, ...children: (Node | string)[]): HTMLElement {
   return el("section", { class: "card", "data-testid": testid }, el("h2", {}, title), ...children);
@@ -43,6 +44,7 @@ class TrialPage {
   private charts: Chart[] = [];
   private follower: JobFollower | null = null;
   private identification: IdentificationPanel | null = null;
+  private viewer: ViewerPanel | null = null;
   private stopped = false;
 
   constructor(private readonly root: HTMLElement, private readonly id: string) {}
@@ -94,12 +96,15 @@ class TrialPage {
     const speed = section("Per-speed summary", "speed-summary-section");
     this.identification?.stop();
     this.identification = new IdentificationPanel(this.id);
+    this.viewer?.stop();
+    this.viewer = new ViewerPanel(this.id);
     this.root.append(
       header(trial),
       ...[warnings(trial)].filter((node): node is HTMLElement => node !== null),
       section("Summary by controller and walking speed", "summary", summaryTable(trial.summary)),
       speed,
       bars,
+      this.viewer.root,
       overlays,
       section("Strides", "strides", el("p", {}, download), strideTable(strides)),
       this.identification.root,
@@ -114,7 +119,10 @@ class TrialPage {
     this.charts.push(phaseBars(at.bars, strides, "joint_mech_j", "Joint mechanical energy per phase (negative = absorbed from the user)"));
     void strideOverlays(at.overlays, this.id, strides).then((charts) => {
       if (this.stopped) charts.forEach((chart) => chart.destroy());
-      else this.charts.push(...charts);
+      else {
+        this.charts.push(...charts);
+        this.viewer?.follow(charts);
+      }
     });
   }
 
@@ -122,6 +130,7 @@ class TrialPage {
     this.stopped = true;
     this.follower?.stop();
     this.identification?.stop();
+    this.viewer?.stop();
     this.charts.forEach((chart) => chart.destroy());
   }
 }
