@@ -22,7 +22,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 HERE = Path(__file__).resolve().parent
 MODULES = ("bench_read", "bench_analyze", "bench_simulate", "bench_service", "bench_pwm", "bench_compare", "bench_predict",
-           "bench_optimal", "bench_actuator")
+           "bench_optimal", "bench_actuator", "bench_viewer")
 
 
 def _row(figure: dict) -> str:

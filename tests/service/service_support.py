@@ -177,3 +177,13 @@ def analyze_into_db(services: Services, trial_id: str) -> TrialAnalysis:
 
 def files_under(directory: Path) -> list[Path]:
     return sorted(path for path in directory.rglob("*") if path.is_file()) if directory.exists() else []
+
+
+def small_replay():  # -> regenlab_api.viewer.replay.Replay
+    """A viewer session's replay: the average stride of a generated three-stride trial."""
+    from regenlab_api.viewer.replay import build_replay
+    from regenlab_schema import DeviceProfile
+
+    trial = generate_trial(TrialSpec(speeds_m_s=(1.0,), strides_per_speed=3, switch_every=3, seed=5))
+    records = [record.to_dict() for record in analyze(trial.samples).strides]
+    return build_replay({"t_s": trial.samples.t_s, **trial.samples.signals}, records, DeviceProfile(), None, None)

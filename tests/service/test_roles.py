@@ -24,11 +24,8 @@ from regenlab_api.models import Job, JobState, ParameterSet, Patient, Trial
 from regenlab_api.permissions import OPENAPI_KEY, PUBLIC, ROLE_PERMISSIONS, SIGNED_IN, Permission
 from regenlab_api.models import Role
 from regenlab_api.services import Services
-from regenlab_api.viewer.replay import Replay, build_replay
-from regenlab_core.analysis import analyze
-from regenlab_core.synthetic import TrialSpec, generate_trial
 from regenlab_schema import ControllerParams, DeviceProfile
-from service_support import Account, TrialLog, make_account, upload
+from service_support import Account, TrialLog, make_account, small_replay, upload
 from test_clinic_isolation import device_export_of
 
 ROLES = ("researcher", "clinician", "admin")
@@ -129,13 +126,6 @@ class Objects:
 
     def fill(self, path: str) -> str:
         return _PARAM.sub(lambda match: self.fresh(match.group(1)), path)
-
-
-def small_replay() -> Replay:
-    """A viewer session's replay of a generated trial's average stride."""
-    trial = generate_trial(TrialSpec(speeds_m_s=(1.0,), strides_per_speed=3, switch_every=3, seed=5))
-    records = [record.to_dict() for record in analyze(trial.samples).strides]
-    return build_replay({"t_s": trial.samples.t_s, **trial.samples.signals}, records, DeviceProfile(), None, None)
 
 
 def _body(method: str, path: str, n: int) -> dict[str, Any]:

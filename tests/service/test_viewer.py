@@ -5,6 +5,9 @@ on every connection, two users' replays kept apart, and viewers listening on loo
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import threading
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +24,8 @@ from jobs_support import bearer_for, generated_log, wait_for
 from regenlab_api.config import Settings
 from regenlab_api.db import make_engine, make_session_factory
 from regenlab_api.migrate import upgrade_to_head
-from serve_support import RunningService, running_service
+from regenlab_api.serve import GRACEFUL_SHUTDOWN_S
+from serve_support import RunningService, running_service, stop
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 ANALYSIS_TIMEOUT_S = 180.0
@@ -206,3 +210,39 @@ def test_no_process_of_the_service_listens_beyond_loopback(site: Site) -> None:
     listening = [address for process in tree for address in _listening(process)]
     assert {port for _, port in listening} - {site.service.port}, "no viewer session listens"
     assert listening and all(ip in ("127.0.0.1", "::1") for ip, _ in listening), listening
+
+
+def test_stopping_the_service_does_not_wait_on_open_viewer_connections(tmp_path: Path) -> None:
+    settings = Settings(regenlab_data_dir=tmp_path / "data", database_url=f"sqlite:///{tmp_path / 'regenlab.db'}")
+    engine = make_engine(settings)
+    upgrade_to_head(engine)
+    caller = Caller(bearer_for(make_session_factory(engine), "North", "n@north.example"))
+    engine.dispose()
+    closed: list[int] = []
+    with running_service(settings, tmp_path, workers=2) as service:
+        with service.client() as http:
+            trial_id = _analysed_trial(http, caller, 33)
+            viewer_url = http.post(f"/api/trials/{trial_id}/viewer", headers=caller.headers).json()["viewer_url"]
+        url = service.base_url.replace("http://", "ws://") + viewer_url.rstrip("/")
+        connected = threading.Event()
+
+        async def hold() -> None:
+            async with websockets.connect(url, subprotocols=[SUBPROTOCOL], origin=service.base_url,
+                                          additional_headers={"Cookie": f"regenlab_session={caller.token}"}) as socket:
+                await socket.recv()
+                connected.set()
+                with contextlib.suppress(websockets.ConnectionClosed):
+                    while True:
+                        await socket.recv()
+                closed.append(socket.close_code or 0)
+
+        holder = threading.Thread(target=asyncio.run, args=(hold(),), daemon=True)
+        holder.start()
+        assert connected.wait(60), "the viewer connection did not open"
+        started = time.monotonic()
+        stop(service.process)
+        stopped_s = time.monotonic() - started
+    holder.join(30)
+    assert service.process.returncode == 0
+    assert stopped_s < GRACEFUL_SHUTDOWN_S + 5, f"the service took {stopped_s:.1f} s to stop"
+    assert closed, "the open viewer connection was not closed"

@@ -23,6 +23,8 @@ from multiprocessing.connection import Client, Connection, Listener
 from pathlib import Path
 from typing import Any
 
+import rich
+
 from .hub import SessionInfo, ViewerHub
 from .replay import Replay
 
@@ -47,8 +49,8 @@ class RemoteViewer:
             with Client(self.address, family="AF_UNIX", authkey=self._authkey) as connection:
                 connection.send((name, args, kwargs))
                 status, value = connection.recv()
-        except (OSError, EOFError) as error:
-            raise ViewerUnavailable(f"the viewer process does not answer ({error})") from None
+        except (OSError, EOFError, multiprocessing.AuthenticationError) as error:
+            raise ViewerUnavailable(f"the viewer process does not answer ({type(error).__name__}: {error})") from None
         if status != "ok":
             raise ViewerUnavailable(f"the viewer process failed: {value}")
         return value
@@ -92,6 +94,7 @@ def _end_with_parent(parent_pid: int) -> None:
 def run_viewer_process(address: str, authkey: bytes, parent_pid: int, ready: Connection) -> None:
     """The viewer process: a hub, and a listener answering the API workers until SIGTERM."""
     _end_with_parent(parent_pid)
+    rich.reconfigure(quiet=True)  # viser prints a banner per server and per stop; the log is the service's
     hub = ViewerHub()
     listener = Listener(address, family="AF_UNIX", authkey=authkey)
     stopping = threading.Event()

@@ -146,9 +146,13 @@ class ViewerSession:
         self.frames_sent += 1
 
     def _run(self) -> None:
-        last = time.monotonic()
-        while not self._stop.wait(1.0 / FRAME_RATE_HZ):
+        """Advance the cursor by the elapsed time × speed at every tick of a fixed schedule (a late
+        tick does not push the later ones back)."""
+        period_s = 1.0 / FRAME_RATE_HZ
+        last = next_tick = time.monotonic()
+        while not self._stop.wait(max(0.0, next_tick - time.monotonic())):
             now = time.monotonic()
+            next_tick = max(next_tick + period_s, now - period_s)
             if self.playing:
                 self.cursor_s = (self.cursor_s + (now - last) * self.speed) % self.duration_s
                 self.show_frame(self._frame_at(self.cursor_s))
