@@ -19,7 +19,7 @@ from viser import _messages as viser_messages
 from .replay import LegTrack, Replay
 
 LOOPBACK = "127.0.0.1"
-FRAME_RATE_HZ = 30.0
+FRAME_RATE_HZ = 45.0  #: playback ticks; a tick the loaded machine runs late is skipped, so keep headroom over 30
 SPEEDS = (0.1, 2.0)  #: playback speed range [×]
 REGENERATING_RGB, CONSUMING_RGB = (40, 170, 90), (225, 115, 40)
 COMPARISON_RGB, COMPARISON_OPACITY = (150, 150, 160), 0.3
