@@ -11,8 +11,10 @@ import pytest
 from regenlab_core import leg_scene as scene
 from regenlab_core.analysis import analyze
 from regenlab_core.drive import transmission_ratio
+from regenlab_core.predict import predict_trial
+from regenlab_core.samples import TrialSamples
 from regenlab_core.synthetic import TrialSpec, generate_trial
-from regenlab_schema import DeviceProfile, DriveParams
+from regenlab_schema import ControllerParams, DeviceProfile, DriveParams
 
 DEVICE = DeviceProfile()
 
@@ -129,3 +131,22 @@ def test_segment_sizes_scale_with_the_device_leg_length() -> None:
     assert tall.hip_height_m == pytest.approx(1.0) and short.hip_height_m == pytest.approx(0.8)
     assert short.shank_length_m / tall.shank_length_m == pytest.approx(0.8)
     assert tall.thigh_length_m == pytest.approx(0.245 / 0.53)  # Winter's Table 4.1
+
+
+def test_a_predicted_stride_changes_the_swing_only_and_keeps_the_thigh(trial) -> None:
+    columns, records = trial
+    samples = TrialSamples(t_s=np.asarray(columns["t_s"]), signals={k: v for k, v in columns.items() if k != "t_s"})
+    stiffer = ControllerParams(flexion_gamma0_nms_rad=2.0 * ControllerParams().flexion_gamma0_nms_rad)
+    predicted = predict_trial(samples, stiffer)["strides"]
+    record = records[1]
+    swing = next(stride for stride in predicted if stride["index"] == record["index"])
+    recorded = scene.recorded_stride_motion(columns, record, DEVICE.drive)
+    motion = scene.predicted_stride_motion(recorded, record, swing["t_s"], swing["knee_angle_rad"])
+    at = record["t_start_s"] + recorded.time_s
+    inside = (at >= swing["t_s"][0]) & (at <= swing["t_s"][-1])
+    assert inside.sum() > 20 and not inside[0]  # the swing, after the stance
+    np.testing.assert_array_equal(motion.thigh_angle_rad, recorded.thigh_angle_rad)
+    np.testing.assert_array_equal(motion.knee_angle_rad[~inside], recorded.knee_angle_rad[~inside])
+    np.testing.assert_allclose(motion.knee_angle_rad[inside], np.interp(at[inside], swing["t_s"], swing["knee_angle_rad"]))
+    assert np.max(np.abs(motion.knee_angle_rad - recorded.knee_angle_rad)) > math.radians(1)
+    assert np.all(np.isnan(motion.electrical_power_w[inside])) and np.all(np.isfinite(motion.electrical_power_w[~inside]))

@@ -246,3 +246,19 @@ def test_stopping_the_service_does_not_wait_on_open_viewer_connections(tmp_path:
     assert service.process.returncode == 0
     assert stopped_s < GRACEFUL_SHUTDOWN_S + 5, f"the service took {stopped_s:.1f} s to stop"
     assert closed, "the open viewer connection was not closed"
+
+
+def test_a_predicted_swing_replays_beside_the_recorded_stride(site: Site) -> None:
+    prediction = {"parameters": {"flexion_gamma0_nms_rad": 0.4}}
+    opened = _open(site, site.north, site.north_trial, {"strides": [2], "prediction": prediction})
+    assert opened.status_code == 201, opened.text
+    seen = asyncio.run(_messages(_socket_url(site, opened.json()["viewer_url"]), site.north.token,
+                                 site.service.base_url, 1))
+    titles = [m["props"]["_markdown"] for m in seen if m["type"] == "GuiMarkdownMessage"]
+    assert any("stride 2 predicted (translucent: as recorded)" in title for title in titles)
+    translucent = [m for m in seen if m.get("name") == "/comparison/thigh"]
+    assert translucent and translucent[0]["props"]["opacity"] == pytest.approx(0.3)
+    missing = _open(site, site.north, site.north_trial, {"strides": [999], "prediction": prediction})
+    assert missing.status_code == 422 and "strides[0]" in missing.json()["detail"]
+    bad = _open(site, site.north, site.north_trial, {"prediction": {"parameters": {"flexion_gamma0_nms_rad": 1000}}})
+    assert bad.status_code == 422 and "flexion_gamma0_nms_rad" in bad.text

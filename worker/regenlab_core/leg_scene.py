@@ -34,8 +34,9 @@ from .energy import power_signals
 from .gait import PHASES
 
 __all__ = ["CrankSlide", "FRAMES_PER_STRIDE", "LegDimensions", "LegPoses", "NODES", "SceneNode", "StrideMotion",
-           "average_stride_motion", "crank_slide_ratio", "ect_crank_slide", "housing_crank_slide", "leg_dimensions", "leg_poses",
-           "recorded_stride_motion", "screw_length_m", "segment_direction", "segment_wxyz"]
+           "average_stride_motion", "crank_slide_ratio", "ect_crank_slide", "housing_crank_slide", "leg_dimensions",
+           "leg_poses", "predicted_stride_motion", "recorded_stride_motion", "screw_length_m", "segment_direction",
+           "segment_wxyz"]
 
 FloatArray = npt.NDArray[np.float64]
 FRAMES_PER_STRIDE = 101  #: frames of a replayed stride: 0, 1, ..., 100 %
@@ -198,6 +199,23 @@ def average_stride_motion(columns: Mapping[str, npt.ArrayLike], records: Sequenc
     fractions = np.mean([_phase_fractions(record) for record in records], axis=0)
     return StrideMotion(time_s=percent / 100.0 * duration_s, knee_angle_rad=mean["knee"], thigh_angle_rad=mean["thigh"],
                         electrical_power_w=mean["power"], phase=_phase_labels(list(fractions), percent))
+
+
+def predicted_stride_motion(recorded: StrideMotion, record: Mapping[str, Any], predicted_t_s: npt.ArrayLike,
+                            predicted_knee_angle_rad: npt.ArrayLike) -> StrideMotion:
+    """The recorded stride with its swing's knee angle replaced by a prediction of the swing model
+    (5.4) under other laws (5.5)–(5.9) (`regenlab_core.predict`, times in the log's time [s]).
+    The thigh keeps its recorded motion, the prediction's exogenous input, so the shank follows
+    θ_S = θ_T − θ_K; P_E is unknown (NaN) where predicted."""
+    t_pred = np.asarray(predicted_t_s, dtype=np.float64)
+    at = float(record["t_start_s"]) + recorded.time_s
+    inside = (at >= t_pred[0]) & (at <= t_pred[-1]) if t_pred.size else np.zeros(at.shape, dtype=bool)
+    knee = recorded.knee_angle_rad.copy()
+    knee[inside] = np.interp(at[inside], t_pred, np.asarray(predicted_knee_angle_rad, dtype=np.float64))
+    power = recorded.electrical_power_w.copy()
+    power[inside] = np.nan
+    return StrideMotion(time_s=recorded.time_s, knee_angle_rad=knee, thigh_angle_rad=recorded.thigh_angle_rad,
+                        electrical_power_w=power, phase=recorded.phase)
 
 
 @dataclass(frozen=True)

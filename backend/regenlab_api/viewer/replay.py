@@ -73,18 +73,36 @@ def _motion(columns: Mapping[str, npt.ArrayLike], records: Sequence[Mapping[str,
     return leg_scene.average_stride_motion(columns, records, device.drive)
 
 
+@dataclass(frozen=True)
+class PredictedSwing:
+    """A stride's swing predicted under other parameters: its index, times [s] and knee angle [rad]."""
+
+    index: int
+    t_s: Sequence[float]
+    knee_angle_rad: Sequence[float]
+
+
 def build_replay(columns: Mapping[str, npt.ArrayLike], records: Sequence[Mapping[str, Any]], device: DeviceProfile,
-                 strides: Sequence[int] | None, comparison_strides: Sequence[int] | None) -> Replay:
+                 strides: Sequence[int] | None, comparison_strides: Sequence[int] | None,
+                 predicted: PredictedSwing | None = None) -> Replay:
     """One stride named (recorded), several (their average) or none (the average of the unflagged
-    strides), with the comparison strides' average as a second leg when asked for."""
-    main = _pick(records, strides, "strides")
+    strides), with the comparison strides' average as a second leg when asked for.  A predicted
+    swing replaces that stride's recorded swing, the recorded stride then the second leg."""
+    main = _pick(records, strides if predicted is None else [predicted.index], "strides")
     dims = leg_scene.leg_dimensions(device)
     slide = leg_scene.housing_crank_slide(device, dims)
     motion = _motion(columns, main, device)
     comparison = None
+    if predicted is not None:
+        recorded, motion = motion, leg_scene.predicted_stride_motion(motion, main[0], predicted.t_s,
+                                                                     predicted.knee_angle_rad)
+        if comparison_strides is None:
+            comparison = _track(leg_scene.leg_poses(recorded, dims, slide))
     if comparison_strides is not None:
         other = _motion(columns, _pick(records, comparison_strides, "comparison_strides"), device)
         comparison = _track(leg_scene.leg_poses(other, dims, slide))
     title = (f"stride {main[0]['index']}" if len(main) == 1 else f"average of {len(main)} strides")
+    if predicted is not None:
+        title += " predicted (translucent: as recorded)" if comparison_strides is None else " predicted"
     return Replay(title=title, leg=_track(leg_scene.leg_poses(motion, dims, slide)), comparison=comparison,
                   time_s=motion.time_s, electrical_power_w=motion.electrical_power_w, phase=motion.phase)

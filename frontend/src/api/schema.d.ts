@@ -4168,6 +4168,8 @@ export interface components {
          * ViewerIn
          * @description Which strides to replay: one index (that recorded stride), several (their average), none
          *     (the average of the trial's unflagged strides); `comparison_strides` adds a translucent leg.
+         *     With `prediction` (the tuning page's request) one stride (the first given, else the first
+         *     unflagged) replays its swing as predicted, the recorded stride the translucent leg.
          */
         ViewerIn: {
             /**
@@ -4180,6 +4182,8 @@ export interface components {
              * @description Stride indices of the comparison leg
              */
             comparison_strides?: number[] | null;
+            /** @description Replay the stride's swing as predicted under these parameters (see POST /api/trials/{trial_id}/predict) */
+            prediction?: components["schemas"]["PredictionIn"] | null;
         };
         /** ViewerOut */
         ViewerOut: {

@@ -61,6 +61,24 @@ def _build_basis(services: Services, session: Session, user: AuthenticatedUser, 
     return prediction_basis(columns, records, store.device(ref, limits))
 
 
+def trial_basis(services: Services, session: Session, user: AuthenticatedUser, trial: Trial) -> PredictionBasis:
+    """The analysed trial's prediction basis, built once per log, analysis and device (then kept)."""
+    ref = trial_ref(session, trial)
+    return services.prediction_bases.get_or_build(
+        _basis_key(trial, ref), lambda: _build_basis(services, session, user, trial, ref))
+
+
+def predict_on(basis: PredictionBasis, body: PredictionIn) -> dict:
+    """`predict_basis` under the request's parameters, configuration, drive and limits."""
+    try:
+        return predict_basis(basis, body.parameters, configuration=body.configuration,
+                             drive_model=knee_drive_preset(body.drive), limits=body.limits)
+    except ParameterError as error:
+        if error.parameter == "drive_model":  # the core's name of what the request calls `drive`
+            raise ParameterError("drive", error.message) from None
+        raise
+
+
 @router.post("/{trial_id}/predict", responses={
     200: {"model": PredictionRecord,
           "description": "Every complete stride's swing under the parameters: predicted kinematics, damping and "
@@ -75,15 +93,6 @@ def predict(trial_id: str, body: PredictionIn, user: CanCompute, session: Sessio
     trial = get_owned(session, Trial, trial_id, user)
     if trial.status is not TrialStatus.analyzed:
         raise not_analysed("trial_id", trial, "predicted on")
-    ref = trial_ref(session, trial)
-    basis = services.prediction_bases.get_or_build(
-        _basis_key(trial, ref), lambda: _build_basis(services, session, user, trial, ref))
+    basis = trial_basis(services, session, user, trial)
     session.close()
-    try:
-        result = predict_basis(basis, body.parameters, configuration=body.configuration,
-                               drive_model=knee_drive_preset(body.drive), limits=body.limits)
-    except ParameterError as error:
-        if error.parameter == "drive_model":  # the core's name of what the request calls `drive`
-            raise ParameterError("drive", error.message) from None
-        raise
-    return Response(orjson.dumps(result), media_type="application/json")
+    return Response(orjson.dumps(predict_on(basis, body)), media_type="application/json")

@@ -15,11 +15,13 @@ from regenlab_worker.storage import ColumnsUnavailable
 
 from ... import crud
 from ...models import Trial, TrialStatus
-from ...problems import Problem, not_found
+from ...prediction_schemas import PredictionIn
+from ...problems import Problem, invalid_request, not_found
 from ...trial_store import trial_ref, trial_store
 from ...viewer.process import ViewerUnavailable
-from ...viewer.replay import build_replay
+from ...viewer.replay import PredictedSwing, build_replay
 from ..deps import CanRead, ServicesDep, SessionDep, get_owned, not_analysed
+from .predictions import predict_on, trial_basis
 
 router = APIRouter(tags=["viewer"])
 
@@ -29,11 +31,15 @@ StrideList = Annotated[list[StrideIndex], Field(min_length=1, max_length=1000)]
 
 class ViewerIn(BaseModel):
     """Which strides to replay: one index (that recorded stride), several (their average), none
-    (the average of the trial's unflagged strides); `comparison_strides` adds a translucent leg."""
+    (the average of the trial's unflagged strides); `comparison_strides` adds a translucent leg.
+    With `prediction` (the tuning page's request) one stride (the first given, else the first
+    unflagged) replays its swing as predicted, the recorded stride the translucent leg."""
 
     model_config = ConfigDict(extra="forbid")
     strides: StrideList | None = Field(None, description="Stride indices to replay (their average if several)")
     comparison_strides: StrideList | None = Field(None, description="Stride indices of the comparison leg")
+    prediction: PredictionIn | None = Field(None, description="Replay the stride's swing as predicted under these "
+                                            "parameters (see POST /api/trials/{trial_id}/predict)")
 
 
 class ViewerOut(BaseModel):
@@ -73,7 +79,8 @@ def open_viewer(trial_id: str, user: CanRead, session: SessionDep, services: Ser
         raise not_analysed("trial_id", trial, "replayed")
     ref = trial_ref(session, trial)
     rows = crud.stride_json_rows(session, trial_id=trial.id, clinic_id=user.clinic_id) or []
-    records = [record for record in orjson.loads(b"[" + ",".join(row for row in rows if row).encode() + b"]")]
+    records = orjson.loads(b"[" + ",".join(row for row in rows if row).encode() + b"]")
+    predicted = None if body.prediction is None else _predicted_swing(services, session, user, trial, records, body)
     session.close()
     store, limits = trial_store(services.settings), services.settings.read_limits
     try:
@@ -81,13 +88,27 @@ def open_viewer(trial_id: str, user: CanRead, session: SessionDep, services: Ser
     except ColumnsUnavailable:
         raise Problem(503, "Service unavailable", f"the decoded columns of {ref.filename} cannot be stored; try again",
                       code="column_cache_unavailable") from None
-    replay = build_replay(columns, records, store.device(ref, limits), body.strides, body.comparison_strides)
+    replay = build_replay(columns, records, store.device(ref, limits), body.strides, body.comparison_strides, predicted)
     try:
         info = services.viewer.open(replay, user_id=user.id, clinic_id=user.clinic_id)
     except ViewerUnavailable as error:
         raise _unavailable(error) from None
     return ViewerOut(viewer_url=f"/viewer/{info.session_id}/", session_id=info.session_id, frames=info.frames,
                      duration_s=info.duration_s)
+
+
+def _predicted_swing(services, session, user, trial: Trial, records: list, body: ViewerIn) -> PredictedSwing:
+    """The swing of the stride to replay (the first given, else the first unflagged) as predicted."""
+    unflagged = [record["index"] for record in records if not record.get("flags")] or [r["index"] for r in records]
+    index = body.strides[0] if body.strides else (unflagged[0] if unflagged else None)
+    if index is None:
+        raise invalid_request("strides", "the trial has no complete stride to replay", "no_strides")
+    assert body.prediction is not None
+    predicted = predict_on(trial_basis(services, session, user, trial), body.prediction)["strides"]
+    found = next((stride for stride in predicted if stride["index"] == index), None)
+    if found is None:
+        raise invalid_request("strides[0]", f"the trial has no stride {index} with a swing to predict", "unknown_stride")
+    return PredictedSwing(index=index, t_s=found["t_s"], knee_angle_rad=found["knee_angle_rad"])
 
 
 def _own(services, user, session_id: str):
