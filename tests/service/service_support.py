@@ -187,3 +187,13 @@ def small_replay():  # -> regenlab_api.viewer.replay.Replay
     trial = generate_trial(TrialSpec(speeds_m_s=(1.0,), strides_per_speed=3, switch_every=3, seed=5))
     records = [record.to_dict() for record in analyze(trial.samples).strides]
     return build_replay({"t_s": trial.samples.t_s, **trial.samples.signals}, records, DeviceProfile(), None, None)
+
+
+def run_coroutine(coroutine):
+    """`asyncio.run` on a thread of its own: the test process's main thread may already run an
+    event loop (Playwright's, when browser tests share the process)."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()

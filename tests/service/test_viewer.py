@@ -26,6 +26,7 @@ from regenlab_api.db import make_engine, make_session_factory
 from regenlab_api.migrate import upgrade_to_head
 from regenlab_api.serve import GRACEFUL_SHUTDOWN_S
 from serve_support import RunningService, running_service, stop
+from service_support import run_coroutine
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 ANALYSIS_TIMEOUT_S = 180.0
@@ -121,14 +122,14 @@ def test_a_replay_sends_the_leg_and_moves_it_as_playback_advances(site: Site) ->
     assert body["viewer_url"] == f"/viewer/{body['session_id']}/" and body["frames"] == 101
     origin = site.service.base_url
     url = _socket_url(site, body["viewer_url"])
-    first = asyncio.run(_messages(url, site.north.token, origin, 1))
+    first = run_coroutine(_messages(url, site.north.token, origin, 1))
     names = {m.get("name") for m in first}
     assert set(LEG_NODES) <= names and "/leg/actuator/screw" in names and "/leg/knee" in names
     assert not {m["type"] for m in first} & {"GlbMessage", "ShareUrlUpdated"}  # primitives only, nothing shared
     with site.service.client(headers=site.north.headers) as http:
         cursor = f"/api/viewer-sessions/{body['session_id']}/cursor"
         assert http.post(cursor, json={"action": "play"}).json()["playing"] is True
-        playing = asyncio.run(_messages(url, site.north.token, origin, 8))
+        playing = run_coroutine(_messages(url, site.north.token, origin, 8))
         assert http.post(cursor, json={"action": "pause"}).status_code == 200
         moved = http.post(cursor, json={"action": "seek", "value": 0.5}).json()
     thigh = _poses(playing, "/leg/thigh")
@@ -157,8 +158,8 @@ def test_connections_without_login_from_another_clinic_or_origin_are_refused(sit
     origin = site.service.base_url
     for token, from_origin in ((None, origin), (site.south.token, origin), (site.north_colleague.token, origin),
                                (site.north.token, "http://evil.example"), (site.north.token, None)):
-        assert asyncio.run(_close_code(url, token, from_origin)) == 1008, (token, from_origin)
-    assert asyncio.run(_messages(url, site.north.token, origin, 1))  # the owner still gets in
+        assert run_coroutine(_close_code(url, token, from_origin)) == 1008, (token, from_origin)
+    assert run_coroutine(_messages(url, site.north.token, origin, 1))  # the owner still gets in
 
 
 def test_two_users_replaying_different_trials_never_receive_each_others_scene(site: Site) -> None:
@@ -171,7 +172,7 @@ def test_two_users_replaying_different_trials_never_receive_each_others_scene(si
         return await asyncio.gather(_messages(_socket_url(site, north["viewer_url"]), site.north.token, origin, 1),
                                     _messages(_socket_url(site, south["viewer_url"]), site.south.token, origin, 1))
 
-    seen_north, seen_south = asyncio.run(both())
+    seen_north, seen_south = run_coroutine(both())
     labels = lambda messages: {m["props"].get("_markdown") for m in messages if m["type"] == "GuiMarkdownMessage"}
     assert any("stride 1" in (text or "") for text in labels(seen_north))
     assert not any("average of" in (text or "") for text in labels(seen_north))
@@ -180,7 +181,7 @@ def test_two_users_replaying_different_trials_never_receive_each_others_scene(si
     thigh = lambda messages: [m for m in messages if m.get("name") == "/leg/thigh" and m["type"] == "BoxMessage"]
     assert thigh(seen_north)[0]["props"] != thigh(seen_south)[0]["props"] or \
         _poses(seen_north, "/leg/thigh") != _poses(seen_south, "/leg/thigh")
-    assert asyncio.run(_close_code(_socket_url(site, north["viewer_url"]), site.south.token, origin)) == 1008
+    assert run_coroutine(_close_code(_socket_url(site, north["viewer_url"]), site.south.token, origin)) == 1008
 
 
 def test_bad_requests_are_4xx_naming_the_field(site: Site) -> None:
@@ -252,7 +253,7 @@ def test_a_predicted_swing_replays_beside_the_recorded_stride(site: Site) -> Non
     prediction = {"parameters": {"flexion_gamma0_nms_rad": 0.4}}
     opened = _open(site, site.north, site.north_trial, {"strides": [2], "prediction": prediction})
     assert opened.status_code == 201, opened.text
-    seen = asyncio.run(_messages(_socket_url(site, opened.json()["viewer_url"]), site.north.token,
+    seen = run_coroutine(_messages(_socket_url(site, opened.json()["viewer_url"]), site.north.token,
                                  site.service.base_url, 1))
     titles = [m["props"]["_markdown"] for m in seen if m["type"] == "GuiMarkdownMessage"]
     assert any("stride 2 predicted (translucent: as recorded)" in title for title in titles)

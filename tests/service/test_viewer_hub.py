@@ -13,7 +13,7 @@ import websockets
 from jobs_support import wait_for
 from regenlab_api.viewer.hub import SESSIONS_PER_USER, ViewerHub
 from regenlab_api.viewer.process import RemoteViewer, ViewerProcess, ViewerUnavailable
-from service_support import small_replay
+from service_support import run_coroutine, small_replay
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 
@@ -32,10 +32,10 @@ def hub():
 
 def test_a_session_ends_a_grace_after_its_last_connection_closes(hub: ViewerHub) -> None:
     info = hub.open(small_replay(), user_id="u1", clinic_id="c1")
-    asyncio.run(_visit(info.port))
+    run_coroutine(_visit(info.port))
     wait_for(lambda: hub.lookup(info.session_id) is None, 30, "the session to be reaped after its connection closed")
     with pytest.raises(OSError):
-        asyncio.run(_visit(info.port))  # its server is gone
+        run_coroutine(_visit(info.port))  # its server is gone
 
 
 def test_a_session_nobody_connects_to_ends_at_the_idle_limit(hub: ViewerHub) -> None:
@@ -68,7 +68,7 @@ def test_the_viewer_process_answers_by_session_id_and_stops() -> None:
         info = client.open(small_replay(), user_id="u1", clinic_id="c1")
         assert client.lookup(info.session_id) == info and client.lookup("nope") is None
         assert client.command(info.session_id, "seek", 0.4)["cursor_s"] == pytest.approx(0.4, abs=0.02)
-        asyncio.run(_visit(info.port))
+        run_coroutine(_visit(info.port))
         with pytest.raises(ViewerUnavailable):
             RemoteViewer(process.address, b"the wrong key").lookup(info.session_id)
     finally:
