@@ -131,7 +131,7 @@ def test_a_replay_sends_the_leg_and_moves_it_as_playback_advances(site: Site) ->
         assert http.post(cursor, json={"action": "play"}).json()["playing"] is True
         playing = run_coroutine(_messages(url, site.north.token, origin, 8))
         assert http.post(cursor, json={"action": "pause"}).status_code == 200
-        moved = http.post(cursor, json={"action": "seek", "value": 0.5}).json()
+        moved = http.post(cursor, json={"action": "seek", "time_s": 0.5}).json()
     thigh = _poses(playing, "/leg/thigh")
     assert len(set(thigh)) >= 3, "the thigh did not move while playing"
     assert len(set(_poses(playing, "/leg/shank"))) >= 3
@@ -192,8 +192,12 @@ def test_bad_requests_are_4xx_naming_the_field(site: Site) -> None:
         assert http.get("/api/viewer-sessions/nope/cursor").status_code == 404
     session_id = _open(site, site.north, site.north_trial).json()["session_id"]
     with site.service.client(headers=site.north.headers) as http:
-        speed = http.post(f"/api/viewer-sessions/{session_id}/cursor", json={"action": "speed", "value": 5})
-        assert speed.status_code == 422 and speed.json()["field"] == "value"
+        speed = http.post(f"/api/viewer-sessions/{session_id}/cursor", json={"action": "speed", "speed": 5})
+        assert speed.status_code == 422 and "speed" in speed.json()["detail"]
+        unsaid = http.post(f"/api/viewer-sessions/{session_id}/cursor", json={"action": "seek"})
+        assert unsaid.status_code == 422 and unsaid.json()["field"] == "time_s"
+        assert http.post(f"/api/viewer-sessions/{session_id}/cursor",
+                         json={"action": "speed", "speed": 0.5}).json()["speed"] == 0.5
     with site.service.client(headers=site.south.headers) as http:
         assert http.get(f"/api/viewer-sessions/{session_id}/cursor").status_code == 404
 

@@ -85,6 +85,15 @@ export const FIELDS = {
     baseline_extension_time_constant_s: { label: "baseline extension time constant", symbol: "T_ext", unit: "s", type: "number", description: "Baseline swing extension: time constant of the first-order rise of damping [s]", minimum: 0.001, maximum: 10.0, default: 0.02 },
     baseline_extension_terminal_damping_nms_rad: { label: "baseline extension terminal damping", symbol: "b_ext", unit: "N·m·s/rad", type: "number", description: "Baseline swing extension: knee damping the rise tends to [N·m·s/rad] (above δ_M·w of (5.9) up to 1.1 m/s with the defaults; not given by the dissertation, README; the drive's short-circuit limit (k·n)²/R caps it)", minimum: 0.0, maximum: 100.0, default: 1.1 },
   },
+  CursorIn: {
+    time_s: { label: "time into the stride", symbol: "t", unit: "s", type: "number", nullable: true, description: "seek: time into the stride [s]", minimum: 0.0, maximum: 100.0 },
+    speed: { label: "playback speed", symbol: "×", unit: "1", type: "number", nullable: true, description: "speed: playback speed, 0.1–2 [1]", minimum: 0.1, maximum: 2.0 },
+  },
+  CursorOut: {
+    cursor_s: { label: "time into the stride", symbol: "t", unit: "s", type: "number", description: "The viewer's time into the stride [s]" },
+    speed: { label: "playback speed", symbol: "×", unit: "1", type: "number", description: "Playback speed [×]" },
+    frames_sent: { label: "frames posed", symbol: "n", unit: "1", type: "integer", description: "Frames the session has posed since it opened" },
+  },
   DeviceParameterExport: {
     format_version: { label: "device format version", symbol: "", unit: "1", type: "integer", default: 1 },
     revision: { label: "revision number", symbol: "", unit: "1", type: "integer", description: "The revision's number in its patient's history", minimum: 1.0, maximum: 1000000.0 },
@@ -275,6 +284,14 @@ export const FIELDS = {
     velocity_max_rad_s: { label: "top speed column", symbol: "ω_max", unit: "rad/s", type: "number", description: "Top speed column [rad/s]", minimum: 0.01, maximum: 100000.0, default: 1200.0 },
     n_velocity: { label: "speed columns", symbol: "N_ω", unit: "1", type: "integer", description: "Speed columns", minimum: 2.0, maximum: 512.0, default: 130 },
   },
+  ViewerIn: {
+    strides: { label: "strides replayed", symbol: "#", unit: "1", type: "integer", nullable: true, description: "Stride indices to replay (their average if several)", minimum: 0.0, maximum: 1000000.0 },
+    comparison_strides: { label: "strides of the comparison leg", symbol: "#", unit: "1", type: "integer", nullable: true, description: "Stride indices of the comparison leg", minimum: 0.0, maximum: 1000000.0 },
+  },
+  ViewerOut: {
+    frames: { label: "frames", symbol: "n", unit: "1", type: "integer", description: "Frames of the replayed stride" },
+    duration_s: { label: "stride duration", symbol: "T", unit: "s", type: "number", description: "Duration of the replayed stride [s]" },
+  },
 } as const satisfies {
   readonly AnalysisSummary: Fields<Schemas["AnalysisSummary"]>;
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
@@ -286,6 +303,8 @@ export const FIELDS = {
   readonly ComparisonSettings: Fields<Schemas["ComparisonSettings"]>;
   readonly ControllerIn: Fields<Schemas["ControllerIn-Input"]>;
   readonly ControllerParams: Fields<Schemas["ControllerParams-Input"]>;
+  readonly CursorIn: Fields<Schemas["CursorIn"]>;
+  readonly CursorOut: Fields<Schemas["CursorOut"]>;
   readonly DeviceParameterExport: Fields<Schemas["DeviceParameterExport-Input"]>;
   readonly DeviceProfile: Fields<Schemas["DeviceProfile-Input"]>;
   readonly DriveParams: Fields<Schemas["DriveParams-Input"]>;
@@ -314,6 +333,8 @@ export const FIELDS = {
   readonly SummaryGroup: Fields<Schemas["SummaryGroup"]>;
   readonly SurfaceIn: Fields<Schemas["SurfaceIn"]>;
   readonly TableResolutionIn: Fields<Schemas["TableResolutionIn"]>;
+  readonly ViewerIn: Fields<Schemas["ViewerIn"]>;
+  readonly ViewerOut: Fields<Schemas["ViewerOut"]>;
 };
 
 export type FieldModel = keyof typeof FIELDS;

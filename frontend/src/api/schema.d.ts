@@ -817,7 +817,7 @@ export interface paths {
         put?: never;
         /**
          * Move Cursor
-         * @description Seek (to `value` [s]), play, pause or set the speed (`value` [×], 0.1–2) of the session.
+         * @description Seek (to `time_s`), play, pause or set the `speed` (0.1–2×) of the session.
          */
         post: operations["viewer-move_cursor"];
         delete?: never;
@@ -1534,7 +1534,10 @@ export interface components {
             /** Max A */
             max_a: number;
         };
-        /** CursorIn */
+        /**
+         * CursorIn
+         * @description `seek` to `time_s`, `play`, `pause`, or set the `speed`.
+         */
         CursorIn: {
             /**
              * Action
@@ -1542,10 +1545,15 @@ export interface components {
              */
             action: "seek" | "play" | "pause" | "speed";
             /**
-             * Value
-             * @description seek: time into the stride [s]; speed: [×], 0.1–2
+             * Time S
+             * @description seek: time into the stride [s]
              */
-            value?: number | null;
+            time_s?: number | null;
+            /**
+             * Speed
+             * @description speed: playback speed, 0.1–2 [1]
+             */
+            speed?: number | null;
         };
         /** CursorOut */
         CursorOut: {

@@ -77,13 +77,13 @@ export class ViewerPanel {
     if (!this.session) return;
     this.seeking += 1;
     try {
-      await this.command({ action: "seek", value: (percent / 100) * this.session.duration_s });
+      await this.command({ action: "seek", time_s: (percent / 100) * this.session.duration_s });
     } finally {
       this.seeking -= 1;
     }
   }
 
-  private command(body: { action: "seek" | "play" | "pause" | "speed"; value?: number }): Promise<ViewerCursor> {
+  private command(body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }): Promise<ViewerCursor> {
     const session_id = this.session?.session_id ?? "";
     return api.post("/api/viewer-sessions/{session_id}/cursor", { path: { session_id }, body });
   }

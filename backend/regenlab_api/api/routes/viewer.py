@@ -11,6 +11,8 @@ import orjson
 from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
+from regenlab_schema.metadata import labelled
+
 from regenlab_worker.storage import ColumnsUnavailable
 
 from ... import crud
@@ -35,7 +37,8 @@ class ViewerIn(BaseModel):
     With `prediction` (the tuning page's request) one stride (the first given, else the first
     unflagged) replays its swing as predicted, the recorded stride the translucent leg."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", json_schema_extra=labelled(
+        strides=("strides replayed", "#"), comparison_strides=("strides of the comparison leg", "#")))
     strides: StrideList | None = Field(None, description="Stride indices to replay (their average if several)")
     comparison_strides: StrideList | None = Field(None, description="Stride indices of the comparison leg")
     prediction: PredictionIn | None = Field(None, description="Replay the stride's swing as predicted under these "
@@ -43,6 +46,7 @@ class ViewerIn(BaseModel):
 
 
 class ViewerOut(BaseModel):
+    model_config = ConfigDict(json_schema_extra=labelled(frames=("frames", "n"), duration_s=("stride duration", "T")))
     viewer_url: str = Field(description="Where the session is served (this site, the login cookie)")
     session_id: str
     frames: int = Field(description="Frames of the replayed stride")
@@ -50,13 +54,19 @@ class ViewerOut(BaseModel):
 
 
 class CursorIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    """`seek` to `time_s`, `play`, `pause`, or set the `speed`."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra=labelled(
+        time_s=("time into the stride", "t"), speed=("playback speed", "×")))
     action: Literal["seek", "play", "pause", "speed"]
-    value: float | None = Field(None, ge=0.0, le=100.0, description="seek: time into the stride [s]; speed: [×], "
-                                "0.1–2")
+    time_s: float | None = Field(None, ge=0.0, le=100.0, description="seek: time into the stride [s]")
+    speed: float | None = Field(None, ge=0.1, le=2.0, description="speed: playback speed, 0.1–2 [1]")
 
 
 class CursorOut(BaseModel):
+    model_config = ConfigDict(json_schema_extra=labelled(cursor_s=("time into the stride", "t"),
+                                                         speed=("playback speed", "×"),
+                                                         frames_sent=("frames posed", "n")))
     cursor_s: float = Field(description="The viewer's time into the stride [s]")
     playing: bool
     speed: float = Field(description="Playback speed [×]")
@@ -132,15 +142,12 @@ def get_cursor(session_id: str, user: CanRead, services: ServicesDep) -> CursorO
 @router.post("/viewer-sessions/{session_id}/cursor", response_model=CursorOut,
              responses={404: {"description": "no such session of the caller's"}})
 def move_cursor(session_id: str, body: CursorIn, user: CanRead, services: ServicesDep) -> CursorOut:
-    """Seek (to `value` [s]), play, pause or set the speed (`value` [×], 0.1–2) of the session."""
+    """Seek (to `time_s`), play, pause or set the `speed` (0.1–2×) of the session."""
     _own(services, user, session_id)
-    if body.action in ("seek", "speed") and body.value is None:
-        raise Problem(422, "Invalid request", f"value: {body.action} needs a value", code="invalid_request",
-                      field="value")
-    if body.action == "speed" and not 0.1 <= body.value <= 2.0:
-        raise Problem(422, "Invalid request", f"value: the speed must be 0.1–2×, not {body.value}",
-                      code="invalid_request", field="value")
-    state = services.viewer.command(session_id, body.action, body.value)
+    needed = {"seek": ("time_s", body.time_s), "speed": ("speed", body.speed)}.get(body.action)
+    if needed is not None and needed[1] is None:
+        raise invalid_request(needed[0], f"{body.action} needs {needed[0]}")
+    state = services.viewer.command(session_id, body.action, None if needed is None else needed[1])
     if state is None:
         raise not_found("viewer session", session_id)
     return CursorOut(**state)
