@@ -28,7 +28,7 @@ from regenlab_api.models import Role
 from regenlab_api.services import Services
 from regenlab_schema import ControllerParams, DeviceProfile
 from regenlab_schema.jobs import ActuatorOptimizeParams
-from service_support import Account, TrialLog, make_account, upload
+from service_support import Account, TrialLog, make_account, small_replay, upload
 from test_clinic_isolation import device_export_of
 
 ROLES = ("researcher", "clinician", "admin")
@@ -36,6 +36,7 @@ _PARAM = re.compile(r"\{(\w+)\}")
 
 # A request each route accepts when the role may call it (routes absent here get `{}`).
 BODIES: dict[tuple[str, str], dict[str, Any]] = {
+    ("POST", "/api/viewer-sessions/{session_id}/cursor"): {"action": "pause"},
     ("POST", "/api/users"): {"email": "new-{n}@north.example", "password": "a long password", "role": "researcher"},
     ("PATCH", "/api/users/{user_id}"): {"is_active": True},
     ("POST", "/api/patients"): {"code": "P-{n}", "body_mass_kg": 80, "side": "left"},
@@ -134,6 +135,9 @@ class Objects:
                                                         params=ActuatorOptimizeParams()).id
         if name == "trial_id":
             return self.trial_id
+        if name == "session_id":
+            return self.services.viewer.open(small_replay(), user_id=self.owner.user_id,
+                                             clinic_id=self.owner.clinic_id).session_id
         raise AssertionError(f"no object factory for path parameter {name!r}: add one")
 
     def fill(self, path: str) -> str:

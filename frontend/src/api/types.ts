@@ -48,3 +48,5 @@ export type Suggestion = Schemas["SuggestionOut"];
 export type SuggestionRecord = Schemas["SuggestionRecord"];
 export type SwingFigures = Schemas["SwingFigures"];
 export type OptimalPhaseTrace = Schemas["OptimalPhaseTrace"];
+export type ViewerSession = Schemas["ViewerOut"];
+export type ViewerCursor = Schemas["CursorOut"];
