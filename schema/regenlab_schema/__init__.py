@@ -19,6 +19,8 @@ from .control import ControllerParams as ControllerParams
 from .pwm_drive import PWM_DRIVE_PRESETS as PWM_DRIVE_PRESETS
 from .pwm_drive import PwmDriveParams as PwmDriveParams
 from .crank_slider import ACTUATOR_MODELS as ACTUATOR_MODELS
+from .crank_slider import BBO_MUTATIONS as BBO_MUTATIONS
+from .crank_slider import BBO_SELECTIONS as BBO_SELECTIONS
 from .crank_slider import DESIGN_SEARCH_SPACE as DESIGN_SEARCH_SPACE
 from .crank_slider import LEAD_SET_MM_PER_REV as LEAD_SET_MM_PER_REV
 from .crank_slider import TABLE_IV_DESIGN as TABLE_IV_DESIGN

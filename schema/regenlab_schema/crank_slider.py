@@ -39,6 +39,16 @@ from .quantities import (
 #: the three actuator models of the crank-slider paper: (W4)–(W6), (W7)–(W9), (W10)–(W12)
 ActuatorModelName = Literal["basic", "coulomb", "efficiency"]
 ACTUATOR_MODELS: tuple[str, ...] = ("basic", "coulomb", "efficiency")
+#: BBO survivor selection: "generational" (Table I's reading of Simon 2008: the offspring replace the
+#: population, the old elites replace the worst offspring) or "greedy" (each habitat keeps the better of
+#: itself and its offspring, then the old elites are merged in and the worst trimmed: the variant of
+#: Simon 2008 that mealpy's OriginalBBO implements)
+BboSelection = Literal["generational", "greedy"]
+BBO_SELECTIONS: tuple[str, ...] = ("generational", "greedy")
+#: BBO mutation: "per_habitat" (Table I: with p_m per habitat, one of its variables redrawn) or
+#: "per_variable" (with p_m per variable, each redrawn: mealpy's OriginalBBO)
+BboMutation = Literal["per_habitat", "per_variable"]
+BBO_MUTATIONS: tuple[str, ...] = ("per_habitat", "per_variable")
 #: Table II: the discrete ballscrew lead set [mm/rev]
 LEAD_SET_MM_PER_REV: tuple[float, ...] = (1.0, 1.25, 2.0, 2.5, 3.0, 4.0, 5.0, 5.08, 6.0, 6.35)
 #: Table II: (minimum, maximum) of each continuous design variable, by `CrankSliderDesign` field
@@ -117,12 +127,21 @@ class BallscrewFriction(_Frozen):
 
 
 class BboSettings(_Frozen):
-    """Table I: biogeography-based optimisation (Simon 2008) as the paper tuned it."""
+    """Table I: biogeography-based optimisation (Simon 2008) as the paper tuned it.
+
+    The defaults are Table I's reading (generational replacement, mutation per habitat); `selection`
+    "greedy" with `mutation` "per_variable" is the variant mealpy's OriginalBBO implements."""
 
     population: int = Field(200, ge=4, le=100_000, description="Population size")
     generations: int = Field(100, ge=1, le=100_000, description="Number of generations")
     elites: int = Field(2, ge=0, le=1000, description="Elite individuals kept across generations")
-    mutation_probability: float = Field(0.02, ge=0.0, le=1.0, description="Mutation probability per individual per generation")
+    mutation_probability: float = Field(0.02, ge=0.0, le=1.0, description="Mutation probability per generation, per "
+                                        "habitat or per variable as `mutation` says")
+    selection: BboSelection = Field("generational", description="Survivor selection: generational (Table I's reading, "
+                                    "elites replace the worst offspring) or greedy (each habitat keeps the better of "
+                                    "itself and its offspring, elites merged then trimmed: mealpy's OriginalBBO)")
+    mutation: BboMutation = Field("per_habitat", description="Mutation: per_habitat (Table I: one variable of a habitat "
+                                  "redrawn with p_m) or per_variable (each variable redrawn with p_m: mealpy's OriginalBBO)")
     seed: int = Field(0, ge=0, description="Seed of the random generator")
 
 

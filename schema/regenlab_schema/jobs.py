@@ -14,7 +14,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
 from .control import ControllerParams
-from .crank_slider import ActuatorModelName, BallscrewFriction, CrankSliderFixed
+from .crank_slider import ActuatorModelName, BallscrewFriction, BboMutation, BboSelection, CrankSliderFixed
 from .device import DeviceProfile
 from .metadata import labelled
 from .quantities import BodyMassKg
@@ -101,8 +101,12 @@ class ActuatorOptimizeParams(_Contract):
     population: int = Field(200, ge=4, le=400, description="Habitats per generation (Table I: 200)")
     generations: int = Field(100, ge=1, le=300, description="Generations (Table I: 100)")
     elites: int = Field(2, ge=0, le=20, description="Best habitats kept across generations (Table I: 2)")
-    mutation_probability: float = Field(0.02, ge=0.0, le=1.0, description="Mutation probability per habitat per "
-                                        "generation (Table I: 0.02)")
+    mutation_probability: float = Field(0.02, ge=0.0, le=1.0, description="Mutation probability per generation, per "
+                                        "habitat or per variable as `mutation` says (Table I: 0.02 per habitat)")
+    selection: BboSelection = Field("generational", description="Survivor selection: generational (Table I's reading) "
+                                    "or greedy (each habitat keeps the better of itself and its offspring: mealpy's)")
+    mutation: BboMutation = Field("per_habitat", description="Mutation scheme: per_habitat (Table I) or per_variable "
+                                  "(mealpy's)")
     seed: int = Field(0, ge=0, le=2**32 - 1, description="Seed of the random generator (same seed, same run)")
     fixed: CrankSliderFixed = Field(default_factory=CrankSliderFixed, description="Table III's fixed parameters")
     ballscrew: BallscrewFriction = Field(default_factory=BallscrewFriction,

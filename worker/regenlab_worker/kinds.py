@@ -151,7 +151,8 @@ def actuator_optimize(params: ActuatorOptimizeParams, context: JobContext) -> di
     """BBO of a crank-slider design (Tables I–II, cost (W18)), progress and a cancellation check
     after every generation; the run's record (`optimization_record`) as JSON."""
     settings = BboSettings(population=params.population, generations=params.generations, elites=params.elites,
-                           mutation_probability=params.mutation_probability, seed=params.seed)
+                           mutation_probability=params.mutation_probability, seed=params.seed,
+                           selection=params.selection, mutation=params.mutation)
 
     def on_generation(generation: int, generations: int, best_cost_c: float) -> None:
         context.check_cancelled()

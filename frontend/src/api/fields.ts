@@ -36,7 +36,7 @@ export const FIELDS = {
     population: { label: "population", symbol: "P", unit: "1", type: "integer", description: "Habitats per generation (Table I: 200)", minimum: 4.0, maximum: 400.0, default: 200 },
     generations: { label: "generations", symbol: "N", unit: "1", type: "integer", description: "Generations (Table I: 100)", minimum: 1.0, maximum: 300.0, default: 100 },
     elites: { label: "elites", symbol: "n_e", unit: "1", type: "integer", description: "Best habitats kept across generations (Table I: 2)", minimum: 0.0, maximum: 20.0, default: 2 },
-    mutation_probability: { label: "mutation probability", symbol: "p_m", unit: "1", type: "number", description: "Mutation probability per habitat per generation (Table I: 0.02)", minimum: 0.0, maximum: 1.0, default: 0.02 },
+    mutation_probability: { label: "mutation probability", symbol: "p_m", unit: "1", type: "number", description: "Mutation probability per generation, per habitat or per variable as `mutation` says (Table I: 0.02 per habitat)", minimum: 0.0, maximum: 1.0, default: 0.02 },
     seed: { label: "seed", symbol: "s", unit: "1", type: "integer", description: "Seed of the random generator (same seed, same run)", minimum: 0.0, maximum: 4294967295.0, default: 0 },
   },
   AnalysisSummary: {

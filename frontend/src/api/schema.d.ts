@@ -1057,10 +1057,24 @@ export interface components {
             elites?: number;
             /**
              * Mutation Probability
-             * @description Mutation probability per habitat per generation (Table I: 0.02)
+             * @description Mutation probability per generation, per habitat or per variable as `mutation` says (Table I: 0.02 per habitat)
              * @default 0.02
              */
             mutation_probability?: number;
+            /**
+             * Selection
+             * @description Survivor selection: generational (Table I's reading) or greedy (each habitat keeps the better of itself and its offspring: mealpy's)
+             * @default generational
+             * @enum {string}
+             */
+            selection?: "generational" | "greedy";
+            /**
+             * Mutation
+             * @description Mutation scheme: per_habitat (Table I) or per_variable (mealpy's)
+             * @default per_habitat
+             * @enum {string}
+             */
+            mutation?: "per_habitat" | "per_variable";
             /**
              * Seed
              * @description Seed of the random generator (same seed, same run)
@@ -1119,10 +1133,24 @@ export interface components {
             elites?: number;
             /**
              * Mutation Probability
-             * @description Mutation probability per habitat per generation (Table I: 0.02)
+             * @description Mutation probability per generation, per habitat or per variable as `mutation` says (Table I: 0.02 per habitat)
              * @default 0.02
              */
             mutation_probability?: number;
+            /**
+             * Selection
+             * @description Survivor selection: generational (Table I's reading) or greedy (each habitat keeps the better of itself and its offspring: mealpy's)
+             * @default generational
+             * @enum {string}
+             */
+            selection?: "generational" | "greedy";
+            /**
+             * Mutation
+             * @description Mutation scheme: per_habitat (Table I) or per_variable (mealpy's)
+             * @default per_habitat
+             * @enum {string}
+             */
+            mutation?: "per_habitat" | "per_variable";
             /**
              * Seed
              * @description Seed of the random generator (same seed, same run)

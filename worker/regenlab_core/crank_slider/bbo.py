@@ -10,16 +10,27 @@ a design that empties its capacitor (−Δq_C ≤ q_C0 ≤ 8000 C).
 
 One generation (Simon's algorithm): rank the habitats by cost; habitat k (k = 1 best) emigrates
 with μ_k = (P + 1 − k)/(P + 1) and immigrates with λ_k = 1 − μ_k; each variable of each habitat
-is replaced, with probability λ_k, by that variable of a habitat drawn with probability ∝ μ;
-with the mutation probability a habitat has one variable redrawn from its range (the lead from
-its set); the new population replaces the old except that the elites of the old replace the
-worst of the new.  The population is evaluated as one batch by a compiled kernel of the inversion
-(`cost_kernel`, held equal to the vectorised `invert`).
+is replaced, with probability λ_k, by that variable of a habitat drawn with probability ∝ μ
+(all habitats migrate from the same old population); then mutation and survivor selection, each
+in one of two schemes (`BboSettings`):
+
+- mutation "per_habitat" (Table I's "per individual"): with the mutation probability a habitat has
+  one variable redrawn from its range (the lead from its set); "per_variable": every variable is
+  redrawn with that probability, as mealpy's OriginalBBO does;
+- selection "generational" (Table I's reading, the default): the offspring replace the population
+  except that the elites of the old replace the worst of the new; "greedy" (the variant of Simon
+  2008 that mealpy's OriginalBBO implements): each habitat keeps the better of itself and its
+  offspring, the old elites are merged in and the worst trimmed, so no rank's cost ever rises.
+  mealpy replaces habitats one by one as it goes, so later habitats may migrate from earlier
+  habitats' offspring; here a generation is one batch.
+
+The population is evaluated as one batch by a compiled kernel of the inversion (`cost_kernel`,
+held equal to the vectorised `invert`).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,41 +111,67 @@ def _random_designs(rng: np.random.Generator, count: int, low: FloatArray, high:
     return x
 
 
-def bbo_minimise(cost: CostFunction, settings: BboSettings, on_generation: GenerationCallback | None = None) -> BboResult:
-    """Simon's BBO of a cost such as (W18) over Table II (the module docstring's generation), seeded by `settings.seed`.
-
-    `on_generation` hears the best cost after the start and after each generation (it may raise to stop the run)."""
-    report = on_generation or (lambda generation, generations, best: None)
+def bbo_generations(cost: CostFunction, settings: BboSettings) -> Iterator[tuple[FloatArray, FloatArray]]:
+    """Simon's BBO of a cost such as (W18) over Table II (the module docstring's generation), seeded by
+    `settings.seed`: the population sorted by cost and its costs, after the start and after each generation."""
     rng = np.random.default_rng(settings.seed)
     low = np.array([DESIGN_SEARCH_SPACE[v][0] for v in VARIABLES])
     high = np.array([DESIGN_SEARCH_SPACE[v][1] for v in VARIABLES])
     size, elites = settings.population, min(settings.elites, settings.population - 1)
     population = _random_designs(rng, size, low, high)
-    costs = cost(population)
-    order = np.argsort(costs, kind="stable")
-    population, costs = population[order], costs[order]
-    history = [float(costs[0])]
-    report(0, settings.generations, history[0])
-    rank = np.arange(1, size + 1)
-    emigration = (size + 1 - rank) / (size + 1)
+    population, costs = _by_cost(population, cost(population))
+    yield population, costs
+    emigration = (size - np.arange(size)) / (size + 1)
     immigration = 1.0 - emigration
     wheel = np.cumsum(emigration) / emigration.sum()
+    mutate, select = MUTATIONS[settings.mutation], SELECTIONS[settings.selection]
     for _ in range(settings.generations):
-        kept, kept_costs = population[:elites].copy(), costs[:elites].copy()
         migrate = rng.random(population.shape) < immigration[:, None]
         sources = np.minimum(np.searchsorted(wheel, rng.random(population.shape)), size - 1)
         offspring = np.where(migrate, population[sources, np.arange(low.size)], population)
-        offspring = _mutate(rng, offspring, settings.mutation_probability, low, high)
-        offspring_costs = cost(offspring)
-        if elites:
-            worst = np.argsort(offspring_costs, kind="stable")[size - elites:]
-            offspring[worst], offspring_costs[worst] = kept, kept_costs
-        order = np.argsort(offspring_costs, kind="stable")
-        population, costs = offspring[order], offspring_costs[order]
+        offspring = mutate(rng, offspring, settings.mutation_probability, low, high)
+        population, costs = select(population, costs, offspring, cost(offspring), elites)
+        yield population, costs
+
+
+def bbo_minimise(cost: CostFunction, settings: BboSettings, on_generation: GenerationCallback | None = None) -> BboResult:
+    """Simon's BBO (`bbo_generations`) of a cost such as (W18) over Table II, seeded by `settings.seed`.
+
+    `on_generation` hears the best cost after the start and after each generation (it may raise to stop the run)."""
+    report = on_generation or (lambda generation, generations, best: None)
+    history: list[float] = []
+    for population, costs in bbo_generations(cost, settings):
         history.append(float(costs[0]))
         report(len(history) - 1, settings.generations, history[-1])
     top = _top_designs(population, costs)
-    return BboResult(top[0][0], float(costs[0]), np.array(history), size * (settings.generations + 1), top)
+    return BboResult(top[0][0], float(costs[0]), np.array(history), settings.population * (settings.generations + 1),
+                     top)
+
+
+def _by_cost(population: FloatArray, costs: FloatArray) -> tuple[FloatArray, FloatArray]:
+    order = np.argsort(costs, kind="stable")
+    return population[order], costs[order]
+
+
+def generational_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray,
+                           offspring_costs: FloatArray, elites: int) -> tuple[FloatArray, FloatArray]:
+    """Table I's reading: the offspring replace the (sorted) population, the old elites replace the worst offspring."""
+    if elites:
+        worst = np.argsort(offspring_costs, kind="stable")[offspring_costs.size - elites:]
+        offspring[worst], offspring_costs[worst] = population[:elites], costs[:elites]
+    return _by_cost(offspring, offspring_costs)
+
+
+def greedy_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray, offspring_costs: FloatArray,
+                     elites: int) -> tuple[FloatArray, FloatArray]:
+    """mealpy's OriginalBBO (of Simon 2008): each habitat keeps its offspring only if strictly better, the old
+    elites are merged in and the population trimmed to its size, best first."""
+    better = offspring_costs < costs
+    kept = np.where(better[:, None], offspring, population)
+    kept_costs = np.where(better, offspring_costs, costs)
+    merged, merged_costs = _by_cost(np.concatenate([kept, population[:elites]]),
+                                    np.concatenate([kept_costs, costs[:elites]]))
+    return merged[:costs.size], merged_costs[:costs.size]
 
 
 def _top_designs(population: FloatArray, costs: FloatArray) -> tuple[tuple[CrankSliderDesign, float], ...]:
@@ -145,13 +182,28 @@ def _top_designs(population: FloatArray, costs: FloatArray) -> tuple[tuple[Crank
                  for i in rows)
 
 
-def _mutate(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray, high: FloatArray) -> FloatArray:
-    """With `probability` per habitat, one variable redrawn uniformly from its range (the lead from its set)."""
+def mutate_per_habitat(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
+                       high: FloatArray) -> FloatArray:
+    """Table I: with `probability` per habitat, one variable redrawn uniformly from its range (the lead from its set)."""
     mutants = np.flatnonzero(rng.random(x.shape[0]) < probability)
     columns = rng.integers(0, low.size, size=mutants.size)
     fresh = _random_designs(rng, mutants.size, low, high)
     x[mutants, columns] = fresh[np.arange(mutants.size), columns]
     return x
+
+
+def mutate_per_variable(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
+                        high: FloatArray) -> FloatArray:
+    """mealpy's OriginalBBO: with `probability` per variable, each redrawn uniformly from its range (the lead from its set)."""
+    redraw = rng.random(x.shape) < probability
+    return np.where(redraw, _random_designs(rng, x.shape[0], low, high), x)
+
+
+Mutation = Callable[[np.random.Generator, FloatArray, float, FloatArray, FloatArray], FloatArray]
+Selection = Callable[[FloatArray, FloatArray, FloatArray, FloatArray, int], tuple[FloatArray, FloatArray]]
+#: `BboSettings.mutation` and `BboSettings.selection`, by name
+MUTATIONS: dict[str, Mutation] = {"per_habitat": mutate_per_habitat, "per_variable": mutate_per_variable}
+SELECTIONS: dict[str, Selection] = {"generational": generational_selection, "greedy": greedy_selection}
 
 
 def optimise_design(name: str, gait: KneeGait, settings: BboSettings | None = None,

@@ -3,11 +3,12 @@
     regenlab actuator evaluate --model basic|coulomb|efficiency --capacitance-f C --spring-nm-rad K
         --a-m A --d-m D --gamma-rad G --phi-l-rad P --lead-mm L --charge0-c Q [--c-m 0]
         [--body-mass-kg M] [--cadence slow|natural|fast] [--json]
-    regenlab actuator optimize --model M [--population 200] [--generations 100] [--seed S] [--json]
+    regenlab actuator optimize --model M [--population 200] [--generations 100] [--seed S]
+        [--selection generational|greedy] [--mutation per_habitat|per_variable] [--mutation-probability 0.02] [--json]
 
 `evaluate` prints feasibility (with the reason when infeasible, exit status 0), Δq_C, Δ capacitor
 energy, human energy, (W19) tracking, peak (W20) force and max |u|; `optimize` runs BBO (Table I)
-over Table II and prints the best design, its evaluation and the cost history.  Values outside
+over Table II (Table I's reading by default, mealpy's scheme with greedy / per_variable) and prints the best design, its evaluation and the cost history.  Values outside
 their ranges are input errors (exit status 2) naming the option.
 """
 
@@ -19,7 +20,7 @@ import sys
 import orjson
 from pydantic import ValidationError
 
-from regenlab_schema import ACTUATOR_MODELS, BallscrewFriction, BboSettings, CrankSliderDesign
+from regenlab_schema import ACTUATOR_MODELS, BBO_MUTATIONS, BBO_SELECTIONS, BallscrewFriction, BboSettings, CrankSliderDesign
 
 from ..errors import RegenLabError
 from .gait_input import CADENCE_SOURCE_NAMES, DEFAULT_BODY_MASS_KG, winter_knee_gait
@@ -103,10 +104,10 @@ def cmd_optimize(args: argparse.Namespace) -> int:
     from .bbo import optimization_record
 
     settings = _validated(BboSettings, {"population": args.population, "generations": args.generations,
-                                        "elites": args.elites, "mutation_probability": args.mutation,
-                                        "seed": args.seed},
+                                        "elites": args.elites, "mutation_probability": args.mutation_probability,
+                                        "seed": args.seed, "selection": args.selection, "mutation": args.mutation},
                           {"population": "--population", "generations": "--generations", "elites": "--elites",
-                           "mutation_probability": "--mutation", "seed": "--seed"})
+                           "mutation_probability": "--mutation-probability", "seed": "--seed"})
     fixed, ballscrew = _fixed(args), _ballscrew(args)
     _gait(args)  # the body mass and cadence checked with the options' names before the run
     record = optimization_record(args.model, args.cadence, args.body_mass_kg, settings, fixed, ballscrew)
@@ -148,8 +149,15 @@ def register_actuator_commands(commands: argparse._SubParsersAction) -> None:
     optimize.add_argument("--population", type=int, default=defaults.population, help="population size (default 200)")
     optimize.add_argument("--generations", type=int, default=defaults.generations, help="generations (default 100)")
     optimize.add_argument("--elites", type=int, default=defaults.elites, help="elite individuals (default 2)")
-    optimize.add_argument("--mutation", type=float, default=defaults.mutation_probability,
-                          help="mutation probability per individual per generation (default 0.02)")
+    optimize.add_argument("--mutation-probability", type=float, default=defaults.mutation_probability,
+                          help="mutation probability per generation, per habitat or per variable as --mutation says "
+                          "(default 0.02)")
+    optimize.add_argument("--selection", choices=BBO_SELECTIONS, default=defaults.selection,
+                          help="survivor selection: generational (default, Table I's reading: elites replace the worst "
+                          "offspring) or greedy (each habitat keeps the better of itself and its offspring: mealpy's)")
+    optimize.add_argument("--mutation", choices=BBO_MUTATIONS, default=defaults.mutation,
+                          help="mutation: per_habitat (default, Table I: one variable of a habitat redrawn) or "
+                          "per_variable (each variable redrawn: mealpy's)")
     optimize.add_argument("--seed", type=int, default=defaults.seed, help="random seed (default 0)")
     _common(optimize)
     optimize.set_defaults(run=cmd_optimize)
