@@ -93,6 +93,26 @@ def test_optimize_json_reports_best_design_and_history(capsys: pytest.CaptureFix
     assert "--population" in capsys.readouterr().err
 
 
+def test_optimize_takes_the_selection_and_mutation_schemes(capsys: pytest.CaptureFixture[str]) -> None:
+    from regenlab_core.crank_slider.bbo import BBO_STEP_S, optimise_design
+    from regenlab_core.crank_slider.gait_input import winter_knee_gait
+    from regenlab_schema import BboSettings
+
+    out = _json(capsys, "actuator", "optimize", "--model", "basic", "--population", "30", "--generations", "6",
+                "--seed", "4", "--selection", "greedy", "--mutation", "per_variable", "--mutation-probability", "0.05",
+                "--json")
+    settings = BboSettings(population=30, generations=6, seed=4, selection="greedy", mutation="per_variable",
+                           mutation_probability=0.05)
+    assert out["settings"] == settings.model_dump()
+    expected = optimise_design("basic", winter_knee_gait("fast", step_s=BBO_STEP_S), settings)
+    assert out["cost_history_c"] == expected.cost_history.tolist()
+    assert main(["actuator", "optimize", "--model", "basic", "--mutation-probability", "1.5"]) == EXIT_INPUT_ERROR
+    assert "--mutation-probability" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:
+        main(["actuator", "optimize", "--model", "basic", "--selection", "elitist"])
+    assert refused.value.code == EXIT_INPUT_ERROR and "--selection" in capsys.readouterr().err
+
+
 def test_evaluate_runs_as_a_process() -> None:
     done = subprocess.run([sys.executable, "-m", "regenlab_core.cli", "actuator", "evaluate", "--model", "efficiency",
                            *TABLE_IV, "--json"], capture_output=True, check=True, timeout=120)

@@ -103,6 +103,8 @@ def test_an_infeasible_design_is_an_answer_with_its_reason(client: TestClient, a
     ("optimizations", {"population": 10, "elites": 10}, "elites"),
     ("optimizations", {"seed": -1}, "seed"),
     ("optimizations", {"cadence": "brisk"}, "cadence"),
+    ("optimizations", {"selection": "elitist"}, "selection"),
+    ("optimizations", {"mutation": "per_gene"}, "mutation"),
 ])
 def test_bad_input_is_a_422_naming_the_field(client: TestClient, services: Services, alice: Account, path: str,
                                               body: dict[str, object], field: str) -> None:
@@ -144,6 +146,20 @@ def test_a_bbo_run_is_a_job_whose_record_is_the_cores_run(client: TestClient, se
     assert _run(services, again["id"]) == "succeeded"
     second = client.get(f"/api/actuator/optimizations/{again['id']}", headers=alice.headers).json()
     assert second["result"] == got["result"]  # seeded: the same run
+
+
+def test_a_run_with_mealpys_schemes_is_the_cores_run_with_them(client: TestClient, services: Services,
+                                                              alice: Account) -> None:
+    schemes = {"selection": "greedy", "mutation": "per_variable"}
+    queued = _post(client, alice, "optimizations", SMALL_RUN | schemes, status=202)
+    assert queued["params"]["selection"] == "greedy" and queued["params"]["mutation"] == "per_variable"
+    assert _run(services, queued["id"]) == "succeeded"
+    got = client.get(f"/api/actuator/optimizations/{queued['id']}", headers=alice.headers).json()
+    expected = _as_json(optimization_record("basic", "fast", 75.0, BboSettings(population=30, generations=12, seed=7,
+                                                                               **schemes)))
+    assert got["result"] == expected and got["result"]["settings"]["selection"] == "greedy"
+    default = _as_json(optimization_record("basic", "fast", 75.0, BboSettings(population=30, generations=12, seed=7)))
+    assert expected["cost_history_c"] != default["cost_history_c"]  # the schemes reach the run
 
 
 def test_runs_are_listed_for_their_clinic_only(client: TestClient, services: Services, alice: Account,
