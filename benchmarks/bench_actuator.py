@@ -10,8 +10,16 @@ per call: mealpy evaluates one solution at a time), the same budget (200 habitat
 generations, 2 elites, mutation 0.02) and the same search space (Table II's box, the lead as an
 index into its set).  mealpy 3.0.3 declares numpy <= 1.26.0 but runs on numpy 2, so it is a
 benchmark-only peer installed without its declared dependencies (benchmarks/requirements-peers.txt);
-without it the peer's figures are skipped with the reason printed.  mealpy's p_m is per variable
-(ours per habitat, as Table I says), so the two searches are not step for step the same.
+without it the peer's figures are skipped with the reason printed.
+
+Two of ours beside it, over PEER_SEEDS, interleaved seed by seed (ours, mealpy, ours) so that load
+drift on the shared machine hits all three: like for like, our BBO with mealpy's schemes
+(selection "greedy", mutation "per_variable", the same p_m 0.02 per variable); and the app's default,
+Table I's reading (generational, mutation per habitat).  Each prints the median time, the ratio
+mealpy / ours, the median final cost and the cost of every seed.  What still differs from mealpy:
+it replaces habitats one by one within a generation (ours migrate from the old population as one
+batch), does not sort its first population before ranking it, and redraws a mutated lead index
+uniformly on [0, 9] then rounds it (ours draws from the set).
 """
 
 from __future__ import annotations
@@ -52,6 +60,10 @@ from regenlab_schema import (  # noqa: E402
 
 REPEATS = 3
 SEEDS = (0, 1, 2)
+PEER_SEEDS = tuple(range(5))
+#: our schemes beside mealpy: its own (like for like), and the app's default (Table I's reading)
+OURS_BESIDE_PEER = {"mealpy_scheme": BboSettings(selection="greedy", mutation="per_variable"),
+                    "table_i_reading": BboSettings()}
 PEER_INSTALL = ".venv/bin/pip install -r benchmarks/requirements-peers.txt && .venv/bin/pip install --no-deps mealpy==3.0.3"
 
 
@@ -82,7 +94,7 @@ def run() -> list[dict[str, object]]:
     batch_s = _median_s(lambda: design_costs(model, population, gait), repeats=5)
     loop_s = _median_s(lambda: [design_costs(model, population[i : i + 1], gait) for i in range(200)], repeats=3)
     costs = [results[("basic", s)] for s in SEEDS]
-    return _peer_figures(gait, basic_s, costs) + [_dask_fan_out(model, population, gait, batch_s)] + [
+    return _peer_figures(gait) + [_dask_fan_out(model, population, gait, batch_s)] + [
         {"name": "actuator_bbo_basic_200x100", "value": basic_s, "unit": "s", "target": "<= 2 s on one core",
          "note": f"Table I BBO on the basic model, fast cadence, 2 ms grid, one core, median over seeds {SEEDS}; "
                  f"best costs {np.round(costs, 4).tolist()} C (Table IV: -0.3935 C)"},
@@ -134,24 +146,49 @@ def _mealpy_bbo(gait: object, seed: int) -> float:
     return float(best.target.fitness)
 
 
-def _peer_figures(gait: object, ours_s: float, our_costs: list[float]) -> list[dict[str, object]]:
-    """mealpy's BBO beside ours (median time over SEEDS), or nothing with the reason printed."""
+def _timed(work: Callable[[], float]) -> tuple[float, float]:
+    """(seconds, the work's final cost)."""
+    start = time.perf_counter()
+    cost = work()
+    return time.perf_counter() - start, cost
+
+
+def _peer_figures(gait: object) -> list[dict[str, object]]:
+    """mealpy's BBO beside ours with its schemes and with Table I's reading, interleaved over PEER_SEEDS;
+    or nothing, with the reason printed."""
     try:
         import mealpy  # noqa: F401
     except ImportError as error:
         print(f"actuator: mealpy peer skipped ({error}); install it with: {PEER_INSTALL}")
         return []
-    peer_costs: list[float] = []
-    times = []
-    for seed in SEEDS:
-        start = time.perf_counter()
-        peer_costs.append(_mealpy_bbo(gait, seed))
-        times.append(time.perf_counter() - start)
-    peer_s = median(times)
-    return [{"name": "actuator_bbo_basic_200x100_vs_mealpy", "value": ours_s, "unit": "s",
-             "peer": "mealpy 3.0.3 OriginalBBO", "ratio": peer_s / ours_s, "target": ">= 20x, equal or better cost",
-             "note": f"mealpy {peer_s:.2f} s (median over seeds {SEEDS}); best costs ours "
-                     f"{np.round(our_costs, 4).tolist()} C, mealpy {np.round(peer_costs, 4).tolist()} C"}]
+    runs: dict[str, list[tuple[float, float]]] = {name: [] for name in (*OURS_BESIDE_PEER, "mealpy")}
+
+    def ours(name: str, seed: int) -> float:
+        settings = OURS_BESIDE_PEER[name].model_copy(update={"seed": seed})
+        return optimise_design("basic", gait, settings).best_cost  # type: ignore[arg-type]
+
+    ours("mealpy_scheme", 0)  # the compiled kernel warmed before the first timing
+    for seed in PEER_SEEDS:
+        runs["mealpy_scheme"].append(_timed(lambda: ours("mealpy_scheme", seed)))
+        runs["mealpy"].append(_timed(lambda: _mealpy_bbo(gait, seed)))
+        runs["table_i_reading"].append(_timed(lambda: ours("table_i_reading", seed)))
+        print(f"actuator: seed {seed}: final cost [C] ours (mealpy's schemes) {runs['mealpy_scheme'][-1][1]:.4f}, "
+              f"mealpy {runs['mealpy'][-1][1]:.4f}, ours (Table I's reading) {runs['table_i_reading'][-1][1]:.4f}")
+    peer_s = median(t for t, _ in runs["mealpy"])
+    peer_costs = [c for _, c in runs["mealpy"]]
+    figures = []
+    for name, settings in OURS_BESIDE_PEER.items():
+        ours_s = median(t for t, _ in runs[name])
+        costs = [c for _, c in runs[name]]
+        better_or_equal = sum(c <= p for c, p in zip(costs, peer_costs, strict=True))
+        figures.append({
+            "name": f"actuator_bbo_basic_200x100_{name}_vs_mealpy", "value": ours_s, "unit": "s",
+            "peer": "mealpy 3.0.3 OriginalBBO", "ratio": peer_s / ours_s, "target": ">= 20x, equal or better cost",
+            "note": f"selection {settings.selection}, mutation {settings.mutation}; medians over seeds "
+                    f"{list(PEER_SEEDS)}: mealpy {peer_s:.2f} s; final cost ours {median(costs):.4f} C, mealpy "
+                    f"{median(peer_costs):.4f} C; ours equal or better on {better_or_equal} of {len(costs)} seeds; "
+                    f"per seed ours {np.round(costs, 4).tolist()} C, mealpy {np.round(peer_costs, 4).tolist()} C"})
+    return figures
 
 
 if __name__ == "__main__":
