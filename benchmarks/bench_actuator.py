@@ -60,7 +60,7 @@ from regenlab_schema import (  # noqa: E402
 
 REPEATS = 3
 SEEDS = (0, 1, 2)
-PEER_SEEDS = tuple(range(5))
+PEER_SEEDS = tuple(range(9))
 #: our schemes beside mealpy: its own (like for like), and the app's default (Table I's reading)
 OURS_BESIDE_PEER = {"mealpy_scheme": BboSettings(selection="greedy", mutation="per_variable"),
                     "table_i_reading": BboSettings()}

@@ -94,6 +94,10 @@ def test_the_actuator_designer(browser, live_server: LiveServer) -> None:
         page.get_by_test_id("bbo-population").fill("40")
         page.get_by_test_id("bbo-generations").fill("20")
         page.get_by_test_id("bbo-seed").fill("5")
+        assert page.get_by_test_id("bbo-selection").input_value() == "generational"  # Table I's reading by default
+        assert page.get_by_test_id("bbo-mutation").input_value() == "per_habitat"
+        page.get_by_test_id("bbo-selection").select_option("greedy")
+        page.get_by_test_id("bbo-mutation").select_option("per_variable")
         page.get_by_test_id("bbo-run").click()
         page.get_by_test_id("bbo-progress").wait_for(timeout=PAGE_TIMEOUT_MS)
         page.get_by_test_id("bbo-summary").wait_for(timeout=JOB_TIMEOUT_MS)
@@ -102,6 +106,9 @@ def test_the_actuator_designer(browser, live_server: LiveServer) -> None:
             run = api.get(f"/api/actuator/optimizations/{run_id}").json()
         record = run["result"]
         assert run["state"] == "succeeded" and run["params"]["population"] == 40 and run["params"]["seed"] == 5
+        assert run["params"]["selection"] == "greedy" and run["params"]["mutation"] == "per_variable"
+        assert record["settings"]["selection"] == "greedy" and "selection greedy, mutation per_variable" in (
+            page.get_by_test_id("bbo-summary").inner_text())
         assert run["progress"] == 100.0 and run["error"] is None
         assert float(page.get_by_test_id("bbo-summary").get_attribute("data-value")) == record["best_cost_c"]
         assert json.loads(page.get_by_test_id("bbo-result").get_attribute("data-history")) == record["cost_history_c"]

@@ -1,7 +1,8 @@
 // The actuator designer's BBO runs: "Run BBO" queues an actuator_optimize job with the form's
 // model and gait input (POST /api/actuator/optimizations), a progress bar follows it (generation k
 // of N and the best cost), and the finished run shows its convergence (best cost per generation)
-// and its best designs, each with "use this design".  The clinic's earlier runs are listed.
+// and its best designs, each with "use this design".  The clinic's earlier runs are listed.  The
+// selection and mutation schemes default to Table I's reading; "greedy" / "per variable" is mealpy's.
 
 import type { Chart } from "chart.js";
 import { api, errorMessage } from "../api/client";
@@ -14,6 +15,13 @@ import { dateTime, describeError, exactValue } from "../lib/format";
 import { followJob, progressPercent, type JobFollower } from "../lib/jobs";
 import type { DesignChoice } from "./actuator";
 
+type Selection = NonNullable<ActuatorOptimizeParams["selection"]>;
+type Mutation = NonNullable<ActuatorOptimizeParams["mutation"]>;
+const SELECTIONS: ReadonlyArray<readonly [Selection, string]> = [
+  ["generational", "generational (Table I)"], ["greedy", "greedy (mealpy)"]];
+const MUTATIONS: ReadonlyArray<readonly [Mutation, string]> = [
+  ["per_habitat", "per habitat (Table I)"], ["per_variable", "per variable (mealpy)"]];
+
 export class BboPanel {
   readonly root = el("section", { class: "card", "data-testid": "bbo-panel" });
   private readonly population = el("input", { type: "number", name: "population", value: 200, min: 4, max: 400,
@@ -21,6 +29,10 @@ export class BboPanel {
   private readonly generations = el("input", { type: "number", name: "generations", value: 100, min: 1, max: 300,
     "data-testid": "bbo-generations" });
   private readonly seed = el("input", { type: "number", name: "seed", value: 0, min: 0, "data-testid": "bbo-seed" });
+  private readonly selection = el("select", { name: "selection", "data-testid": "bbo-selection" },
+    ...SELECTIONS.map(([value, text]) => el("option", { value }, text)));
+  private readonly mutation = el("select", { name: "mutation", "data-testid": "bbo-mutation" },
+    ...MUTATIONS.map(([value, text]) => el("option", { value }, text)));
   private readonly start = el("button", { type: "button", "data-testid": "bbo-run" }, "Run BBO");
   private readonly progress = progressBar("bbo-progress", "BBO");
   private readonly status = el("div", { "data-testid": "bbo-status" });
@@ -36,6 +48,7 @@ export class BboPanel {
     this.root.append(el("h2", {}, "BBO over Table II (Simon 2008, Table I)"),
       el("div", { class: "section-options" }, el("label", { class: "option" }, "population", this.population),
         el("label", { class: "option" }, "generations", this.generations), el("label", { class: "option" }, "seed", this.seed),
+        el("label", { class: "option" }, "selection", this.selection), el("label", { class: "option" }, "mutation", this.mutation),
         this.start),
       el("p", { class: "muted small" }, "The form's model, cadence and body mass; cost (W18) = −Δq_C with penalties for "
         + "infeasible geometry, non-real u and |u| > 1."),
@@ -52,7 +65,8 @@ export class BboPanel {
   private async run(): Promise<void> {
     const choice = this.current();
     const body: ActuatorOptimizeParams = { model: choice.model, cadence: choice.cadence, body_mass_kg: choice.body_mass_kg,
-      population: Number(this.population.value), generations: Number(this.generations.value), seed: Number(this.seed.value) };
+      population: Number(this.population.value), generations: Number(this.generations.value), seed: Number(this.seed.value),
+      selection: this.selection.value as Selection, mutation: this.mutation.value as Mutation };
     clear(this.status);
     this.start.disabled = true;
     try {
@@ -104,7 +118,8 @@ export class BboPanel {
     if (!record) return;
     this.result.dataset.runId = run.id;
     this.result.append(el("p", { "data-testid": "bbo-summary", "data-value": exactValue(record.best_cost_c ?? null) },
-      `${record.model} model, ${record.evaluations} evaluations, seed ${run.params.seed ?? 0}: best cost `
+      `${record.model} model, ${record.evaluations} evaluations, seed ${run.params.seed ?? 0}, selection `
+      + `${run.params.selection ?? "generational"}, mutation ${run.params.mutation ?? "per_habitat"}: best cost `
       + `${record.best_cost_c?.toPrecision(5) ?? "–"} C (charge gained ${record.evaluation.delta_charge_c?.toPrecision(5) ?? "–"} C)`));
     const history = record.cost_history_c;
     this.chart = chartIn(this.result, "bbo-convergence", {
