@@ -12,6 +12,7 @@ import pytest
 from regenlab_core.crank_slider.bbo import (
     BBO_STEP_S,
     LEAD_COLUMN,
+    MUTATIONS,
     PENALTY_GEOMETRY,
     PENALTY_U_ABOVE_ONE,
     PENALTY_UNREAL_U,
@@ -19,8 +20,6 @@ from regenlab_core.crank_slider.bbo import (
     bbo_generations,
     bbo_minimise,
     design_costs,
-    mutate_per_habitat,
-    mutate_per_variable,
     optimise_design,
 )
 from regenlab_core.crank_slider.design import evaluate_design
@@ -203,7 +202,7 @@ def _within_binomial(count: int, trials: int, p: float) -> bool:
 
 
 def test_mutation_per_variable_redraws_p_m_of_the_variables() -> None:
-    changed = _changed(mutate_per_variable, 0.02)
+    changed = _changed(MUTATIONS["per_variable"], 0.02)
     continuous = np.delete(changed, LEAD_COLUMN, axis=1)
     assert _within_binomial(int(continuous.sum()), continuous.size, 0.02), continuous.mean()
     # a redrawn lead equals the old one with probability 1/10 (ten leads in the set)
@@ -212,7 +211,7 @@ def test_mutation_per_variable_redraws_p_m_of_the_variables() -> None:
 
 
 def test_mutation_per_habitat_redraws_one_variable_of_p_m_of_the_habitats() -> None:
-    changed = _changed(mutate_per_habitat, 0.02)
+    changed = _changed(MUTATIONS["per_habitat"], 0.02)
     assert changed.sum(axis=1).max() == 1
     # the redrawn variable is the lead in 1/8 of the mutants, and then the same lead in 1/10 of those
     assert _within_binomial(int(changed.any(axis=1).sum()), changed.shape[0], 0.02 * (1 - 0.1 / len(VARIABLES)))

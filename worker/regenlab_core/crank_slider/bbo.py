@@ -153,8 +153,8 @@ def _by_cost(population: FloatArray, costs: FloatArray) -> tuple[FloatArray, Flo
     return population[order], costs[order]
 
 
-def generational_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray,
-                           offspring_costs: FloatArray, elites: int) -> tuple[FloatArray, FloatArray]:
+def _generational_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray,
+                            offspring_costs: FloatArray, elites: int) -> tuple[FloatArray, FloatArray]:
     """Table I's reading: the offspring replace the (sorted) population, the old elites replace the worst offspring."""
     if elites:
         worst = np.argsort(offspring_costs, kind="stable")[offspring_costs.size - elites:]
@@ -162,8 +162,8 @@ def generational_selection(population: FloatArray, costs: FloatArray, offspring:
     return _by_cost(offspring, offspring_costs)
 
 
-def greedy_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray, offspring_costs: FloatArray,
-                     elites: int) -> tuple[FloatArray, FloatArray]:
+def _greedy_selection(population: FloatArray, costs: FloatArray, offspring: FloatArray, offspring_costs: FloatArray,
+                      elites: int) -> tuple[FloatArray, FloatArray]:
     """mealpy's OriginalBBO (of Simon 2008): each habitat keeps its offspring only if strictly better, the old
     elites are merged in and the population trimmed to its size, best first."""
     better = offspring_costs < costs
@@ -182,8 +182,8 @@ def _top_designs(population: FloatArray, costs: FloatArray) -> tuple[tuple[Crank
                  for i in rows)
 
 
-def mutate_per_habitat(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
-                       high: FloatArray) -> FloatArray:
+def _mutate_per_habitat(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
+                        high: FloatArray) -> FloatArray:
     """Table I: with `probability` per habitat, one variable redrawn uniformly from its range (the lead from its set)."""
     mutants = np.flatnonzero(rng.random(x.shape[0]) < probability)
     columns = rng.integers(0, low.size, size=mutants.size)
@@ -192,9 +192,10 @@ def mutate_per_habitat(rng: np.random.Generator, x: FloatArray, probability: flo
     return x
 
 
-def mutate_per_variable(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
-                        high: FloatArray) -> FloatArray:
-    """mealpy's OriginalBBO: with `probability` per variable, each redrawn uniformly from its range (the lead from its set)."""
+def _mutate_per_variable(rng: np.random.Generator, x: FloatArray, probability: float, low: FloatArray,
+                         high: FloatArray) -> FloatArray:
+    """mealpy's OriginalBBO: with `probability` per variable, each redrawn uniformly from its range (the lead
+    from its set)."""
     redraw = rng.random(x.shape) < probability
     return np.where(redraw, _random_designs(rng, x.shape[0], low, high), x)
 
@@ -202,8 +203,8 @@ def mutate_per_variable(rng: np.random.Generator, x: FloatArray, probability: fl
 Mutation = Callable[[np.random.Generator, FloatArray, float, FloatArray, FloatArray], FloatArray]
 Selection = Callable[[FloatArray, FloatArray, FloatArray, FloatArray, int], tuple[FloatArray, FloatArray]]
 #: `BboSettings.mutation` and `BboSettings.selection`, by name
-MUTATIONS: dict[str, Mutation] = {"per_habitat": mutate_per_habitat, "per_variable": mutate_per_variable}
-SELECTIONS: dict[str, Selection] = {"generational": generational_selection, "greedy": greedy_selection}
+MUTATIONS: dict[str, Mutation] = {"per_habitat": _mutate_per_habitat, "per_variable": _mutate_per_variable}
+SELECTIONS: dict[str, Selection] = {"generational": _generational_selection, "greedy": _greedy_selection}
 
 
 def optimise_design(name: str, gait: KneeGait, settings: BboSettings | None = None,

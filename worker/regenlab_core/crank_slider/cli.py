@@ -8,8 +8,9 @@
 
 `evaluate` prints feasibility (with the reason when infeasible, exit status 0), Δq_C, Δ capacitor
 energy, human energy, (W19) tracking, peak (W20) force and max |u|; `optimize` runs BBO (Table I)
-over Table II (Table I's reading by default, mealpy's scheme with greedy / per_variable) and prints the best design, its evaluation and the cost history.  Values outside
-their ranges are input errors (exit status 2) naming the option.
+over Table II (Table I's reading by default, mealpy's scheme with greedy / per_variable) and prints
+the best design, its evaluation and the cost history.  Values outside their ranges are input errors
+(exit status 2) naming the option.
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ import sys
 import orjson
 from pydantic import ValidationError
 
-from regenlab_schema import ACTUATOR_MODELS, BBO_MUTATIONS, BBO_SELECTIONS, BallscrewFriction, BboSettings, CrankSliderDesign
+from regenlab_schema import (
+    ACTUATOR_MODELS,
+    BBO_MUTATIONS,
+    BBO_SELECTIONS,
+    BallscrewFriction,
+    BboSettings,
+    CrankSliderDesign,
+)
 
 from ..errors import RegenLabError
 from .gait_input import CADENCE_SOURCE_NAMES, DEFAULT_BODY_MASS_KG, winter_knee_gait
