@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 from regenlab_api.services import Services
 from regenlab_schema import ControllerParams
 from regenlab_schema.parameter_export import DeviceParameterExport, parameters_sha256
-from service_support import Account, TrialLog, make_account, upload
+from service_support import Account, TrialLog, make_account, small_replay, upload
 
 PUBLIC = {("GET", "/api/health"): "liveness probe", ("POST", "/api/auth/token"): "obtains credentials",
           ("POST", "/api/auth/login"): "obtains credentials"}
@@ -60,13 +60,20 @@ BODIES: dict[tuple[str, str], Any] = {
     ("PATCH", "/api/patients/{patient_id}"): {"body_mass_kg": 70.0},
     ("POST", "/api/patients/{patient_id}/parameter-sets"): {"label": "tuned", "parameters": {}},
     ("POST", "/api/patients/{patient_id}/suggestions"): {"speeds_m_s": [1.0]},
+    ("POST", "/api/viewer-sessions/{session_id}/cursor"): {"action": "pause"},
     ("POST", "/api/patients/{patient_id}/parameter-sets/import"): device_export_of(ControllerParams()),
 }
 # What the own clinic's call answers where it is not a success, and why.
 OWN_CLINIC_REFUSALS = {("POST", "/api/parameter-sets/{parameter_set_id}/approve"):
                        (409, "_clinic_b_objects approved it already, so that its device export answers"),
                        ("POST", "/api/trials/{trial_id}/predict"):
-                       (409, "_clinic_b_objects' trial is uploaded, not analysed (test_predict_api predicts on one)")}
+                       (409, "_clinic_b_objects' trial is uploaded, not analysed (test_predict_api predicts on one)"),
+                       ("POST", "/api/trials/{trial_id}/viewer"):
+                       (409, "_clinic_b_objects' trial is uploaded, not analysed (test_viewer replays one)"),
+                       ("GET", "/api/viewer-sessions/{session_id}/cursor"):
+                       (404, "a viewer session is its user's own, not its clinic's: a colleague is refused too"),
+                       ("POST", "/api/viewer-sessions/{session_id}/cursor"):
+                       (404, "a viewer session is its user's own, not its clinic's: a colleague is refused too")}
 _PARAM = re.compile(r"\{(\w+)\}")
 
 
@@ -121,6 +128,8 @@ def _clinic_b_objects(client: TestClient, bob: Account, trial_log: TrialLog,
         assert claimed is not None
         assert run_in_process(services.session_factory, claimed, services.settings) == "succeeded"
         objects["identifications"] = queued["id"]
+        objects["viewer-sessions"] = services.viewer.open(small_replay(), user_id=bob.user_id,
+                                                          clinic_id=bob.clinic_id).session_id
     return objects
 
 
@@ -175,7 +184,7 @@ def test_a_new_route_fails_the_walk_until_it_is_listed(app: FastAPI) -> None:
     extra.add_api_route("/api/widgets", lambda: [], methods=["GET"])
     app.include_router(extra)
     _covered, unlisted = routes_with_ids(app, {"patients", "devices", "trials", "jobs", "users", "parameter-sets",
-                                                "identifications", "suggestions", "actuator"})
+                                                "identifications", "suggestions", "actuator", "viewer-sessions"})
     assert unlisted == [("GET", "/api/widgets/{widget_id}"), ("GET", "/api/widgets")]
 
 
