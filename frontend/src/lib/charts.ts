@@ -66,8 +66,8 @@ export function chartIn(parent: HTMLElement, testid: string, config: ChartConfig
   return new Chart(canvas, config);
 }
 
-/** Draw (or move) the time cursor of a chart at `x` in its x-axis unit. */
-export function setTimeCursor(chart: Chart, x: number): void {
-  (chart.options.plugins as Record<string, unknown>)["timeCursor"] = { x };
+/** Draw (or move) the time cursor of a chart at `x` in its x-axis unit; null hides it. */
+export function setTimeCursor(chart: Chart, x: number | null): void {
+  (chart.options.plugins as Record<string, unknown>)["timeCursor"] = x === null ? {} : { x };
   chart.update("none");
 }

@@ -1,7 +1,7 @@
 import { describe, expect, it } from "vitest";
 import type { Comparison, ComparisonGroup, StrideRecord } from "../api/types";
 import {
-  batterySplit, choiceSearch, comparedField, differencesCsv, fileSafe, groupStatsCsv, includedStrides, parseChoice, pValue,
+  batterySplit, choiceSearch, comparedField, comparisonReplay, differencesCsv, fileSafe, groupStatsCsv, includedStrides, parseChoice, pValue,
   requestBody, speedPoints, speedText, strideValue, toCsv, trendLine, type ComparisonChoice,
 } from "./comparison";
 
@@ -72,6 +72,23 @@ describe("fields", () => {
 
 describe("series", () => {
   const strides = new Map([["t1", [stride(0, 0.8, -1.5), stride(1, 1.2, -2.7), stride(2, 1.0, -3), stride(3, 1.0, -9)]]]);
+  it("replays one trial in 3D: A's strides there, B's of the same trial as the comparison leg", () => {
+    expect(comparisonReplay(result)).toEqual({ trial_id: "t1", trial_name: "walk.mcap", strides: [0, 1],
+      comparison_strides: [2], left_out: { a: 0, b: 0 } });
+    const trial = (trial_id: string, included: number[]) => ({ trial_id, name: `${trial_id}.mcap`, included,
+      discarded_after_switch: [], flagged: [] });
+    const spread = { ...result, groups: {
+      a: { ...result.groups.a, n: 5, definition: { controller: null, trials: [trial("t1", [0, 1, 2]), trial("t2", [4, 5])] } },
+      b: { ...result.groups.b, n: 1, definition: { controller: null, trials: [trial("t2", [7])] } },
+    } } as Comparison;
+    expect(comparisonReplay(spread)).toEqual({ trial_id: "t2", trial_name: "t2.mcap", strides: [4, 5],
+      comparison_strides: [7], left_out: { a: 3, b: 0 } });
+    const apart = { ...spread, groups: { ...spread.groups,
+      b: { ...spread.groups.b, definition: { controller: null, trials: [trial("t3", [7])] } } } } as Comparison;
+    expect(comparisonReplay(apart)).toMatchObject({ trial_id: "t1", strides: [0, 1, 2], comparison_strides: null,
+      left_out: { a: 2, b: 1 } });
+  });
+
   it("takes a group's included strides by index", () => {
     expect(includedStrides(result.groups.a, strides).map((s) => s.index)).toEqual([0, 1]);
     expect(includedStrides(result.groups.b, strides).map((s) => s.index)).toEqual([2]);

@@ -255,3 +255,39 @@ export function pValue(p: number | null | undefined): string {
 export function fileSafe(text: string): string {
   return text.replace(/[^A-Za-z0-9._-]+/g, "_").replace(/^_+|_+$/g, "") || "comparison";
 }
+
+/** What the comparison page replays in 3D: one trial's strides (a replay is of one trial), group A's
+ * included strides averaged, and group B's included strides of the same trial as the translucent leg. */
+export interface ComparisonReplay {
+  trial_id: string;
+  trial_name: string;
+  strides: number[];
+  comparison_strides: number[] | null;
+  /** Strides of the groups left out (in other trials), for the page to say so. */
+  left_out: Record<GroupName, number>;
+}
+
+const MAX_REPLAYED_STRIDES = 1000;  // the viewer route's limit per list
+
+/** The trial holding the most strides of both groups (the fewer of the two), else the one with most
+ * of A's; null when A has no strides. */
+export function comparisonReplay(result: Comparison): ComparisonReplay | null {
+  const inB = new Map(result.groups.b.definition.trials.map((trial) => [trial.trial_id, trial.included]));
+  const score = (trial: { trial_id: string; included: number[] }) =>
+    [Math.min(trial.included.length, inB.get(trial.trial_id)?.length ?? 0), trial.included.length] as const;
+  let best: ComparisonGroup["definition"]["trials"][number] | null = null;
+  for (const trial of result.groups.a.definition.trials) {
+    if (trial.included.length === 0) continue;
+    const [both, alone] = score(trial);
+    const [bestBoth, bestAlone] = best ? score(best) : [-1, -1];
+    if (both > bestBoth || (both === bestBoth && alone > bestAlone)) best = trial;
+  }
+  if (!best) return null;
+  const b = inB.get(best.trial_id) ?? [];
+  const strides = best.included.slice(0, MAX_REPLAYED_STRIDES);
+  const comparison = b.slice(0, MAX_REPLAYED_STRIDES);
+  return {
+    trial_id: best.trial_id, trial_name: best.name, strides, comparison_strides: comparison.length ? comparison : null,
+    left_out: { a: result.groups.a.n - strides.length, b: result.groups.b.n - comparison.length },
+  };
+}

@@ -2,7 +2,7 @@ import { describe, expect, it } from "vitest";
 import { parseRoute, tuningUrl } from "./route";
 import {
   mean, outsideClinical, parameterMessages, parameterOfField, parameterSpecs, parseNumber, phaseElectricalMeans,
-  recordedWindow, seriesMax, sinceFirst, sliderStep, type Prediction,
+  recordedWindow, seriesMax, sinceFirst, sliderStep, timeSinceToeOffS, type Prediction,
 } from "./tuning";
 
 const SCHEMA = {
@@ -61,6 +61,12 @@ describe("what is plotted of a prediction", () => {
     expect(mean([1, 2, 4])).toBeCloseTo(7 / 3, 15);
     expect(mean([])).toBeNull();
     expect(sinceFirst([10, 10.5, 11])).toEqual([0, 0.5, 1]);
+  });
+
+  it("places a replayed stride's time on the swing plots: time since toe-off, none in stance", () => {
+    expect(timeSinceToeOffS(10.0, 10.7, 0.9)).toBeCloseTo(0.2, 12);
+    expect(timeSinceToeOffS(10.0, 10.7, 0.7)).toBe(0);
+    expect(timeSinceToeOffS(10.0, 10.7, 0.3)).toBeNull();
   });
 
   it("cuts the recorded swing from the log's time base", () => {

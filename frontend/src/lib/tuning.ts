@@ -95,6 +95,13 @@ export function sinceFirst(t_s: readonly number[]): number[] {
   return t_s.map((t) => t - start);
 }
 
+/** A replayed stride's time `time_s` [s] after its heel strike at `stride_start_s` [s], as time since
+ * its toe-off at `toe_off_s` [s] (the swing plots' x); null in stance, before the plots begin. */
+export function timeSinceToeOffS(stride_start_s: number, toe_off_s: number, time_s: number): number | null {
+  const since_s = stride_start_s + time_s - toe_off_s;
+  return since_s < 0 ? null : since_s;
+}
+
 /** The recorded samples of `signal` inside [t0, t1] of a sorted time base, as time since t0. */
 export function recordedWindow(t_s: readonly number[], signal: readonly number[], t0: number, t1: number): { x: number; y: number }[] {
   let lo = 0;

@@ -1,14 +1,15 @@
 // /compare: two groups of strides (trials and controller each), compared as dissertation section
 // 5.4 does: the groups and their counts, every field's statistics, the differences with 95 %
 // intervals and Welch p-values, Figs 5.8–5.11 and 5.13, CSV/PNG/SVG downloads and a printable
-// one-page report.  The URL carries the two groups (see lib/comparison), so a comparison can be
+// one-page report, and a 3D replay of A's average stride beside B's (translucent) sharing the
+// average strides' time cursor.  The URL carries the two groups (see lib/comparison), so a comparison can be
 // linked and reloaded; the numbers are the API's (`POST /api/comparisons`).
 
 import { api, errorMessage } from "../api/client";
 import type { Comparison, StrideRecord, TrialDetail, TrialSummary } from "../api/types";
 import { saveFile } from "../lib/chart-export";
 import {
-  choiceSearch, comparisonTrialIds, DEFAULT_DISCARD, DEFAULT_SPEED_BIN_M_S, differencesCsv, fileSafe, GROUP_NAMES, groupStatsCsv, includedStrides, parseChoice, requestBody, speedText, type ComparisonChoice, type GroupName,
+  choiceSearch, comparisonReplay, comparisonTrialIds, DEFAULT_DISCARD, DEFAULT_SPEED_BIN_M_S, differencesCsv, fileSafe, GROUP_NAMES, groupStatsCsv, includedStrides, parseChoice, requestBody, speedText, type ComparisonChoice, type GroupName,
 } from "../lib/comparison";
 import { el, errorBox } from "../lib/dom";
 import { dateTime } from "../lib/format";
@@ -18,6 +19,7 @@ import {
 import { renderReport } from "./compare-report";
 import { differencesTable, groupsTable, speedBinLabel, statsTable, type TrialFacts } from "./compare-tables";
 import type { Cleanup } from "./page";
+import { percentOfStrideX, ViewerPanel } from "./viewer-panel";
 
 const EVERY = "";
 
@@ -80,6 +82,7 @@ class ComparePage {
   private readonly detailCache = new Map<string, Promise<TrialDetail>>();
   private figures: FigureCard[] = [];
   private facts = new Map<string, TrialFacts>();
+  private viewer: ViewerPanel | null = null;
 
   constructor(private readonly root: HTMLElement, private readonly search: string,
               private readonly navigate: (path: string) => void) {}
@@ -231,10 +234,13 @@ class ComparePage {
       card("Groups", "groups", groupsTable(result, this.facts)),
       card("Statistics per group", "statistics", statsTable(result)),
       card("Differences B − A", "differences", differencesTable(result.differences)),
-      ...this.figures.map((figure) => figure.root));
+      average.root, this.replayCard(result), ...this.figures.slice(1).map((figure) => figure.root));
 
     const redraw = () => {
       drawAverageStrides(average, result, bin.value === "" ? null : Number(bin.value));
+      // The replay's time base is % of each stride; toe-off-aligned plots have another, so no cursor there.
+      this.viewer?.follow(average.drawn.map((item) => item.chart),
+        result.average_strides.time_base === "stride" ? percentOfStrideX : () => null);
       this.refreshReport(result);
     };
     bin.addEventListener("change", redraw);
@@ -244,6 +250,24 @@ class ComparePage {
     batteryChart(battery, result);
     redraw();
     this.root.dataset.loaded = "true";
+  }
+
+  /** The 3D replay of one trial's strides (the viewer replays one trial): see `comparisonReplay`. */
+  private replayCard(result: Comparison): HTMLElement {
+    this.viewer?.stop();
+    this.viewer = null;
+    const chosen = comparisonReplay(result);
+    if (!chosen) return card("3D replay", "viewer", el("p", { class: "muted" }, "Group A has no strides to replay."));
+    const left = (name: "a" | "b") => chosen.left_out[name] ? `, ${chosen.left_out[name]} of ${name.toUpperCase()}'s ` +
+      "strides (in other trials) left out" : "";
+    const b = chosen.comparison_strides ? `B's ${chosen.comparison_strides.length} as the translucent leg`
+      : "B has no strides in that trial, so no comparison leg";
+    this.viewer = new ViewerPanel({ open: "Open 3D replay of A's average stride beside B's",
+      caption: `: the average of A's ${chosen.strides.length} strides of ${chosen.trial_name}, ${b} (a replay is of ` +
+        `one trial${left("a")}${left("b")}), all speeds` });
+    this.viewer.replay({ trial_id: chosen.trial_id, body: { strides: chosen.strides,
+      comparison_strides: chosen.comparison_strides } });
+    return this.viewer.root;
   }
 
   private reportFigures(): Drawn[] {
@@ -260,6 +284,7 @@ class ComparePage {
 
   stop(): void {
     this.stopped = true;
+    this.viewer?.stop();
     this.figures.forEach((figure) => figure.clear());
   }
 }

@@ -12,7 +12,7 @@ import type { Cleanup } from "./page";
 import { phaseBars, speedSummaryChart, strideOverlays } from "./trial-charts";
 import { IdentificationPanel } from "./trial-identify";
 import { strideTable, summaryTable } from "./trial-tables";
-import { ViewerPanel } from "./trial-viewer";
+import { ViewerPanel } from "./viewer-panel";
 
 function section(title: string, testid: string, ...children: (Node | string)[]): HTMLElement {
   return el("section", { class: "card", "data-testid": testid }, el("h2", {}, title), ...children);
@@ -97,7 +97,9 @@ class TrialPage {
     this.identification?.stop();
     this.identification = new IdentificationPanel(this.id);
     this.viewer?.stop();
-    this.viewer = new ViewerPanel(this.id);
+    this.viewer = new ViewerPanel({ open: "Open 3D replay of the average stride",
+      caption: ", replaying the average of the trial's unflagged strides" });
+    this.viewer.replay({ trial_id: this.id, body: {} });
     this.root.append(
       header(trial),
       ...[warnings(trial)].filter((node): node is HTMLElement => node !== null),

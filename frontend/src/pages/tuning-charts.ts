@@ -83,6 +83,11 @@ export class TuningCharts {
     this.drawRegeneration(prediction, phases);
   }
 
+  /** The charts whose x axis is the time since toe-off [s] (they draw the 3D replay's cursor). */
+  swingCharts(): Chart[] {
+    return [this.knee, this.damping];
+  }
+
   private box(chart: Chart): HTMLElement {
     return chart.canvas.parentElement as HTMLElement;
   }

@@ -2,6 +2,8 @@
 // (POST /api/trials/{id}/predict).  Every change re-requests the prediction at once; the request
 // it supersedes is aborted (AbortController), so answers never queue up behind each other, and
 // the status line carries the round trip of the last answer (change to drawn) in milliseconds.
+// The 3D replay shows the first predicted stride as predicted beside it as recorded
+// (translucent), re-opened on each new answer, its cursor shared with the swing plots.
 
 import { ApiError, api, errorMessage, isAbort } from "../api/client";
 import { FIELDS } from "../api/fields";
@@ -11,11 +13,12 @@ import { Latest } from "../lib/debounce";
 import { suggestionsUrl } from "../lib/route";
 import { el, errorBox } from "../lib/dom";
 import { dateTime, exactValue, fixed, radToDeg } from "../lib/format";
-import { parameterMessages, parameterSpecs, type ParameterSpec, type Prediction } from "../lib/tuning";
+import { parameterMessages, parameterSpecs, timeSinceToeOffS, type ParameterSpec, type Prediction } from "../lib/tuning";
 import type { Cleanup } from "./page";
 import { TuningCharts, type RecordedKnee, type RecordedPhases } from "./tuning-charts";
 import { ParameterControl } from "./tuning-controls";
 import { RevisionPanel } from "./tuning-revisions";
+import { ViewerPanel } from "./viewer-panel";
 
 type PredictionIn = components["schemas"]["PredictionIn"];
 type Configuration = NonNullable<PredictionIn["configuration"]>;
@@ -27,6 +30,7 @@ interface TrialData {
   id: string;
   recorded: RecordedKnee | null;
   phases: RecordedPhases;
+  stride_start_s: ReadonlyMap<number, number>;
 }
 
 function figure(label: string, testid: string): { nodes: HTMLElement[]; set(value: number | null, shown: string): void } {
@@ -66,6 +70,9 @@ class TuningPage {
   private trial: TrialData | null = null;
   private aborted = 0;
   private revisions: RevisionPanel | null = null;
+  private readonly viewer = new ViewerPanel({ open: "Open 3D replay of the predicted stride",
+    caption: ": the first stride predicted on, its swing as predicted, beside it as recorded (translucent); it follows " +
+      "every new prediction" });
 
   constructor(private readonly root: HTMLElement, private readonly patientId: string, private readonly search: string) {}
 
@@ -129,7 +136,7 @@ class TuningPage {
       el("section", { class: "card" }, el("h2", {}, "Prediction on the recorded strides"), this.status, this.error,
         el("dl", { class: "figures", "data-testid": "tuning-figures" }, ...Object.values(this.figures).flatMap((f) => f.nodes)),
         el("h3", {}, "Warnings"), this.warnings),
-      this.charts.root, ...(this.revisions ? [this.revisions.root] : []));
+      this.viewer.root, this.charts.root, ...(this.revisions ? [this.revisions.root] : []));
     this.root.replaceChildren(
       el("h1", {}, `Tuning: patient ${code}`),
       el("p", { class: "muted" }, "Move a parameter: every swing of the chosen trial is re-simulated under the new laws, " +
@@ -159,6 +166,7 @@ class TuningPage {
     this.trial = {
       id, recorded: knee && angle ? { t_s: knee.t_s, knee_angle_rad: angle } : null,
       phases: new Map(strides.strides.map((stride) => [stride.index, stride.phases])),
+      stride_start_s: new Map(strides.strides.map((stride) => [stride.index, stride.t_start_s])),
     };
     this.predict(performance.now());
   }
@@ -215,6 +223,7 @@ class TuningPage {
         this.showParameterErrors(new Map());
         this.error.replaceChildren();
         this.render(prediction as Prediction, trial);
+        this.replay(prediction as Prediction, trial, body);
         const round_trip_ms = performance.now() - changed_at_ms;
         this.status.dataset.roundTripMs = round_trip_ms.toFixed(1);
         this.status.dataset.answered = String(ticket);
@@ -252,8 +261,19 @@ class TuningPage {
     this.charts?.render(prediction, trial.recorded, trial.phases);
   }
 
+  /** The 3D replay of the first stride predicted on, its cursor at that swing's time since toe-off on the plots. */
+  private replay(prediction: Prediction, trial: TrialData, body: PredictionIn): void {
+    const stride = prediction.strides[0];
+    const start_s = stride ? trial.stride_start_s.get(stride.index) : undefined;
+    const toe_off_s = stride?.t_s[0];
+    if (!stride || start_s === undefined || toe_off_s === undefined || !this.charts) return;
+    this.viewer.follow(this.charts.swingCharts(), (time_s) => timeSinceToeOffS(start_s, toe_off_s, time_s));
+    this.viewer.replay({ trial_id: trial.id, body: { strides: [stride.index], prediction: body } });
+  }
+
   stop(): void {
     this.stopped = true;
+    this.viewer.stop();
     this.latest.invalidate();
     this.inFlight?.abort();
     this.charts?.destroy();

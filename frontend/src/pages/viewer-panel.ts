@@ -1,0 +1,174 @@
+// The 3D replay of the trial, tuning and comparison pages: a viewer session framed from
+// /viewer/{id}/, and one time cursor shared with the page's plots.  The page seeks the viewer
+// through the API; the viewer's own slider and playback move the page's cursor, read back
+// every POLL_MS.  A cursor the page set itself is never sent back (no echo): the value read
+// back only moves the page when it differs from what the page last knew.
+//
+// What is replayed is the page's `ViewerRequest`; a page whose request changes (the tuning
+// page's prediction) hands over the new one and, once the replay is open, a new session opens
+// REOPEN_AFTER_MS after the last change, at the same cursor.  The old session is not ended by a
+// call: its frame's connection closes when the frame loads the new one, and the viewer ends a
+// session a few seconds after its last connection closes (and a user's oldest beyond three).
+
+import type { Chart } from "chart.js";
+import { api, errorMessage } from "../api/client";
+import type { components } from "../api/schema";
+import type { ViewerCursor, ViewerSession } from "../api/types";
+import { setTimeCursor } from "../lib/charts";
+import { debounce, Latest } from "../lib/debounce";
+import { el, errorBox } from "../lib/dom";
+
+const POLL_MS = 250;
+const SAME_PERCENT = 0.05;
+export const REOPEN_AFTER_MS = 600;
+
+export type ViewerBody = components["schemas"]["ViewerIn"];
+
+/** What to replay: a trial and the POST /api/trials/{trial_id}/viewer body. */
+export interface ViewerRequest {
+  trial_id: string;
+  body: ViewerBody;
+}
+
+/** A chart's x value for the viewer's time into the stride [s] (null: off the chart's axis). */
+export type ChartX = (time_s: number, duration_s: number) => number | null;
+
+/** The trial page's and the comparison page's plots: x in % of the stride. */
+export const percentOfStrideX: ChartX = (time_s, duration_s) => (100 * time_s) / duration_s;
+
+export interface ViewerPanelText {
+  open: string;
+  caption: string;
+}
+
+export class ViewerPanel {
+  readonly root: HTMLElement;
+  private request: ViewerRequest | null = null;
+  private session: ViewerSession | null = null;
+  private charts: Chart[] = [];
+  private chartX: ChartX = percentOfStrideX;
+  private known_percent = 0;
+  private seeking = 0;
+  private polling = false;
+  private timer: number | null = null;
+  private readonly opening = new Latest();
+  private readonly reopen = debounce(() => void this.start(), REOPEN_AFTER_MS);
+  private readonly cursor: HTMLInputElement;
+  private readonly readout: HTMLElement;
+  private readonly frame: HTMLIFrameElement;
+  private readonly open: HTMLButtonElement;
+  private readonly problem = el("div", { "data-testid": "viewer-error-box" });
+
+  constructor(text: ViewerPanelText) {
+    this.open = el("button", { type: "button", "data-testid": "viewer-open", disabled: true }, text.open);
+    this.open.addEventListener("click", () => void this.start());
+    this.cursor = el("input", { type: "range", min: 0, max: 100, step: 0.1, value: 0, "data-testid": "plot-cursor",
+      "aria-label": "time cursor [% of stride]", disabled: true });
+    this.cursor.addEventListener("input", () => void this.seek(Number(this.cursor.value)));
+    this.readout = el("span", { "data-testid": "plot-cursor-value" }, "0.0 % of stride");
+    this.frame = el("iframe", { class: "viewer-frame", title: "3D replay of the leg and its actuator",
+      "data-testid": "viewer-frame", hidden: true });
+    this.root = el("section", { class: "card", "data-testid": "viewer" }, el("h2", {}, "3D replay"),
+      el("p", { class: "muted" }, "The leg, its housing and the lead-screw actuator (green while regenerating, orange " +
+        "while drawing power)", text.caption, "; the cursor below moves the replay and the plots together."),
+      this.open, this.problem, this.frame,
+      el("label", { class: "viewer-cursor" }, "time cursor [% of stride]", this.cursor, this.readout));
+  }
+
+  /** What to replay from now on; an open replay re-opens on it once the changes settle. */
+  replay(request: ViewerRequest): void {
+    this.request = request;
+    this.open.disabled = this.session !== null;
+    if (this.session) this.reopen();
+  }
+
+  /** The charts that draw the shared cursor (replacing those followed so far), at `chartX`. */
+  follow(charts: Chart[], chartX: ChartX = percentOfStrideX): void {
+    this.charts = charts;
+    this.chartX = chartX;
+    this.show(this.known_percent);
+  }
+
+  private async start(): Promise<void> {
+    const request = this.request;
+    if (!request) return;
+    const ticket = this.opening.next();
+    this.open.disabled = true;
+    this.problem.replaceChildren();
+    let session: ViewerSession;
+    try {
+      session = await api.post("/api/trials/{trial_id}/viewer", { path: { trial_id: request.trial_id }, body: request.body });
+    } catch (error) {
+      if (!this.opening.isCurrent(ticket)) return;
+      this.open.disabled = this.session !== null;
+      this.problem.replaceChildren(errorBox(errorMessage(error), "viewer-error"));
+      return;
+    }
+    if (!this.opening.isCurrent(ticket)) return;  // a newer request is opening (this one is reaped unconnected)
+    this.stopPolling();
+    this.session = session;
+    await this.command({ action: "seek", time_s: (this.known_percent / 100) * session.duration_s }).catch(() => null);
+    if (!this.opening.isCurrent(ticket)) return;
+    this.frame.src = session.viewer_url;
+    this.frame.hidden = false;
+    this.cursor.disabled = false;
+    this.root.dataset.durationS = String(session.duration_s);
+    this.root.dataset.session = session.session_id;
+    this.show(this.known_percent);
+    this.timer = window.setInterval(() => void this.poll(), POLL_MS);
+  }
+
+  private show(percent: number): void {
+    this.known_percent = percent;
+    this.readout.textContent = `${percent.toFixed(1)} % of stride`;
+    this.root.dataset.cursorPercent = percent.toFixed(1);
+    const duration_s = this.session?.duration_s ?? 1;
+    const x = this.chartX((percent / 100) * duration_s, duration_s);
+    for (const chart of this.charts) setTimeCursor(chart, x);
+  }
+
+  private async seek(percent: number): Promise<void> {
+    this.show(percent);
+    if (!this.session) return;
+    this.seeking += 1;
+    try {
+      await this.command({ action: "seek", time_s: (percent / 100) * this.session.duration_s });
+    } finally {
+      this.seeking -= 1;
+    }
+  }
+
+  private command(body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }): Promise<ViewerCursor> {
+    const session_id = this.session?.session_id ?? "";
+    return api.post("/api/viewer-sessions/{session_id}/cursor", { path: { session_id }, body });
+  }
+
+  private async poll(): Promise<void> {
+    const session = this.session;
+    if (!session || this.polling || this.seeking > 0) return;
+    this.polling = true;
+    try {
+      const state = await api.get("/api/viewer-sessions/{session_id}/cursor", { path: { session_id: session.session_id } });
+      const percent = (100 * state.cursor_s) / session.duration_s;
+      if (this.session === session && this.seeking === 0 && Math.abs(percent - this.known_percent) > SAME_PERCENT) {
+        this.cursor.value = percent.toFixed(1);
+        this.show(percent);
+      }
+    } catch {
+      if (this.session === session) this.stopPolling();  // the session ended (reaped, logged out): the frame says so itself
+    } finally {
+      this.polling = false;
+    }
+  }
+
+  private stopPolling(): void {
+    if (this.timer !== null) window.clearInterval(this.timer);
+    this.timer = null;
+  }
+
+  stop(): void {
+    this.opening.invalidate();
+    this.reopen.cancel();
+    this.stopPolling();
+  }
+}
