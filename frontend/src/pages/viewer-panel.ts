@@ -124,6 +124,7 @@ export class ViewerPanel {
     this.root.dataset.cursorPercent = percent.toFixed(1);
     const duration_s = this.session?.duration_s ?? 1;
     const x = this.chartX((percent / 100) * duration_s, duration_s);
+    this.root.dataset.chartX = x === null ? "" : String(x);
     for (const chart of this.charts) setTimeCursor(chart, x);
   }
 
