@@ -202,6 +202,34 @@ def test_bad_requests_are_4xx_naming_the_field(site: Site) -> None:
         assert http.get(f"/api/viewer-sessions/{session_id}/cursor").status_code == 404
 
 
+def test_the_owner_ends_a_session_and_its_connection_closes(site: Site) -> None:
+    session_id = _open(site, site.north, site.north_trial).json()["session_id"]
+    url, origin = _socket_url(site, f"/viewer/{session_id}/"), site.service.base_url
+    for other in (site.south, site.north_colleague):
+        with site.service.client(headers=other.headers) as http:
+            assert http.delete(f"/api/viewer-sessions/{session_id}").status_code == 404
+    with site.service.client(headers=site.north.headers) as http:
+        assert http.get(f"/api/viewer-sessions/{session_id}/cursor").status_code == 200  # still there
+
+    async def end_while_connected() -> int:
+        async with websockets.connect(url, subprotocols=[SUBPROTOCOL], origin=origin, open_timeout=30,
+                                      additional_headers={"Cookie": f"regenlab_session={site.north.token}"}) as socket:
+            await asyncio.wait_for(socket.recv(), 30)
+            with site.service.client(headers=site.north.headers) as http:
+                assert http.delete(f"/api/viewer-sessions/{session_id}").status_code == 204
+            with pytest.raises(websockets.ConnectionClosed):
+                while True:
+                    await asyncio.wait_for(socket.recv(), 30)
+        return 0
+
+    assert run_coroutine(end_while_connected()) == 0
+    with site.service.client(headers=site.north.headers) as http:
+        assert http.get(f"/api/viewer-sessions/{session_id}/cursor").status_code == 404
+        assert http.delete(f"/api/viewer-sessions/{session_id}").status_code == 404
+    with site.service.client(cookies={"regenlab_session": site.north.token}) as http:
+        assert http.get(f"/viewer/{session_id}/").status_code == 404
+
+
 def _listening(process: psutil.Process) -> list[tuple[str, int]]:
     try:
         return [(c.laddr.ip, c.laddr.port) for c in process.net_connections("inet") if c.status == psutil.CONN_LISTEN]

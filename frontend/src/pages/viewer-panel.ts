@@ -6,9 +6,9 @@
 //
 // What is replayed is the page's `ViewerRequest`; a page whose request changes (the tuning
 // page's prediction) hands over the new one and, once the replay is open, a new session opens
-// REOPEN_AFTER_MS after the last change, at the same cursor.  The old session is not ended by a
-// call: its frame's connection closes when the frame loads the new one, and the viewer ends a
-// session a few seconds after its last connection closes (and a user's oldest beyond three).
+// REOPEN_AFTER_MS after the last change, at the same cursor.  A replaced session (and one a newer
+// request overtook before it was shown, and the page's own when the page goes) is ended at once
+// (DELETE /api/viewer-sessions/{id}) rather than left to the viewer's reaping.
 
 import type { Chart } from "chart.js";
 import { api, errorMessage } from "../api/client";
@@ -39,6 +39,16 @@ export const percentOfStrideX: ChartX = (time_s, duration_s) => (100 * time_s) /
 export interface ViewerPanelText {
   open: string;
   caption: string;
+}
+
+function command(session: ViewerSession, body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }):
+    Promise<ViewerCursor> {
+  return api.post("/api/viewer-sessions/{session_id}/cursor", { path: { session_id: session.session_id }, body });
+}
+
+/** End a session the page no longer shows; if that fails (gone already, offline) the viewer reaps it. */
+function end(session: ViewerSession): void {
+  void api.delete("/api/viewer-sessions/{session_id}", { path: { session_id: session.session_id } }).catch(() => null);
 }
 
 export class ViewerPanel {
@@ -104,11 +114,12 @@ export class ViewerPanel {
       this.problem.replaceChildren(errorBox(errorMessage(error), "viewer-error"));
       return;
     }
-    if (!this.opening.isCurrent(ticket)) return;  // a newer request is opening (this one is reaped unconnected)
+    if (!this.opening.isCurrent(ticket)) return end(session);  // a newer request is opening
+    await command(session, { action: "seek", time_s: (this.known_percent / 100) * session.duration_s }).catch(() => null);
+    if (!this.opening.isCurrent(ticket)) return end(session);
     this.stopPolling();
+    const replaced = this.session;
     this.session = session;
-    await this.command({ action: "seek", time_s: (this.known_percent / 100) * session.duration_s }).catch(() => null);
-    if (!this.opening.isCurrent(ticket)) return;
     this.frame.src = session.viewer_url;
     this.frame.hidden = false;
     this.cursor.disabled = false;
@@ -116,6 +127,7 @@ export class ViewerPanel {
     this.root.dataset.session = session.session_id;
     this.show(this.known_percent);
     this.timer = window.setInterval(() => void this.poll(), POLL_MS);
+    if (replaced) end(replaced);
   }
 
   private show(percent: number): void {
@@ -133,15 +145,10 @@ export class ViewerPanel {
     if (!this.session) return;
     this.seeking += 1;
     try {
-      await this.command({ action: "seek", time_s: (percent / 100) * this.session.duration_s });
+      await command(this.session, { action: "seek", time_s: (percent / 100) * this.session.duration_s });
     } finally {
       this.seeking -= 1;
     }
-  }
-
-  private command(body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }): Promise<ViewerCursor> {
-    const session_id = this.session?.session_id ?? "";
-    return api.post("/api/viewer-sessions/{session_id}/cursor", { path: { session_id }, body });
   }
 
   private async poll(): Promise<void> {
@@ -171,5 +178,7 @@ export class ViewerPanel {
     this.opening.invalidate();
     this.reopen.cancel();
     this.stopPolling();
+    if (this.session) end(this.session);
+    this.session = null;
   }
 }

@@ -1,6 +1,7 @@
 """`POST /api/trials/{trial_id}/viewer`: a 3D replay session of an analysed trial, owned by the
-caller, and `/api/viewer-sessions/{session_id}/cursor` to move it and read where it is (the
-page's plots and the viewer share one time cursor).  The session itself is served under
+caller, `/api/viewer-sessions/{session_id}/cursor` to move it and read where it is (the
+page's plots and the viewer share one time cursor), and `DELETE /api/viewer-sessions/{session_id}`
+to end it (a page replacing its replay).  The session itself is served under
 `/viewer/{session_id}/` (`viewer.proxy`)."""
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ from __future__ import annotations
 from typing import Annotated, Literal
 
 import orjson
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 from pydantic import BaseModel, ConfigDict, Field
 
 from regenlab_schema.metadata import labelled
@@ -136,7 +137,10 @@ def _own(services, user, session_id: str):
 def get_cursor(session_id: str, user: CanRead, services: ServicesDep) -> CursorOut:
     """Where the session's time cursor is, and whether it plays."""
     _own(services, user, session_id)
-    return CursorOut(**services.viewer.command(session_id, "state"))
+    state = services.viewer.command(session_id, "state")
+    if state is None:  # ended since the lookup
+        raise not_found("viewer session", session_id)
+    return CursorOut(**state)
 
 
 @router.post("/viewer-sessions/{session_id}/cursor", response_model=CursorOut,
@@ -151,3 +155,17 @@ def move_cursor(session_id: str, body: CursorIn, user: CanRead, services: Servic
     if state is None:
         raise not_found("viewer session", session_id)
     return CursorOut(**state)
+
+
+@router.delete("/viewer-sessions/{session_id}", status_code=204,
+               responses={404: {"description": "no such session of the caller's"}})
+def end_viewer(session_id: str, user: CanRead, services: ServicesDep) -> Response:
+    """End the session now (its connections close); a page does so when it replaces its replay."""
+    _own(services, user, session_id)
+    try:
+        ended = services.viewer.close(session_id)
+    except ViewerUnavailable as error:
+        raise _unavailable(error) from None
+    if not ended:
+        raise not_found("viewer session", session_id)
+    return Response(status_code=204)
