@@ -77,11 +77,11 @@ export class ViewerPanel {
     this.cursor.addEventListener("input", () => void this.seek(Number(this.cursor.value)));
     this.readout = el("span", { "data-testid": "plot-cursor-value" }, "0.0 % of stride");
     this.frame = el("iframe", { class: "viewer-frame", title: "3D replay of the leg and its actuator",
-      "data-testid": "viewer-frame", hidden: true });
+      "data-testid": "viewer-frame" });
     this.root = el("section", { class: "card", "data-testid": "viewer" }, el("h2", {}, "3D replay"),
       el("p", { class: "muted" }, "The leg, its housing and the lead-screw actuator (green while regenerating, orange " +
         "while drawing power)", text.caption, "; the cursor below moves the replay and the plots together."),
-      this.open, this.problem, this.frame,
+      this.open, this.problem,
       el("label", { class: "viewer-cursor" }, "time cursor [% of stride]", this.cursor, this.readout));
   }
 
@@ -121,7 +121,7 @@ export class ViewerPanel {
     const replaced = this.session;
     this.session = session;
     this.frame.src = session.viewer_url;
-    this.frame.hidden = false;
+    if (!this.frame.isConnected) this.problem.after(this.frame);  // no frame in the page until there is a replay
     this.cursor.disabled = false;
     this.root.dataset.durationS = String(session.duration_s);
     this.root.dataset.session = session.session_id;
