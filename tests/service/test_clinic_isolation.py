@@ -73,7 +73,9 @@ OWN_CLINIC_REFUSALS = {("POST", "/api/parameter-sets/{parameter_set_id}/approve"
                        ("GET", "/api/viewer-sessions/{session_id}/cursor"):
                        (404, "a viewer session is its user's own, not its clinic's: a colleague is refused too"),
                        ("POST", "/api/viewer-sessions/{session_id}/cursor"):
-                       (404, "a viewer session is its user's own, not its clinic's: a colleague is refused too")}
+                       (404, "a viewer session is its user's own, not its clinic's: a colleague is refused too"),
+                       ("DELETE", "/api/viewer-sessions/{session_id}"):
+                       (404, "a viewer session is its user's own (test_viewer ends one as its owner)")}
 _PARAM = re.compile(r"\{(\w+)\}")
 
 
