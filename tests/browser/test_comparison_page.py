@@ -47,6 +47,32 @@ def _analysed_trial(page, context, server: LiveServer, log: Path) -> str:
     return trial_id
 
 
+#: Chromium drops a download that follows ten others within a few seconds, so past the first few
+#: real downloads the SVG buttons' files are taken where `saveFile` hands them to the browser:
+#: the hidden link's click records its file name and the blob's bytes instead of downloading.
+_CAPTURE_SAVES = """() => {
+  window.__saves = [];
+  const blobs = new Map();
+  const createObjectURL = URL.createObjectURL.bind(URL);
+  URL.createObjectURL = (blob) => { const url = createObjectURL(blob); blobs.set(url, blob); return url; };
+  HTMLAnchorElement.prototype.click = function () {
+    const blob = blobs.get(this.href);
+    if (this.download && blob) window.__saves.push(blob.text().then((text) => [this.download, text]));
+  };
+}"""
+REAL_SVG_DOWNLOADS = 2
+
+
+def _saved(page, testid: str) -> tuple[str, bytes]:
+    """The file a download button hands to the browser, after `_CAPTURE_SAVES`."""
+    page.evaluate("() => { window.__saves = []; }")
+    page.get_by_test_id(testid).click()
+    saves = page.evaluate("() => Promise.all(window.__saves)")
+    assert len(saves) == 1, (testid, len(saves))
+    name, text = saves[0]
+    return name, text.encode()
+
+
 def _download(page, testid: str) -> tuple[str, bytes]:
     with page.expect_download(timeout=PAGE_TIMEOUT_MS) as info:
         page.get_by_test_id(testid).click()
@@ -150,8 +176,10 @@ def test_comparison_page_downloads_and_one_page_report(browser, live_server: Liv
         width, height = _png_size(_download(page, "avg-knee_angle_rad-png")[1])
         assert width > 300 and height > 200
         assert _png_size(_download(page, "battery-split-png")[1])[0] > 300
-        for testid in charts:
-            name, content = _download(page, f"{testid}-svg")
+        for k, testid in enumerate(charts):
+            if k == REAL_SVG_DOWNLOADS:
+                page.evaluate(_CAPTURE_SAVES)
+            name, content = (_download if k < REAL_SVG_DOWNLOADS else _saved)(page, f"{testid}-svg")
             assert name.endswith(f"{testid}.svg") and content
             svg = ElementTree.fromstring(content)
             assert svg.tag == f"{SVG}svg"

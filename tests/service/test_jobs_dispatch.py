@@ -170,10 +170,32 @@ def test_a_worker_started_by_run_worker_serves_an_external_scheduler(
                 worker.wait()
 
 
-def test_the_embedded_cluster_takes_work_only_from_its_own_dispatcher(settings: Settings) -> None:
-    from distributed import Client
-    from distributed.security import Security
+#: One intruder's attempt, in a process of its own: a Dask client that hangs while it starts
+#: (seen once: its loop thread never signalled) must not hang the test run; it ran no task either.
+_INTRUDER = """
+import os, sys
+from distributed import Client
+from distributed.security import Security
+target, credentials = sys.argv[1], sys.argv[2]
+security = Security.temporary() if credentials == "foreign" else None
+with Client(target, timeout=5, security=security, set_as_default=False) as intruder:
+    print("RAN", intruder.submit(os.getpid).result(timeout=5))
+"""
+INTRUDER_TIMEOUT_S = 60.0
 
+
+def _an_intruder_ran_a_task(target: str, credentials: str) -> bool:
+    """Whether a client at `target` with no credentials ("none") or another cluster's ("foreign")
+    ran a task: refused, torn down, timed out or hung, it did not."""
+    try:
+        done = subprocess.run([sys.executable, "-c", _INTRUDER, target, credentials], capture_output=True, text=True,
+                              timeout=INTRUDER_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return False
+    return done.returncode == 0 and "RAN" in done.stdout
+
+
+def test_the_embedded_cluster_takes_work_only_from_its_own_dispatcher(settings: Settings) -> None:
     from regenlab_api.jobs.dispatcher import Dispatcher
 
     app = create_app(dispatch_settings(settings), run_jobs=False)
@@ -187,13 +209,9 @@ def test_the_embedded_cluster_takes_work_only_from_its_own_dispatcher(settings: 
         worker_addresses = list(dispatcher._client.scheduler_info()["workers"])  # type: ignore[union-attr]
         assert worker_addresses and all(w.startswith("tls://127.0.0.1:") for w in worker_addresses)
         for target in (address, *worker_addresses):
-            for security in (None, Security.temporary()):  # no credentials; credentials of another cluster
-                with pytest.raises(Exception):  # refused, torn down, or timed out: never a task run
-                    with Client(target, timeout=5, security=security, set_as_default=False) as intruder:
-                        intruder.submit(os.getpid).result(timeout=5)
-            with pytest.raises(Exception):
-                with Client(target.replace("tls://", "tcp://"), timeout=5, set_as_default=False) as intruder:
-                    intruder.submit(os.getpid).result(timeout=5)
+            for credentials in ("none", "foreign"):  # no credentials; credentials of another cluster
+                assert not _an_intruder_ran_a_task(target, credentials), (target, credentials)
+            assert not _an_intruder_ran_a_task(target.replace("tls://", "tcp://"), "none"), target
         queued = queue_trial(services.settings, services.session_factory)
         dispatcher.notify()
         wait_for(lambda: job_in(services.session_factory, queued.job_id, JobState.succeeded), JOB_TIMEOUT_S,
