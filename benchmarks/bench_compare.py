@@ -24,7 +24,7 @@ import httpx
 import psutil
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_service import EMAIL, PASSWORD, _free_port, _prepare, _start  # noqa: E402
+from bench_service import signed_in_server  # noqa: E402
 
 from regenlab_core.analysis import analyze  # noqa: E402
 from regenlab_core.average_stride import StrideSignals  # noqa: E402
@@ -117,36 +117,26 @@ def run() -> list[dict]:
         a, b = trials["baseline"][1], trials["optimized_swing"][1]
         core_ms = _median_ms(lambda: compare(GroupSpec((a,)), GroupSpec((b,))))
         data_dir = Path(folder) / "data"
-        _prepare(data_dir)
-        port = _free_port()
-        server = _start(data_dir, port, deadline_s=600.0)  # a start-up on a VM others load takes a while
-        base_url = f"http://127.0.0.1:{port}"
-        try:
-            token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
-            headers = {"Authorization": f"Bearer {token['access_token']}"}
-            with httpx.Client(base_url=base_url, headers=headers, timeout=120) as client:
-                ids = {name: _upload_and_analyse(client, path) for name, (path, _) in trials.items()}
-                body = {"a": {"trial_ids": [ids["baseline"]]}, "b": {"trial_ids": [ids["optimized_swing"]]}}
+        with signed_in_server(data_dir, timeout_s=120) as (client, server, port):
+            ids = {name: _upload_and_analyse(client, path) for name, (path, _) in trials.items()}
+            body = {"a": {"trial_ids": [ids["baseline"]]}, "b": {"trial_ids": [ids["optimized_swing"]]}}
 
-                answers: list[httpx.Response] = []
+            answers: list[httpx.Response] = []
 
-                def post() -> None:  # the whole answer received; read after the clock stops
-                    answers.append(client.post("/api/comparisons", json=body))
+            def post() -> None:  # the whole answer received; read after the clock stops
+                answers.append(client.post("/api/comparisons", json=body))
 
-                for _ in range(2):
-                    post()
-                workers = _http_workers(psutil.Process(server.pid), port)
-                before = _cpu_s(workers)
-                api_ms = _median_ms(post)
-                cpu_ms = 1000.0 * _cpu_spent_s(before, _cpu_s(workers)) / REPEATS
-                for response in answers:
-                    response.raise_for_status()
-                    groups = response.json()["groups"]
-                    if (groups["a"]["n"], groups["b"]["n"]) != (STRIDES, STRIDES):
-                        raise RuntimeError(f"groups of {groups['a']['n']} and {groups['b']['n']} strides")
-        finally:
-            server.terminate()
-            server.wait(timeout=60)
+            for _ in range(2):
+                post()
+            workers = _http_workers(psutil.Process(server.pid), port)
+            before = _cpu_s(workers)
+            api_ms = _median_ms(post)
+            cpu_ms = 1000.0 * _cpu_spent_s(before, _cpu_s(workers)) / REPEATS
+            for response in answers:
+                response.raise_for_status()
+                groups = response.json()["groups"]
+                if (groups["a"]["n"], groups["b"]["n"]) != (STRIDES, STRIDES):
+                    raise RuntimeError(f"groups of {groups['a']['n']} and {groups['b']['n']} strides")
     return [
         {"name": "POST /api/comparisons, two 1,000-stride groups (loopback, regenlab serve)", "value": api_ms,
          "unit": "ms", "target": "<= 200 ms"},

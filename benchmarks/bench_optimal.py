@@ -22,7 +22,7 @@ from typing import Any
 import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_service import EMAIL, PASSWORD, _free_port, _prepare, _start  # noqa: E402
+from bench_service import signed_in_server  # noqa: E402
 
 from regenlab_core.optimal.servo import solve_servo
 from regenlab_core.optimal.suggest import suggest_parameters
@@ -69,20 +69,10 @@ def _followed_suggestion(client: httpx.Client, patient_id: str) -> tuple[float, 
 def _through_the_pool() -> tuple[list[float], list[list[str]]]:
     with tempfile.TemporaryDirectory(prefix="regenlab-bench-suggest-") as folder:
         data_dir = Path(folder) / "data"
-        _prepare(data_dir)
-        port = _free_port()
-        server = _start(data_dir, port, deadline_s=600.0)  # a start-up on a VM others load takes a while
-        base_url = f"http://127.0.0.1:{port}"
-        try:
-            token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
-            headers = {"Authorization": f"Bearer {token['access_token']}"}
-            with httpx.Client(base_url=base_url, headers=headers, timeout=300) as client:
-                patient = client.post("/api/patients", json={"code": "BENCH-1", "body_mass_kg": 80, "side": "left"})
-                patient.raise_for_status()
-                runs = [_followed_suggestion(client, patient.json()["id"]) for _ in range(POOL_RUNS)]
-        finally:
-            server.terminate()
-            server.wait(timeout=60)
+        with signed_in_server(data_dir, timeout_s=300) as (client, _server, _port):
+            patient = client.post("/api/patients", json={"code": "BENCH-1", "body_mass_kg": 80, "side": "left"})
+            patient.raise_for_status()
+            runs = [_followed_suggestion(client, patient.json()["id"]) for _ in range(POOL_RUNS)]
     return [seconds for seconds, _ in runs], [messages for _, messages in runs]
 
 

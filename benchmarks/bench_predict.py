@@ -26,7 +26,7 @@ import httpx
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_compare import _upload_and_analyse  # noqa: E402
-from bench_service import EMAIL, PASSWORD, _free_port, _prepare, _start  # noqa: E402
+from bench_service import signed_in_server  # noqa: E402
 
 from regenlab_core import predict as predict_module  # noqa: E402
 from regenlab_core.analysis import analyze  # noqa: E402
@@ -111,31 +111,21 @@ def run() -> list[dict]:
         trials = {(n, encoding): _trial(Path(folder), n, encoding) for n in STRIDES for encoding in ENCODINGS}
         shares = {key: _simulator_share(*made) for key, (_, made) in trials.items()}
         data_dir = Path(folder) / "data"
-        _prepare(data_dir)
-        port = _free_port()
-        server = _start(data_dir, port, deadline_s=600.0)  # a start-up on a VM others load takes a while
-        base_url = f"http://127.0.0.1:{port}"
-        try:
-            token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
-            headers = {"Authorization": f"Bearer {token['access_token']}"}
-            with httpx.Client(base_url=base_url, headers=headers, timeout=120) as client:
-                ids = {key: _upload_and_analyse(client, path) for key, (path, _) in trials.items()}
-                for (n, encoding), trial_id in ids.items():
-                    latency = _timed_predictions(client, trial_id, n)
-                    what = f"POST /api/trials/{{id}}/predict, {n} strides, {encoding.replace('_', '-')} log"
-                    target = {"p95_ms": "<= 100 ms (20 strides)"} if n == 20 else {}
-                    figures += [
-                        {"name": f"{what}: p50 (loopback, regenlab serve)", "value": latency["p50_ms"], "unit": "ms"},
-                        {"name": f"{what}: p95", "value": latency["p95_ms"], "unit": "ms",
-                         **({"target": target["p95_ms"]} if target else {})},
-                        {"name": f"{what}: first request (builds the basis)", "value": latency["first_ms"],
-                         "unit": "ms"},
-                        {"name": f"{what}: simulator share of predict_basis (in-process)",
-                         "value": 100.0 * shares[(n, encoding)], "unit": "%"},
-                    ]
-        finally:
-            server.terminate()
-            server.wait(timeout=60)
+        with signed_in_server(data_dir, timeout_s=120) as (client, _server, _port):
+            ids = {key: _upload_and_analyse(client, path) for key, (path, _) in trials.items()}
+            for (n, encoding), trial_id in ids.items():
+                latency = _timed_predictions(client, trial_id, n)
+                what = f"POST /api/trials/{{id}}/predict, {n} strides, {encoding.replace('_', '-')} log"
+                target = {"p95_ms": "<= 100 ms (20 strides)"} if n == 20 else {}
+                figures += [
+                    {"name": f"{what}: p50 (loopback, regenlab serve)", "value": latency["p50_ms"], "unit": "ms"},
+                    {"name": f"{what}: p95", "value": latency["p95_ms"], "unit": "ms",
+                     **({"target": target["p95_ms"]} if target else {})},
+                    {"name": f"{what}: first request (builds the basis)", "value": latency["first_ms"],
+                     "unit": "ms"},
+                    {"name": f"{what}: simulator share of predict_basis (in-process)",
+                     "value": 100.0 * shares[(n, encoding)], "unit": "%"},
+                ]
     return figures
 
 

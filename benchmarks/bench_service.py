@@ -20,6 +20,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import httpx
@@ -80,6 +82,24 @@ def _start(data_dir: Path, port: int, deadline_s: float = 120.0) -> subprocess.P
         time.sleep(0.1)  # poll interval while the server starts
     process.kill()
     raise RuntimeError("server did not start")
+
+
+@contextmanager
+def signed_in_server(data_dir: Path, timeout_s: float) -> Iterator[tuple[httpx.Client, subprocess.Popen[bytes], int]]:
+    """A fresh `regenlab serve` on `data_dir` (prepared here), an HTTP client signed in as the demo
+    user, the server's process and its port; the server is stopped on the way out."""
+    _prepare(data_dir)
+    port = _free_port()
+    server = _start(data_dir, port, deadline_s=600.0)  # a start-up on a VM others load takes a while
+    base_url = f"http://127.0.0.1:{port}"
+    try:
+        token = httpx.post(f"{base_url}/api/auth/token", data={"username": EMAIL, "password": PASSWORD}).json()
+        headers = {"Authorization": f"Bearer {token['access_token']}"}
+        with httpx.Client(base_url=base_url, headers=headers, timeout=timeout_s) as client:
+            yield client, server, port
+    finally:
+        server.terminate()
+        server.wait(timeout=60)
 
 
 def _forget_columns(data_dir: Path) -> None:
