@@ -41,6 +41,17 @@ class ActuatorEvaluateIn(BaseModel):
                                          description="The ballscrew beyond its lead (W8), (W10)-(W12)")
 
 
+class ActuatorViewerIn(ActuatorEvaluateIn):
+    """A design to replay in 3D on the leg walking Winter's stride (see `ActuatorEvaluateIn`)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_serialization_defaults_required=True,
+                              json_schema_extra=labelled(body_mass_kg=("body mass", "m_B"),
+                                                         hip_height_m=("hip height", "H_hip")))
+
+    hip_height_m: float = Field(1.0, ge=0.6, le=1.3, description="Hip to floor, sizing the drawn thigh, shank and foot "
+                                "in Winter's proportions [m]")
+
+
 class DesignEvaluationOut(BaseModel):
     """`regenlab actuator evaluate --json`'s fields, the Coulomb preload and every element's energy."""
 

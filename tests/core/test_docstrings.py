@@ -60,6 +60,7 @@ PHYSICS_MODULES = (
     "regenlab_core.crank_slider.bbo",
     "regenlab_core.crank_slider.cost_kernel",
     "regenlab_core.crank_slider.explorer",
+    "regenlab_core.crank_slider.scene",
 )
 #: Modules of the core without physics, and why (a package stands for its modules too).
 NOT_PHYSICS = {

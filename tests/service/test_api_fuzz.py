@@ -62,7 +62,7 @@ include-path-regex = "^/api/drive/(surface|metrics|lookup-table)$"
 generation.max-examples = 20
 
 [[operations]]
-include-path-regex = "^/api/actuator/evaluate$"
+include-path-regex = "^/api/actuator/(evaluate|viewer)$"
 generation.max-examples = 20
 
 [[operations]]

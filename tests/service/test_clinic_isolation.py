@@ -45,6 +45,7 @@ ROUTES_WITHOUT_IDS = {
     ("PUT", "/api/clinic/policy"): "changes the caller's clinic's policy only (test_parameter_sets)",
     ("GET", "/api/audit"): "the caller's clinic's events only (test_parameter_sets)",
     ("POST", "/api/actuator/evaluate"): "computed from the request body alone (test_actuator_api)",
+    ("POST", "/api/actuator/viewer"): "a session of the caller's from the request body alone (test_viewer)",
     ("POST", "/api/actuator/optimizations"): "creates in the caller's clinic",
     ("GET", "/api/actuator/optimizations"): "list of the caller's clinic's runs (test_actuator_api)",
 }

@@ -295,3 +295,27 @@ def test_a_predicted_swing_replays_beside_the_recorded_stride(site: Site) -> Non
     assert missing.status_code == 422 and "strides[0]" in missing.json()["detail"]
     bad = _open(site, site.north, site.north_trial, {"prediction": {"parameters": {"flexion_gamma0_nms_rad": 1000}}})
     assert bad.status_code == 422 and "flexion_gamma0_nms_rad" in bad.text
+
+
+def test_a_crank_slider_design_replays_on_the_leg_for_its_owner_only(site: Site) -> None:
+    design = {"fixed": {"offset_c_m": 0.02}}
+    with site.service.client(headers=site.north.headers) as http:
+        evaluated = http.post("/api/actuator/evaluate", json=design).json()["evaluation"]
+        opened = http.post("/api/actuator/viewer", json=design)
+        assert opened.status_code == 201, opened.text
+        body = opened.json()
+        infeasible = http.post("/api/actuator/viewer", json={"design": {"phi_l_rad": 3.0}})
+        out_of_range = http.post("/api/actuator/viewer", json={"hip_height_m": 3.0})
+    assert body["frames"] == 101 and body["duration_s"] == pytest.approx(0.987, abs=0.01)  # Winter's fast stride
+    url, origin = _socket_url(site, body["viewer_url"]), site.service.base_url
+    seen = run_coroutine(_messages(url, site.north.token, origin, 1))
+    names = {m.get("name") for m in seen}
+    assert {f"/leg/actuator/{part}" for part in ("mount", "crank", "offset", "motor", "screw")} <= names
+    assert set(LEG_NODES) <= names
+    titles = " ".join(m["props"]["_markdown"] for m in seen if m["type"] == "GuiMarkdownMessage")
+    assert f"Δq_C {evaluated['delta_charge_c']:.4f} C per stride" in titles and "crank-slider design" in titles
+    assert infeasible.status_code == 422 and infeasible.json()["field"] == "design"
+    assert "dead centre" in infeasible.json()["detail"]
+    assert out_of_range.status_code == 422 and "hip_height_m" in out_of_range.text
+    for token in (site.south.token, site.north_colleague.token):
+        assert run_coroutine(_close_code(url, token, origin)) == 1008

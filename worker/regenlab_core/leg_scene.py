@@ -21,7 +21,7 @@ import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -33,10 +33,11 @@ from .crank_slider import kinematics as cs
 from .energy import power_signals
 from .gait import PHASES
 
-__all__ = ["CrankSlide", "FRAMES_PER_STRIDE", "LegDimensions", "LegPoses", "NODES", "SceneNode", "StrideMotion",
-           "average_stride_motion", "crank_slide_ratio", "ect_crank_slide", "housing_crank_slide", "leg_dimensions",
-           "leg_poses", "predicted_stride_motion", "recorded_stride_motion", "screw_length_m", "segment_direction",
-           "segment_wxyz"]
+__all__ = ["ActuatorPlacement", "ActuatorScene", "CrankSlide", "FRAMES_PER_STRIDE", "Joints", "LEG_NODES", "LegDimensions",
+           "LegPoses", "NODES", "SceneNode", "StrideMotion", "average_stride_motion", "crank_slide_ratio",
+           "ect_crank_slide", "hip_height_dimensions", "housing_crank_slide", "leg_dimensions", "leg_poses", "line_angle", "link_node",
+           "phase_labels", "predicted_stride_motion", "recorded_stride_motion", "screw_length_m", "screw_placement",
+           "segment_direction", "segment_wxyz"]
 
 FloatArray = npt.NDArray[np.float64]
 FRAMES_PER_STRIDE = 101  #: frames of a replayed stride: 0, 1, ..., 100 %
@@ -68,9 +69,14 @@ class LegDimensions:
 
 
 def leg_dimensions(device: DeviceProfile) -> LegDimensions:
-    """Segment sizes from the device record's leg length L (walking-speed scale, section 5.5)
-    in Winter's anthropometric proportions (Table 4.1 of Winter 2009) [m]."""
-    height_m = device.walking_speed_scale_m_per_rad / _HIP_HEIGHT_OF_H
+    """Segment sizes from the device record's leg length L (walking-speed scale, section 5.5) [m]."""
+    return hip_height_dimensions(device.walking_speed_scale_m_per_rad)
+
+
+def hip_height_dimensions(hip_height_m: float) -> LegDimensions:
+    """Segment sizes of a leg `hip_height_m` [m] from hip to floor in Winter's anthropometric
+    proportions (Table 4.1 of Winter 2009) [m]."""
+    height_m = hip_height_m / _HIP_HEIGHT_OF_H
     shank_m = _SHANK_OF_H * height_m
     return LegDimensions(thigh_length_m=_THIGH_OF_H * height_m, shank_length_m=shank_m,
                          ankle_height_m=_ANKLE_OF_H * height_m, foot_length_m=_FOOT_OF_H * height_m,
@@ -88,6 +94,19 @@ class CrankSlide:
     lead_m_per_rad: float
     low_gear_stage_ratio: float
     max_ratio_error: float
+
+    def place(self, joints: Joints, width_m: float) -> ActuatorPlacement:
+        """The crank fixed to the thigh at θ_2 = π − ϕ_l − θ_K from the shank axis (W2); the screw
+        from its pivot, d down the shank axis, to the crank pin, b of (W1) long."""
+        crank_angle = joints.shank_angle_rad + joints.knee_angle_rad + self.phi_l_rad - np.pi
+        pin = joints.knee_m + self.crank_m * segment_direction(crank_angle)
+        pivot = joints.knee_m + self.base_m * segment_direction(joints.shank_angle_rad)
+        crank, crank_centre, crank_q = link_node("actuator/crank", joints.knee_m, pin, self.crank_m, width_m)
+        nodes, position, wxyz = screw_placement(pivot, pin, width_m)
+        return ActuatorPlacement(nodes=(crank,) + nodes, position_m={"actuator/crank": crank_centre, **position},
+                                 wxyz={"actuator/crank": crank_q, **wxyz},
+                                 screw_length_m=screw_length_m(self, joints.knee_angle_rad),
+                                 ratio=crank_slide_ratio(self, joints.knee_angle_rad))
 
 
 def screw_length_m(slide: CrankSlide, knee_angle_rad: npt.ArrayLike) -> FloatArray:
@@ -145,8 +164,8 @@ class StrideMotion:
         return self.thigh_angle_rad - self.knee_angle_rad
 
 
-def _phase_labels(fractions: Sequence[float], percent: FloatArray) -> tuple[str, ...]:
-    """The phase of `PHASES` at each percent of the stride, the phases lasting the given fractions."""
+def phase_labels(fractions: Sequence[float], percent: FloatArray) -> tuple[str, ...]:
+    """The phase of `PHASES` (Fig 5.2) at each percent of the stride, the phases lasting the given fractions."""
     edges = 100.0 * np.cumsum(fractions)
     index = np.minimum(np.searchsorted(edges, percent, side="right"), len(PHASES) - 1)
     return tuple(PHASES[k] for k in index)
@@ -183,7 +202,7 @@ def recorded_stride_motion(columns: Mapping[str, npt.ArrayLike], record: Mapping
     signals = _stride_signals(columns, record, drive, percent)
     return StrideMotion(time_s=percent / 100.0 * float(record["duration_s"]), knee_angle_rad=signals["knee"],
                         thigh_angle_rad=signals["thigh"], electrical_power_w=signals["power"],
-                        phase=_phase_labels(_phase_fractions(record), percent))
+                        phase=phase_labels(_phase_fractions(record), percent))
 
 
 def average_stride_motion(columns: Mapping[str, npt.ArrayLike], records: Sequence[Mapping[str, Any]],
@@ -198,7 +217,7 @@ def average_stride_motion(columns: Mapping[str, npt.ArrayLike], records: Sequenc
     duration_s = float(np.mean([float(record["duration_s"]) for record in records]))
     fractions = np.mean([_phase_fractions(record) for record in records], axis=0)
     return StrideMotion(time_s=percent / 100.0 * duration_s, knee_angle_rad=mean["knee"], thigh_angle_rad=mean["thigh"],
-                        electrical_power_w=mean["power"], phase=_phase_labels(list(fractions), percent))
+                        electrical_power_w=mean["power"], phase=phase_labels(list(fractions), percent))
 
 
 def predicted_stride_motion(recorded: StrideMotion, record: Mapping[str, Any], predicted_t_s: npt.ArrayLike,
@@ -254,57 +273,100 @@ def segment_wxyz(angle_rad: npt.ArrayLike) -> FloatArray:
     return np.stack([np.cos(half), np.zeros_like(half), -np.sin(half), np.zeros_like(half)], axis=-1)
 
 
-NODES = ("thigh", "knee", "shank", "housing", "foot", "actuator/crank", "actuator/motor", "actuator/screw")
-_BONE, _JOINT, _HOUSING, _ACTUATOR = (214, 196, 170), (90, 90, 100), (150, 160, 175), (70, 110, 200)
+LEG_NODES = ("thigh", "knee", "shank", "housing", "foot")
+NODES = LEG_NODES + ("actuator/crank", "actuator/motor", "actuator/screw")  #: the ECT leg's nodes
+BONE_RGB, JOINT_RGB, HOUSING_RGB, ACTUATOR_RGB = (214, 196, 170), (90, 90, 100), (150, 160, 175), (70, 110, 200)
 
 
-def _nodes(dims: LegDimensions, slide: CrankSlide, motor_m: float, rod_m: float) -> tuple[SceneNode, ...]:
-    width = 0.11 * dims.thigh_length_m
-    return (SceneNode("thigh", "box", (width, width, dims.thigh_length_m), _BONE),
-            SceneNode("knee", "sphere", (0.6 * width, 0.0, 0.0), _JOINT),
-            SceneNode("shank", "box", (0.3 * width, 0.3 * width, dims.shank_length_m), _JOINT),
-            SceneNode("housing", "box", (1.1 * width, 0.9 * width, dims.housing_length_m), _HOUSING),
-            SceneNode("foot", "box", (dims.foot_length_m, 0.8 * width, dims.ankle_height_m), _BONE),
-            SceneNode("actuator/crank", "box", (0.12 * width, 1.0 * width, slide.crank_m), _ACTUATOR),
-            SceneNode("actuator/motor", "box", (0.35 * width, 0.35 * width, motor_m), _ACTUATOR),
-            SceneNode("actuator/screw", "box", (0.12 * width, 0.12 * width, rod_m), _ACTUATOR))
+@dataclass(frozen=True)
+class Joints:
+    """Where the leg's joints are at each frame: the knee [m] (frames, 3) and the thigh and shank
+    angles of (5.4)'s convention and the knee angle θ_K = θ_T − θ_S [rad] (frames,)."""
+
+    knee_m: FloatArray
+    thigh_angle_rad: FloatArray
+    shank_angle_rad: FloatArray
+    knee_angle_rad: FloatArray
 
 
-def _line_angle(vector: FloatArray) -> FloatArray:
-    """The segment angle of a sagittal vector (its `segment_direction` angle) [rad]."""
+@dataclass(frozen=True)
+class ActuatorPlacement:
+    """An actuator's nodes and their per-frame centres [m] and wxyz, with its screw length b [m]
+    and its motor-to-knee ratio [-] at each frame."""
+
+    nodes: tuple[SceneNode, ...]
+    position_m: dict[str, FloatArray]
+    wxyz: dict[str, FloatArray]
+    screw_length_m: FloatArray
+    ratio: FloatArray
+
+
+class ActuatorScene(Protocol):
+    """An actuator drawn on the leg: the ECT's crank slide (`CrankSlide`) or a crank-slider
+    design of the crank-slider paper (`crank_slider.scene.CrankSliderMount`)."""
+
+    def place(self, joints: Joints, width_m: float) -> ActuatorPlacement: ...
+
+
+def line_angle(vector: FloatArray) -> FloatArray:
+    """The segment angle of a sagittal vector in the convention of (5.4) (its `segment_direction` angle) [rad]."""
     return np.arctan2(vector[..., 0], -vector[..., 2])
 
 
-def leg_poses(motion: StrideMotion, dims: LegDimensions, slide: CrankSlide) -> LegPoses:
-    """World poses of the leg and actuator at each frame of `motion`.
+def screw_placement(pivot_m: FloatArray, pin_m: FloatArray, width_m: float) -> tuple[tuple[SceneNode, ...],
+                                                                                   dict[str, FloatArray],
+                                                                                   dict[str, FloatArray]]:
+    """The motor (from the pivot along the screw, 0.6 of its shortest length) and the screw rod
+    (ending at the pin, its longest length) of a screw between `pivot_m` and `pin_m` (frames, 3):
+    the screw b of (W1), pivot to pin."""
+    b = np.linalg.norm(pin_m - pivot_m, axis=-1)
+    angle = line_angle(pin_m - pivot_m)
+    along = segment_direction(angle)
+    motor_m, rod_m = 0.6 * float(np.min(b)), float(np.max(b))
+    nodes = (SceneNode("actuator/motor", "box", (0.35 * width_m, 0.35 * width_m, motor_m), ACTUATOR_RGB),
+             SceneNode("actuator/screw", "box", (0.12 * width_m, 0.12 * width_m, rod_m), ACTUATOR_RGB))
+    position = {"actuator/motor": pivot_m + 0.5 * motor_m * along, "actuator/screw": pin_m - 0.5 * rod_m * along}
+    quaternion = segment_wxyz(angle)
+    return nodes, position, {"actuator/motor": quaternion, "actuator/screw": quaternion}
+
+
+def link_node(name: str, start_m: FloatArray, end_m: FloatArray, length_m: float, width_m: float) -> tuple[
+        SceneNode, FloatArray, FloatArray]:
+    """A rigid link of `length_m` [m] from `start_m` to `end_m` (frames, 3), a or d of (W1): its node,
+    centre and wxyz."""
+    node = SceneNode(name, "box", (0.12 * width_m, 1.0 * width_m, length_m), ACTUATOR_RGB)
+    return node, (start_m + end_m) / 2, segment_wxyz(line_angle(end_m - start_m))
+
+
+def _leg_nodes(dims: LegDimensions, width_m: float) -> tuple[SceneNode, ...]:
+    return (SceneNode("thigh", "box", (width_m, width_m, dims.thigh_length_m), BONE_RGB),
+            SceneNode("knee", "sphere", (0.6 * width_m, 0.0, 0.0), JOINT_RGB),
+            SceneNode("shank", "box", (0.3 * width_m, 0.3 * width_m, dims.shank_length_m), JOINT_RGB),
+            SceneNode("housing", "box", (1.1 * width_m, 0.9 * width_m, dims.housing_length_m), HOUSING_RGB),
+            SceneNode("foot", "box", (dims.foot_length_m, 0.8 * width_m, dims.ankle_height_m), BONE_RGB))
+
+
+def leg_poses(motion: StrideMotion, dims: LegDimensions, actuator: ActuatorScene) -> LegPoses:
+    """World poses of the leg and its actuator at each frame of `motion`.
 
     Thigh from the hip at θ_T, shank from the knee at θ_S = θ_T − θ_K (5.4), foot rigid with the
-    shank.  The crank is fixed to the thigh at θ_2 = π − ϕ_l − θ_K from the shank axis (W2); the
-    screw runs from its pivot, d down the shank axis, to the crank pin, b of (W1) long."""
-    thigh, shank, knee_angle = motion.thigh_angle_rad, motion.shank_angle_rad, motion.knee_angle_rad
+    shank, the housing over the upper shank; the actuator places itself on the joints."""
+    thigh, shank = motion.thigh_angle_rad, motion.shank_angle_rad
+    width_m = 0.11 * dims.thigh_length_m
     hip = np.array([0.0, 0.0, dims.hip_height_m])
     knee = hip + dims.thigh_length_m * segment_direction(thigh)
     ankle = knee + dims.shank_length_m * segment_direction(shank)
-    crank_angle = shank + knee_angle + slide.phi_l_rad - np.pi
-    pin = knee + slide.crank_m * segment_direction(crank_angle)
-    pivot = knee + slide.base_m * segment_direction(shank)
-    b = screw_length_m(slide, knee_angle)
-    screw_angle = _line_angle(pin - pivot)
-    along = segment_direction(screw_angle)
-    motor_m, rod_m = 0.6 * float(np.min(b)), float(np.max(b))
     shank_q, foot_centre = segment_wxyz(shank), np.array([0.25 * dims.foot_length_m, 0.0, -0.5 * dims.ankle_height_m])
     rot = np.stack([np.cos(shank), np.sin(shank)], axis=-1)  # foot offset turned with the shank
     foot = ankle + np.stack([rot[:, 0] * foot_centre[0] - rot[:, 1] * foot_centre[2], np.zeros_like(shank),
                              rot[:, 1] * foot_centre[0] + rot[:, 0] * foot_centre[2]], axis=-1)
     position = {"thigh": (hip + knee) / 2, "knee": knee, "shank": (knee + ankle) / 2,
-                "housing": knee + 0.5 * dims.housing_length_m * segment_direction(shank), "foot": foot,
-                "actuator/crank": (knee + pin) / 2, "actuator/motor": pivot + 0.5 * motor_m * along,
-                "actuator/screw": pin - 0.5 * rod_m * along}
+                "housing": knee + 0.5 * dims.housing_length_m * segment_direction(shank), "foot": foot}
     wxyz = {"thigh": segment_wxyz(thigh), "knee": segment_wxyz(thigh), "shank": shank_q, "housing": shank_q,
-            "foot": shank_q, "actuator/crank": segment_wxyz(crank_angle), "actuator/motor": segment_wxyz(screw_angle),
-            "actuator/screw": segment_wxyz(screw_angle)}
-    return LegPoses(nodes=_nodes(dims, slide, motor_m, rod_m), position_m=position, wxyz=wxyz, screw_length_m=b,
-                    ratio=crank_slide_ratio(slide, knee_angle))
+            "foot": shank_q}
+    placed = actuator.place(Joints(knee, thigh, shank, motion.knee_angle_rad), width_m)
+    return LegPoses(nodes=_leg_nodes(dims, width_m) + placed.nodes, position_m={**position, **placed.position_m},
+                    wxyz={**wxyz, **placed.wxyz}, screw_length_m=placed.screw_length_m, ratio=placed.ratio)
 
 
 def housing_crank_slide(device: DeviceProfile, dims: LegDimensions) -> CrankSlide:

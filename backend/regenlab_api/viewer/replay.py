@@ -1,6 +1,7 @@
-"""What one viewer session replays: the leg's poses per frame, built in the API process from a
-trial's stored stride records and decoded columns by the core's `leg_scene`, and handed to the
-viewer process as plain arrays (it never reads the database or a log)."""
+"""What one viewer session replays: the leg's poses per frame, built in the API process by the
+core's `leg_scene` from a trial's stored stride records and decoded columns (the ECT) or from a
+crank-slider design's simulation (`crank_slider.scene`), and handed to the viewer process as
+plain arrays (it never reads the database or a log)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ import numpy as np
 import numpy.typing as npt
 
 from regenlab_core import leg_scene
-from regenlab_schema import DeviceProfile
+from regenlab_core.crank_slider.gait_input import KneeGait
+from regenlab_core.crank_slider.scene import CrankSliderMount, simulated_stride_motion
+from regenlab_core.crank_slider.simulation import Simulation
+from regenlab_schema import CrankSliderDesign, CrankSliderFixed, DeviceProfile
 
 from ..problems import invalid_request
 
@@ -106,3 +110,16 @@ def build_replay(columns: Mapping[str, npt.ArrayLike], records: Sequence[Mapping
         title += " predicted (translucent: as recorded)" if comparison_strides is None else " predicted"
     return Replay(title=title, leg=_track(leg_scene.leg_poses(motion, dims, slide)), comparison=comparison,
                   time_s=motion.time_s, electrical_power_w=motion.electrical_power_w, phase=motion.phase)
+
+
+def build_design_replay(design: CrankSliderDesign, model: str, gait: KneeGait, simulation: Simulation,
+                        fixed: CrankSliderFixed, hip_height_m: float) -> Replay:
+    """A crank-slider design of the actuator page on Winter's stride, the knee as simulated under
+    its u, the actuator placed by (W1)–(W2) and coloured by the capacitor's charging."""
+    motion = simulated_stride_motion(gait, simulation, design.capacitance_f)
+    poses = leg_scene.leg_poses(motion, leg_scene.hip_height_dimensions(hip_height_m),
+                                CrankSliderMount.of(design, fixed.offset_c_m))
+    gained_c = float(simulation.delta_charge_c[0])
+    return Replay(title=f"crank-slider design, {model} model, {gait.cadence} cadence: Δq_C {gained_c:.4f} C per stride",
+                  leg=_track(poses), comparison=None, time_s=motion.time_s,
+                  electrical_power_w=motion.electrical_power_w, phase=motion.phase)

@@ -39,6 +39,10 @@ export const FIELDS = {
     mutation_probability: { label: "mutation probability", symbol: "p_m", unit: "1", type: "number", description: "Mutation probability per generation, per habitat or per variable as `mutation` says (Table I: 0.02 per habitat)", minimum: 0.0, maximum: 1.0, default: 0.02 },
     seed: { label: "seed", symbol: "s", unit: "1", type: "integer", description: "Seed of the random generator (same seed, same run)", minimum: 0.0, maximum: 4294967295.0, default: 0 },
   },
+  ActuatorViewerIn: {
+    body_mass_kg: { label: "body mass", symbol: "m_B", unit: "kg", type: "number", description: "Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)", minimum: 10.0, maximum: 400.0, default: 75.0 },
+    hip_height_m: { label: "hip height", symbol: "H_hip", unit: "m", type: "number", description: "Hip to floor, sizing the drawn thigh, shank and foot in Winter's proportions [m]", minimum: 0.6, maximum: 1.3, default: 1.0 },
+  },
   AnalysisSummary: {
     bin_width_m_s: { label: "speed bin width", symbol: "Δw", unit: "m/s", type: "number", description: "Width of the walking-speed bins [m/s]" },
     n_strides: { label: "strides", symbol: "N", unit: "1", type: "integer", description: "Complete strides, flagged or not [1]" },
@@ -333,6 +337,7 @@ export const FIELDS = {
 } as const satisfies {
   readonly ActuatorEvaluateIn: Fields<Schemas["ActuatorEvaluateIn"]>;
   readonly ActuatorOptimizeParams: Fields<Schemas["ActuatorOptimizeParams-Input"]>;
+  readonly ActuatorViewerIn: Fields<Schemas["ActuatorViewerIn"]>;
   readonly AnalysisSummary: Fields<Schemas["AnalysisSummary"]>;
   readonly AverageStride: Fields<Schemas["AverageStride"]>;
   readonly AverageStrideBin: Fields<Schemas["AverageStrideBin"]>;

@@ -906,6 +906,27 @@ export interface paths {
         patch?: never;
         trace?: never;
     };
+    "/api/actuator/viewer": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Open Actuator Viewer
+         * @description Open a replay of a crank-slider design: the leg walking Winter's cadence average, the knee
+         *     as simulated under the design's u (W13)–(W17), the links placed by (W1)–(W2).
+         */
+        post: operations["viewer-open_actuator_viewer"];
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
     "/api/viewer-sessions/{session_id}/cursor": {
         parameters: {
             query?: never;
@@ -1225,6 +1246,44 @@ export interface components {
             fixed?: components["schemas"]["CrankSliderFixed-Output"];
             /** @description The ballscrew beyond its lead (W8), (W10)-(W12) */
             ballscrew?: components["schemas"]["BallscrewFriction-Output"];
+        };
+        /**
+         * ActuatorViewerIn
+         * @description A design to replay in 3D on the leg walking Winter's stride (see `ActuatorEvaluateIn`).
+         */
+        ActuatorViewerIn: {
+            /**
+             * Model
+             * @description basic (W4)-(W6), coulomb (W7)-(W9) or efficiency (W10)-(W12)
+             * @default basic
+             * @enum {string}
+             */
+            model?: "basic" | "coulomb" | "efficiency";
+            /** @description Table II's variables (default: Table IV) */
+            design?: components["schemas"]["CrankSliderDesign-Input"];
+            /**
+             * Cadence
+             * @description Winter (1983) cadence average
+             * @default fast
+             * @enum {string}
+             */
+            cadence?: "slow" | "natural" | "fast";
+            /**
+             * Body Mass Kg
+             * @description Body mass scaling Winter's per-kg knee moment [kg] (75 kg reproduces Table IV)
+             * @default 75
+             */
+            body_mass_kg?: number;
+            /** @description Table III's fixed parameters */
+            fixed?: components["schemas"]["CrankSliderFixed-Input"];
+            /** @description The ballscrew beyond its lead (W8), (W10)-(W12) */
+            ballscrew?: components["schemas"]["BallscrewFriction-Input"];
+            /**
+             * Hip Height M
+             * @description Hip to floor, sizing the drawn thigh, shank and foot in Winter's proportions [m]
+             * @default 1
+             */
+            hip_height_m?: number;
         };
         /**
          * AnalysisSummary
@@ -7300,6 +7359,44 @@ export interface operations {
                 content?: never;
             };
             /** @description a stride the trial does not have */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description the viewer is not available */
+            503: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    "viewer-open_actuator_viewer": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ActuatorViewerIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            201: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ViewerOut"];
+                };
+            };
+            /** @description a value out of range, or a design that cannot be simulated (the reason) */
             422: {
                 headers: {
                     [name: string]: unknown;

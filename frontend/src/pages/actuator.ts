@@ -2,8 +2,9 @@
 // gait input and every design variable of Table II as the API schema describes it), then
 // POST /api/actuator/evaluate: the evaluation figures, the energy of every element over the
 // stride (Figs 5–6), the tracking of the knee angle (W19), and a drawing of the mechanism of
-// Fig 2 at the knee angle a slider picks.  Below, BBO runs (actuator-bbo.ts); "use this design"
-// fills the form.  A 422 is shown beside the field it names.
+// Fig 2 at the knee angle a slider picks, and the design in 3D on a leg walking the same stride
+// (viewer-panel.ts, its cursor shared with the tracking plot's time axis).  Below, BBO runs
+// (actuator-bbo.ts); "use this design" fills the form.  A 422 is shown beside the field it names.
 
 import type { Chart } from "chart.js";
 import { api, ApiError, errorMessage } from "../api/client";
@@ -26,6 +27,7 @@ import { axis, chartIn, colorFor } from "../lib/charts";
 import { clear, el, errorBox } from "../lib/dom";
 import { exactValue, radToDeg } from "../lib/format";
 import { BboPanel } from "./actuator-bbo";
+import { ViewerPanel } from "./viewer-panel";
 
 const SVG_NS = "http://www.w3.org/2000/svg";
 const DRAWN_SEGMENT_M = 0.35; // thigh and shank as drawn (the paper gives no segment lengths)
@@ -56,6 +58,11 @@ class ActuatorPage {
   private readonly results = el("section", { class: "card", "data-testid": "actuator-results" });
   private readonly drawing = el("section", { class: "card", "data-testid": "actuator-drawing" });
   private readonly bbo: BboPanel;
+  private readonly viewer = new ViewerPanel({ open: "Open 3D replay of the design",
+    actuator: "The leg walking the stride as simulated under the design's u, and the crank-slider actuator placed by "
+      + "(W1)–(W2): d up the thigh, a on the shank, the ballscrew between them (green while the capacitor charges, "
+      + "orange while it gives charge back)",
+    caption: " (Winter's cadence average; the leg sized for a 1 m hip height)" });
   private charts: Chart[] = [];
   private request = 0;
 
@@ -93,7 +100,7 @@ class ActuatorPage {
         + "u-inversion (W13)–(W17) of the design on one stride, its simulation, the energy of every element and the tracking "
         + "(W19); BBO over Table II."),
       el("div", { class: "drive-layout" }, el("aside", { class: "drive-aside card" }, form),
-        el("div", { class: "drive-results" }, this.results, this.drawing, this.bbo.root)));
+        el("div", { class: "drive-results" }, this.results, this.drawing, this.viewer.root, this.bbo.root)));
     this.fill({ model: "basic", cadence: "fast", body_mass_kg: 75, design: defaultDesign() });
     void this.evaluate();
   }
@@ -101,6 +108,7 @@ class ActuatorPage {
   stop(): void {
     this.request += 1;
     this.bbo.stop();
+    this.viewer.stop();
     for (const chart of this.charts) chart.destroy();
   }
 
@@ -155,6 +163,7 @@ class ActuatorPage {
       if (request !== this.request) return;
       this.showErrors(null);
       this.show(result);
+      if (result.evaluation.feasible) this.viewer.replay({ actuator: body });
     } catch (error) {
       if (request !== this.request) return;
       this.showErrors(error);
@@ -187,7 +196,9 @@ class ActuatorPage {
         ...(evaluation.preload_n !== null ? figure("preload F_P [N]", "preload_n", evaluation.preload_n, 4) : [])));
     if (result.series) {
       this.charts.push(energyChart(this.results, evaluation.energy_j));
-      this.charts.push(trackingChart(this.results, result.series));
+      const tracking = trackingChart(this.results, result.series);
+      this.charts.push(tracking);
+      this.viewer.follow([tracking], (time_s) => time_s);  // the tracking plot's x is time into the stride [s]
     }
     this.showDrawing(result.geometry);
   }

@@ -4,7 +4,8 @@
 // every POLL_MS.  A cursor the page set itself is never sent back (no echo): the value read
 // back only moves the page when it differs from what the page last knew.
 //
-// What is replayed is the page's `ViewerRequest`; a page whose request changes (the tuning
+// What is replayed is the page's `ViewerRequest` (a trial's strides, or the actuator page's
+// crank-slider design); a page whose request changes (the tuning
 // page's prediction) hands over the new one and, once the replay is open, a new session opens
 // REOPEN_AFTER_MS after the last change, at the same cursor.  A replaced session (and one a newer
 // request overtook before it was shown, and the page's own when the page goes) is ended at once
@@ -23,11 +24,15 @@ const SAME_PERCENT = 0.05;
 export const REOPEN_AFTER_MS = 600;
 
 export type ViewerBody = components["schemas"]["ViewerIn"];
+export type ActuatorViewerBody = components["schemas"]["ActuatorViewerIn"];
 
-/** What to replay: a trial and the POST /api/trials/{trial_id}/viewer body. */
-export interface ViewerRequest {
-  trial_id: string;
-  body: ViewerBody;
+/** What to replay: a trial and the POST /api/trials/{trial_id}/viewer body, or a crank-slider
+ * design (the POST /api/actuator/viewer body). */
+export type ViewerRequest = { trial_id: string; body: ViewerBody } | { actuator: ActuatorViewerBody };
+
+function openSession(request: ViewerRequest): Promise<ViewerSession> {
+  if ("actuator" in request) return api.post("/api/actuator/viewer", { body: request.actuator });
+  return api.post("/api/trials/{trial_id}/viewer", { path: { trial_id: request.trial_id }, body: request.body });
 }
 
 /** A chart's x value for the viewer's time into the stride [s] (null: off the chart's axis). */
@@ -39,7 +44,11 @@ export const percentOfStrideX: ChartX = (time_s, duration_s) => (100 * time_s) /
 export interface ViewerPanelText {
   open: string;
   caption: string;
+  /** What the actuator is and what its colours say (default: the ECT's lead screw and P_E of (5.3)). */
+  actuator?: string;
 }
+
+const ECT_ACTUATOR = "The leg, its housing and the lead-screw actuator (green while regenerating, orange while drawing power)";
 
 function command(session: ViewerSession, body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }):
     Promise<ViewerCursor> {
@@ -79,8 +88,7 @@ export class ViewerPanel {
     this.frame = el("iframe", { class: "viewer-frame", title: "3D replay of the leg and its actuator",
       "data-testid": "viewer-frame" });
     this.root = el("section", { class: "card", "data-testid": "viewer" }, el("h2", {}, "3D replay"),
-      el("p", { class: "muted" }, "The leg, its housing and the lead-screw actuator (green while regenerating, orange " +
-        "while drawing power)", text.caption, "; the cursor below moves the replay and the plots together."),
+      el("p", { class: "muted" }, text.actuator ?? ECT_ACTUATOR, text.caption, "; the cursor below moves the replay and the plots together."),
       this.open, this.problem,
       el("label", { class: "viewer-cursor" }, "time cursor [% of stride]", this.cursor, this.readout));
   }
@@ -107,7 +115,7 @@ export class ViewerPanel {
     this.problem.replaceChildren();
     let session: ViewerSession;
     try {
-      session = await api.post("/api/trials/{trial_id}/viewer", { path: { trial_id: request.trial_id }, body: request.body });
+      session = await openSession(request);
     } catch (error) {
       if (!this.opening.isCurrent(ticket)) return;
       this.open.disabled = this.session !== null;

@@ -1,5 +1,6 @@
 """`POST /api/trials/{trial_id}/viewer`: a 3D replay session of an analysed trial, owned by the
-caller, `/api/viewer-sessions/{session_id}/cursor` to move it and read where it is (the
+caller; `POST /api/actuator/viewer`: one of a crank-slider design on Winter's stride;
+`/api/viewer-sessions/{session_id}/cursor` to move it and read where it is (the
 page's plots and the viewer share one time cursor), and `DELETE /api/viewer-sessions/{session_id}`
 to end it (a page replacing its replay).  The session itself is served under
 `/viewer/{session_id}/` (`viewer.proxy`)."""
@@ -16,14 +17,19 @@ from regenlab_schema.metadata import labelled
 
 from regenlab_worker.storage import ColumnsUnavailable
 
+from regenlab_core.crank_slider.design import simulate_design
+from regenlab_core.crank_slider.gait_input import winter_knee_gait
+
 from ... import crud
+from ...actuator_schemas import ActuatorViewerIn
 from ...models import Trial, TrialStatus
 from ...prediction_schemas import PredictionIn
 from ...problems import Problem, invalid_request, not_found
 from ...trial_store import trial_ref, trial_store
 from ...viewer.process import ViewerUnavailable
-from ...viewer.replay import PredictedSwing, build_replay
-from ..deps import CanRead, ServicesDep, SessionDep, get_owned, not_analysed
+from ...viewer.replay import PredictedSwing, Replay, build_design_replay, build_replay
+from ..deps import CanCompute, CanRead, ServicesDep, SessionDep, get_owned, not_analysed
+from .drive import compute_slot
 from .predictions import predict_on, trial_basis
 
 router = APIRouter(tags=["viewer"])
@@ -100,6 +106,26 @@ def open_viewer(trial_id: str, user: CanRead, session: SessionDep, services: Ser
         raise Problem(503, "Service unavailable", f"the decoded columns of {ref.filename} cannot be stored; try again",
                       code="column_cache_unavailable") from None
     replay = build_replay(columns, records, store.device(ref, limits), body.strides, body.comparison_strides, predicted)
+    return _open(services, user, replay)
+
+
+@router.post("/actuator/viewer", response_model=ViewerOut, status_code=201, responses={
+    422: {"description": "a value out of range, or a design that cannot be simulated (the reason)"},
+    503: {"description": "the viewer is not available"}})
+def open_actuator_viewer(body: ActuatorViewerIn, user: CanCompute, services: ServicesDep) -> ViewerOut:
+    """Open a replay of a crank-slider design: the leg walking Winter's cadence average, the knee
+    as simulated under the design's u (W13)–(W17), the links placed by (W1)–(W2)."""
+    with compute_slot(services, "the actuator designer"):
+        gait = winter_knee_gait(body.cadence, body.body_mass_kg)
+        evaluation, simulation = simulate_design(body.model, body.design, gait, body.fixed, body.ballscrew)
+    if simulation is None:
+        raise invalid_request("design", f"the design cannot be replayed: it is infeasible ({evaluation.reason})",
+                              "infeasible_design")
+    return _open(services, user, build_design_replay(body.design, body.model, gait, simulation, body.fixed,
+                                                     body.hip_height_m))
+
+
+def _open(services, user, replay: Replay) -> ViewerOut:
     try:
         info = services.viewer.open(replay, user_id=user.id, clinic_id=user.clinic_id)
     except ViewerUnavailable as error:
