@@ -1,12 +1,15 @@
 """3D replay figures against a real `regenlab serve` (SQLite, its default HTTP workers, its viewer
 process), every viewer connection through the backend's authenticated websocket proxy:
 
-- session start-up: POST /api/trials/{id}/viewer, and from it to the first scene window;
+- session start-up: POST /api/trials/{id}/viewer, and from it to the first scene window; POST
+  /api/actuator/viewer (a crank-slider design simulated on Winter's stride, then its session);
 - frame updates per second each of `REPLAYS` playing sessions delivers through the proxy
   (goal >= 30: the playback rate), counted as thigh poses received;
 - GET /api/health p95 while those replays play (goal < 50 ms) and with none (the peer);
-- the viewer process's resident memory after `CYCLES` open/connect/close cycles against its
-  resident memory after the first `WARM_UP` (goal: back to that baseline).
+- the viewer process's resident memory after `CYCLES` open/connect/end cycles (each ending its
+  session as a page does, DELETE /api/viewer-sessions/{id}) against its resident memory after
+  the first `WARM_UP` (goal: back to that baseline), its growth per cycle (least squares over a
+  reading every `READ_EVERY` cycles) and its thread count before and after.
 """
 
 from __future__ import annotations
@@ -17,10 +20,12 @@ import sys
 import tempfile
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import httpx
 import msgspec
+import numpy as np
 import psutil
 import viser
 import websockets
@@ -41,7 +46,7 @@ REPLAYS = 5
 PLAY_S = 10.0
 HEALTH_REQUESTS = 300
 STARTS = 10
-CYCLES, WARM_UP = 50, 5
+CYCLES, WARM_UP, READ_EVERY = 50, 5, 5
 
 
 def _decode(raw: bytes) -> list[dict]:
@@ -59,6 +64,9 @@ class Bench:
         response = self.http.post(f"/api/trials/{trial_id}/viewer")
         response.raise_for_status()
         return response.json()
+
+    def end(self, session_id: str) -> None:
+        self.http.delete(f"/api/viewer-sessions/{session_id}").raise_for_status()
 
     def connect(self, viewer_url: str):
         return websockets.connect(self.base_url.replace("http://", "ws://") + viewer_url.rstrip("/"),
@@ -87,12 +95,29 @@ def _start_up(bench: Bench, trial_id: str) -> tuple[float, float]:
     opens, firsts = [], []
     for _ in range(STARTS):
         started = time.perf_counter()
-        viewer_url = bench.open(trial_id)["viewer_url"]
+        session = bench.open(trial_id)
         opened = time.perf_counter()
-        asyncio.run(_first_window(bench, viewer_url))
+        asyncio.run(_first_window(bench, session["viewer_url"]))
         opens.append(opened - started)
         firsts.append(time.perf_counter() - started)
+        bench.end(session["session_id"])
     return statistics.median(opens), statistics.median(firsts)
+
+
+def _design_start_up(bench: Bench) -> tuple[float, float]:
+    """POST /api/actuator/viewer with Table IV (the design's simulation and its session) and, its
+    peer, POST /api/actuator/evaluate (the same simulation with the explorer's series), interleaved."""
+    opens, evaluations = [], []
+    for _ in range(STARTS):
+        started = time.perf_counter()
+        response = bench.http.post("/api/actuator/viewer", json={})
+        response.raise_for_status()
+        opens.append(time.perf_counter() - started)
+        bench.end(response.json()["session_id"])
+        started = time.perf_counter()
+        bench.http.post("/api/actuator/evaluate", json={}).raise_for_status()
+        evaluations.append(time.perf_counter() - started)
+    return statistics.median(opens), statistics.median(evaluations)
 
 
 async def _count_frames(bench: Bench, viewer_url: str, seconds: float) -> float:
@@ -146,6 +171,8 @@ def _replays(base_url: str, tokens: list[str], trial_id: str) -> tuple[list[floa
     counter.start()
     health = _health_p95(users[0])
     counter.join()
+    for user, session in zip(users, sessions):
+        user.end(session["session_id"])
     return rates, health
 
 
@@ -159,18 +186,39 @@ def _viewer_process(serve: psutil.Process) -> psutil.Process:
     raise RuntimeError("no viewer process")
 
 
-async def _cycle(bench: Bench, trial_id: str) -> None:
-    async with bench.connect(bench.open(trial_id)["viewer_url"]) as socket:
+async def _connect_once(bench: Bench, viewer_url: str) -> None:
+    async with bench.connect(viewer_url) as socket:
         await socket.recv()
 
 
-def _memory(bench: Bench, trial_id: str, viewer: psutil.Process) -> tuple[float, float]:
+def _cycle(bench: Bench, trial_id: str) -> None:
+    """Open a session, take its scene through the proxy, disconnect and end it (as a page does)."""
+    session = bench.open(trial_id)
+    asyncio.run(_connect_once(bench, session["viewer_url"]))
+    bench.end(session["session_id"])
+
+
+@dataclass(frozen=True)
+class Memory:
+    baseline_mib: float
+    after_mib: float
+    growth_kib_per_cycle: float
+    threads_before: int
+    threads_after: int
+
+
+def _memory(bench: Bench, trial_id: str, viewer: psutil.Process) -> Memory:
     for _ in range(WARM_UP):
-        asyncio.run(_cycle(bench, trial_id))
-    baseline = viewer.memory_info().rss
-    for _ in range(CYCLES):
-        asyncio.run(_cycle(bench, trial_id))
-    return baseline / 2**20, viewer.memory_info().rss / 2**20
+        _cycle(bench, trial_id)
+    baseline, threads = viewer.memory_info().rss, viewer.num_threads()
+    cycles, readings = [0], [baseline]
+    for k in range(1, CYCLES + 1):
+        _cycle(bench, trial_id)
+        if k % READ_EVERY == 0:
+            cycles.append(k)
+            readings.append(viewer.memory_info().rss)
+    slope_bytes = float(np.polyfit(cycles, readings, 1)[0])
+    return Memory(baseline / 2**20, readings[-1] / 2**20, slope_bytes / 2**10, threads, viewer.num_threads())
 
 
 def run() -> list[dict]:
@@ -186,25 +234,32 @@ def run() -> list[dict]:
             bench = Bench(base_url, token)
             trial_id = _analysed_trial(bench, Path(folder))
             open_s, first_s = _start_up(bench, trial_id)
+            design_s, evaluate_s = _design_start_up(bench)
             idle_health = _health_p95(bench)
             rates, health = _replays(base_url, _replay_users(data_dir, REPLAYS), trial_id)
             viewer = _viewer_process(psutil.Process(process.pid))
-            baseline_mib, after_mib = _memory(bench, trial_id, viewer)
+            memory = _memory(bench, trial_id, viewer)
         finally:
             process.terminate()
             process.wait(60)
     return [
         {"name": "viewer session start-up (POST /viewer)", "value": open_s * 1e3, "unit": "ms"},
         {"name": "viewer session start-up to first scene window via proxy", "value": first_s * 1e3, "unit": "ms"},
+        {"name": "viewer session start-up, a crank-slider design (POST /api/actuator/viewer, Table IV, simulated)",
+         "value": design_s * 1e3, "unit": "ms", "peer": "POST /api/actuator/evaluate", "ratio": design_s / evaluate_s},
         {"name": f"frame updates/s per replay via proxy, {REPLAYS} playing (median)", "value": statistics.median(rates),
          "unit": "frames/s", "target": ">= 30"},
         {"name": f"frame updates/s, slowest of {REPLAYS} replays", "value": min(rates), "unit": "frames/s"},
         {"name": f"GET /api/health p95, {REPLAYS} replays playing", "value": health * 1e3, "unit": "ms",
          "peer": "no replay", "ratio": health / idle_health, "target": "< 50 ms"},
         {"name": "GET /api/health p95, no replay", "value": idle_health * 1e3, "unit": "ms"},
-        {"name": f"viewer process RSS after {WARM_UP} open/close cycles", "value": baseline_mib, "unit": "MiB"},
-        {"name": f"viewer process RSS after {CYCLES} more", "value": after_mib, "unit": "MiB",
-         "peer": f"after {WARM_UP}", "ratio": after_mib / baseline_mib, "target": "back to baseline"},
+        {"name": f"viewer process RSS after {WARM_UP} open/end cycles", "value": memory.baseline_mib, "unit": "MiB"},
+        {"name": f"viewer process RSS after {CYCLES} more", "value": memory.after_mib, "unit": "MiB",
+         "peer": f"after {WARM_UP}", "ratio": memory.after_mib / memory.baseline_mib, "target": "back to baseline"},
+        {"name": f"viewer process RSS growth per cycle (fit over {CYCLES})", "value": memory.growth_kib_per_cycle,
+         "unit": "KiB/cycle"},
+        {"name": f"viewer process threads after {WARM_UP} cycles", "value": memory.threads_before, "unit": ""},
+        {"name": f"viewer process threads after {CYCLES} more", "value": memory.threads_after, "unit": ""},
     ]
 
 

@@ -7,6 +7,9 @@ open for `IDLE_S` (one opened and never connected, a tab left behind); a user ke
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import secrets
 import threading
 import time
@@ -19,6 +22,25 @@ GRACE_S = 5.0
 IDLE_S = 120.0
 SESSIONS_PER_USER = 3
 _REAP_EVERY_S = 0.5
+
+
+def _libc_malloc_trim():
+    name = ctypes.util.find_library("c")
+    try:
+        return ctypes.CDLL(name).malloc_trim if name else None
+    except (OSError, AttributeError):  # not glibc
+        return None
+
+
+_MALLOC_TRIM = _libc_malloc_trim()
+
+
+def _release_memory() -> None:
+    """Collect the ended session's cycles (viser's handles and callbacks refer to each other) and
+    hand the freed heap back to the system, so that the process returns to its size between replays."""
+    gc.collect()
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
 
 
 @dataclass(frozen=True)
@@ -99,6 +121,7 @@ class ViewerHub:
         if entry is None:
             return False
         entry.session.stop()
+        _release_memory()
         return True
 
     def session_ids(self) -> list[str]:
