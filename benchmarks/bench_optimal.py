@@ -25,8 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_service import signed_in_server  # noqa: E402
 
 from regenlab_core.optimal.servo import solve_servo
-from regenlab_core.optimal.suggest import suggest_parameters
+from regenlab_core.optimal.suggestion import reference_cases, suggestion_record
 from regenlab_core.optimal.swing import PHASES, reference_phase, solve_swing_phase, transcribe_swing_phase
+from regenlab_schema import ControllerParams, DeviceProfile
 from regenlab_schema.optimal import ServoProblem
 
 REPEATS = 5
@@ -83,7 +84,8 @@ def run() -> list[dict[str, Any]]:
     shooting_s = statistics.median(_median_s(lambda p=p: solve_swing_phase(p)) for p in problems)
     transcription_s = statistics.median(_median_s(lambda p=p: transcribe_swing_phase(p, segments=20), repeats=1)
                                         for p in problems)
-    suggestion_s = _median_s(suggest_parameters, repeats=3)
+    suggestion_s = _median_s(lambda: suggestion_record(reference_cases((0.8, 1.0, 1.2)), DeviceProfile(),
+                                                       ControllerParams()), repeats=3)
     pool_s, seen = _through_the_pool()
     for k, messages in enumerate(seen, start=1):
         print(f"progress seen live, run {k} of the suggestion through the pool:", *messages, sep="\n  ")

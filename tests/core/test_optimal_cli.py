@@ -54,3 +54,26 @@ def test_optimal_swing_prints_the_cores_solution() -> None:
     expected = solve_swing_phase(reference_phase(1.2, "swing_extension")).to_dict()
     assert printed == orjson.loads(orjson.dumps(expected))
     assert printed["boundary_error"] <= 1e-4 and printed["energy_j"] < 0
+
+
+def test_suggest_prints_the_record_a_suggestion_job_keeps() -> None:
+    """`regenlab suggest` and the service's `suggest` job are one suggestion: the fit within the
+    clinical ranges, with the values the unconstrained fit put outside named."""
+    from regenlab_core.optimal.suggestion import reference_cases, suggestion_record
+    from regenlab_schema import ControllerParams, DeviceProfile
+    from regenlab_schema.suggestion import SuggestionRecord
+
+    def suggest(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-m", "regenlab_core.cli", "suggest", "--speeds", "1.0", *args],
+                              capture_output=True, text=True, timeout=300)
+
+    done = suggest("--json")
+    assert done.returncode == 0, done.stderr
+    printed = orjson.loads(done.stdout)
+    SuggestionRecord.model_validate(printed)
+    expected = suggestion_record(reference_cases([1.0]), DeviceProfile(), ControllerParams())
+    assert printed["parameters"] == orjson.loads(orjson.dumps(expected["parameters"]))
+    assert {item["name"] for item in printed["constrained"]} == {item["name"] for item in expected["constrained"]}
+    text = suggest()
+    assert text.returncode == 0, text.stderr
+    assert "outside its clinical range" in text.stdout and "1.00" in text.stdout

@@ -1,8 +1,11 @@
-"""A suggestion as the service runs it (`optimal.suggestion`): the fit within the clinical ranges
-on the reference gait regenerates ≥ 10 % more than the baseline laws with the peak flexion
-within ±3° of the baseline's, and no less than clamping the unconstrained fit would; every
-suggested value is inside its clinical range; a case whose shooting does not converge is named
-with its residual and left out of the fit; progress names every phase solved, in order."""
+"""A suggestion as the service and `regenlab suggest` run it (`optimal.suggestion`): the fit within
+the clinical ranges changes only the swing laws and, on the reference gait and on a trial's own
+strides, regenerates ≥ 10 % more than the baseline laws (no more than the optimum it was fitted
+to) with the peak flexion within ±3° of the baseline's and the knee still reaching full extension,
+and no less than clamping the unconstrained fit would; every suggested value is inside its
+clinical range; the terminal velocity against the optimum's goal and against the baseline's; a
+case whose shooting does not converge is named with its residual and left out of the fit;
+progress names every phase solved, in order."""
 
 from __future__ import annotations
 
@@ -14,9 +17,9 @@ import pytest
 
 from regenlab_core.errors import ParameterError
 from regenlab_core.optimal.suggest import fit_laws, reference_swing_figures
-from regenlab_core.optimal.suggestion import (SOLVING_SHARE_PERCENT, clamped_to_clinical, reference_cases,
-                                              suggestion_record)
-from regenlab_core.optimal.swing import solve_swing_phase
+from regenlab_core.optimal.suggest import FITTED_FIELDS, clamped_to_clinical
+from regenlab_core.optimal.suggestion import SOLVING_SHARE_PERCENT, recorded_cases, reference_cases, suggestion_record
+from regenlab_core.optimal.swing import TERMINAL_EXTENSION_SPEED_RAD_S, solve_swing_phase
 from regenlab_schema import ControllerParams, DeviceProfile
 from regenlab_schema.control import clinical_range
 
@@ -52,6 +55,67 @@ def test_the_suggestion_regenerates_10_percent_more_than_the_baseline_with_its_p
     assert abs(math.degrees(suggested["peak_flexion_rad"] - baseline["peak_flexion_rad"])) <= 3.0
     assert suggested["swing_electrical_j"] == pytest.approx(
         suggested["swing_flexion_electrical_j"] + suggested["swing_extension_electrical_j"], rel=1e-12)
+
+
+def test_the_suggestion_changes_only_the_swing_laws(record: dict) -> None:
+    suggested, current = ControllerParams(**record["parameters"]["suggested"]), ControllerParams()
+    changed = {name for name in ControllerParams.model_fields if getattr(suggested, name) != getattr(current, name)}
+    assert changed and changed <= set(FITTED_FIELDS)
+
+
+@pytest.mark.parametrize("speed", SPEEDS_M_S)
+def test_the_suggestion_reaches_full_extension_and_regenerates_no_more_than_its_optimum(record: dict,
+                                                                                        speed: float) -> None:
+    suggested = ControllerParams(**record["parameters"]["suggested"])
+    figures = reference_swing_figures(speed, "optimized_swing", DeviceProfile(), suggested)
+    assert abs(math.degrees(figures["terminal_knee_angle_rad"])) <= 5.0
+    optimum = next(case for case in record["optima"] if case["case"] == f"{speed:g} m/s")
+    optimal_j = -sum(phase["energy_j"] for phase in optimum["phases"])
+    assert -figures["swing_electrical_j"] <= optimal_j + 0.05
+
+
+def _terminal_deg_s(record: dict, speed: float, laws: str) -> float:
+    row = next(row for row in record["figures"] if row["walking_speed_m_s"] == speed)
+    return -math.degrees(row[laws]["terminal_knee_velocity_rad_s"])
+
+
+TERMINAL_VELOCITY = ("the fit within the clinical ranges lands at 134 / 84 / 71 °/s at 0.8 / 1.0 / 1.2 m/s; the "
+                     "baseline laws impact at 117 / 120 / 132 °/s and the optimum is asked for 80 °/s (section 5.3.3). "
+                     "No set within the ranges meets ±20 °/s of either at every speed (README, Optimal regeneration)")
+
+
+@pytest.mark.parametrize("speed", [pytest.param(0.8, marks=pytest.mark.xfail(strict=True, reason=TERMINAL_VELOCITY)),
+                                   1.0, 1.2])
+def test_the_impact_is_within_20_deg_s_of_the_optimums_goal(record: dict, speed: float) -> None:
+    goal = math.degrees(TERMINAL_EXTENSION_SPEED_RAD_S)
+    assert abs(_terminal_deg_s(record, speed, "suggested") - goal) <= 20.0
+
+
+@pytest.mark.parametrize("speed", [0.8, *(pytest.param(speed, marks=pytest.mark.xfail(strict=True, reason=TERMINAL_VELOCITY))
+                                          for speed in (1.0, 1.2))])
+def test_the_impact_is_within_20_deg_s_of_the_baselines(record: dict, speed: float) -> None:
+    assert abs(_terminal_deg_s(record, speed, "suggested") - _terminal_deg_s(record, speed, "baseline")) <= 20.0
+
+
+def test_a_suggestion_from_a_trials_own_strides_beats_the_baseline_on_them() -> None:
+    from regenlab_core.analysis import analyze
+    from regenlab_core.predict import prediction_basis
+    from regenlab_core.synthetic import TrialSpec, generate_trial
+
+    samples = generate_trial(TrialSpec(speeds_m_s=(0.8, 1.0, 1.2), strides_per_speed=3, configurations=("baseline",),
+                                       seed=3)).samples
+    strides = [stride.to_dict() for stride in analyze(samples).strides]
+    assert len(strides) == 9
+    columns = {"t_s": samples.t_s, **{k: v for k, v in samples.signals.items() if v.dtype != object}}
+    basis = prediction_basis(columns, strides, samples.device)
+    cases, refused = recorded_cases(basis, "walk")
+    result = suggestion_record(cases, samples.device, ControllerParams(), basis=basis, refused=refused)
+    assert result["source"] == "trials" and result["cases_solved"] == 9 and result["cases_failed"] == []
+    (row,) = result["figures"]
+    assert row["n_strides"] == 9
+    suggested, baseline = row["suggested"], row["baseline"]
+    assert -suggested["swing_electrical_j"] >= 1.10 * -baseline["swing_electrical_j"]
+    assert abs(math.degrees(suggested["peak_flexion_rad"] - baseline["peak_flexion_rad"])) <= 3.0
 
 
 def test_the_fit_within_the_ranges_beats_clamping_the_unconstrained_fit(record: dict) -> None:

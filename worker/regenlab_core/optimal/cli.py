@@ -86,9 +86,11 @@ def _speeds(text: str) -> list[float]:
 
 
 def cmd_suggest(args: argparse.Namespace) -> int:
-    """Control-law parameters fitted to the optimal swing at each speed, and what they would change."""
+    """Control-law parameters fitted to the optimal swing at each speed within their clinical
+    ranges, and what they would change: the record a `suggest` job keeps."""
     from ..model_files import load_model_file
-    from .suggest import suggest_parameters
+    from .suggest import FITTED_FIELDS
+    from .suggestion import reference_cases, suggestion_record
 
     from regenlab_schema import ControllerParams, DeviceProfile
 
@@ -96,16 +98,20 @@ def cmd_suggest(args: argparse.Namespace) -> int:
         DeviceProfile, args.device, "device profile", read=DeviceProfile.read_stored_json)
     current = ControllerParams() if args.parameters is None else load_model_file(
         ControllerParams, args.parameters, "parameters file")
-    result = suggest_parameters(args.speeds, device, current)
+    record = suggestion_record(reference_cases(args.speeds), device, current)
     if args.json:
-        sys.stdout.buffer.write(orjson.dumps(result, option=orjson.OPT_INDENT_2) + b"\n")
+        sys.stdout.buffer.write(orjson.dumps(record, option=orjson.OPT_INDENT_2) + b"\n")
         return 0
-    fitted = ("flexion_gamma0_nms_rad", "flexion_gamma1_nms_rad_per_m_s", "extension_delta_m_nms_rad_per_m_s",
-              "extension_delta0_rad", "extension_delta1_rad_per_m_s")
-    print("suggested: " + ", ".join(f"{name} = {result['parameters'][name]:.4g}" for name in fitted))
+    suggested = record["parameters"]["suggested"]
+    print("suggested: " + ", ".join(f"{name} = {suggested[name]:.4g}" for name in FITTED_FIELDS))
+    for item in record["constrained"]:
+        low, high = item["clinical_range"]
+        print(f"  {item['name']}: the fit gave {item['fitted']:.4g}, outside its clinical range [{low:g}, {high:g}]")
+    for failed in record["cases_failed"]:
+        print(f"  left out: {failed['case']} {failed['phase'] or ''}: {failed['error']}")
     print(f"{'w [m/s]':>8} {'swing regeneration [J]: baseline':>33} {'current':>8} {'suggested':>10} "
           f"{'peak [°]':>9} {'impact [°/s]':>13}")
-    for row in result["per_speed"]:
+    for row in record["figures"]:
         b, c, g = row["baseline"], row["current"], row["suggested"]
         print(f"{row['walking_speed_m_s']:>8.2f} {-b['swing_electrical_j']:>33.3f} {-c['swing_electrical_j']:>8.3f} "
               f"{-g['swing_electrical_j']:>10.3f} {math.degrees(g['peak_flexion_rad']):>9.1f} "
@@ -139,10 +145,12 @@ def register_optimal_commands(commands: argparse._SubParsersAction) -> None:
     swing.set_defaults(run=cmd_swing)
     suggest = commands.add_parser("suggest", help="control-law parameters fitted to the optimal swing (Appendix II)",
                                   description="Laws (5.7)/(5.8) and (5.9) fitted to the optimal swing of the reference "
-                                              "gait at each speed, simulated beside the baseline and the current ones.")
+                                              "gait at each speed within their clinical ranges, simulated beside the "
+                                              "baseline and the current ones (what a suggestion job records).")
     suggest.add_argument("--speeds", type=_speeds, default=[0.8, 1.0, 1.2], help="walking speeds [m/s]")
     suggest.add_argument("--device", help="device profile JSON (default: the default, calibrated profile)")
     suggest.add_argument("--parameters", metavar="FILE",
                          help="the current control-law parameters (ControllerParams fields; default Table 5.3)")
-    suggest.add_argument("--json", action="store_true", help="print {parameters, per_speed}")
+    suggest.add_argument("--json", action="store_true",
+                         help="print the record: {parameters: {current, fitted, suggested}, constrained, figures, ...}")
     suggest.set_defaults(run=cmd_suggest)

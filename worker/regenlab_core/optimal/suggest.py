@@ -11,15 +11,14 @@ The laws are fitted to those profiles across the speeds:
   over every extension sample of every speed, θ_on = θ_K(peak) − δ1·w − δ0.
 
 The stance-flexion law (5.5) (β0, β1) is not part of Appendix II's swing problem and keeps its
-values.  On the reference gait (`suggest_parameters`) the suggestion is then simulated
-(`simulate_swing_reference`, configuration optimized_swing) beside the baseline laws and the
-current parameters, per speed; on a trial's recorded strides (`suggest_for_strides`) it is
-predicted on those strides (`predict.predict_basis`).
+values.  A fit outside the clinical ranges is fitted again within them (`fit_within_clinical`).
+`optimal.suggestion` solves the optima and sets the suggestion beside the current and baseline
+laws, for the service's jobs and `regenlab suggest` alike.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -27,13 +26,11 @@ import numpy.typing as npt
 from scipy.optimize import least_squares
 
 from regenlab_schema import ControllerParams, DeviceProfile
+from regenlab_schema.control import clinical_range, outside_clinical_range
 
 from .. import drive as drive_model
-from ..errors import ParameterError
-from ..predict import PredictionBasis, predict_basis
 from ..simulate import simulate_swing_reference
-from .servo import ShootingError
-from .swing import PHASES, SwingPhaseSolution, recorded_phases, reference_phase, solve_swing_phase
+from .swing import SwingPhaseSolution
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -58,6 +55,7 @@ def _extension_law(x: FloatArray, knee: FloatArray, peak: FloatArray, speed: Flo
 #: (5.9)'s (δ_M, δ0, δ1) bounds of the unconstrained fit: [lows], [highs]
 EXTENSION_FIT_BOUNDS = ((0.0, -np.pi, -np.pi), (100.0, np.pi, np.pi))
 EXTENSION_FIELDS = ("extension_delta_m_nms_rad_per_m_s", "extension_delta0_rad", "extension_delta1_rad_per_m_s")
+FITTED_FIELDS = ("flexion_gamma0_nms_rad", "flexion_gamma1_nms_rad_per_m_s") + EXTENSION_FIELDS  #: what a fit changes
 
 
 def _fit_extension(solutions: Sequence[SwingPhaseSolution], start: ControllerParams,
@@ -107,57 +105,32 @@ def fit_laws(optima: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], de
                                "extension_delta0_rad": float(delta0), "extension_delta1_rad_per_m_s": float(delta1)})
 
 
-def suggest_parameters(speeds_m_s: Sequence[float] = SPEEDS_M_S, device: DeviceProfile = DeviceProfile(),
-                       current: ControllerParams = ControllerParams()) -> dict[str, Any]:
-    """Laws (5.8)/(5.7) and (5.9) fitted to the optimal swing of the reference gait at each speed
-    (`fit_laws`): {"parameters": the suggested ControllerParams, "per_speed": [the optimum's
-    energies, and the swing simulated under the suggestion, the current parameters and the
-    baseline laws]}."""
-    optima = {(speed, phase): solve_swing_phase(reference_phase(speed, phase), device)
-              for speed in speeds_m_s for phase in PHASES}
-    pairs = [(optima[(speed, "swing_flexion")], optima[(speed, "swing_extension")]) for speed in speeds_m_s]
-    suggested = fit_laws(pairs, device, current)
-    per_speed = []
-    for speed, (flexion, _) in zip(speeds_m_s, pairs):
-        per_speed.append({
-            "walking_speed_m_s": speed,
-            "optimal": {phase: {"electrical_j": optima[(speed, phase)].energy_j,
-                                "terminal_knee_angle_rad": float(optima[(speed, phase)].knee_angle_rad[-1]),
-                                "terminal_knee_velocity_rad_s": float(optima[(speed, phase)].knee_velocity_rad_s[-1])}
-                        for phase in PHASES},
-            "flexion_knee_damping_nms_rad": _flexion_knee_damping(flexion, device),
-            "suggested": reference_swing_figures(speed, "optimized_swing", device, suggested),
-            "current": reference_swing_figures(speed, "optimized_swing", device, current),
-            "baseline": reference_swing_figures(speed, "baseline", device, current),
-        })
-    return {"parameters": suggested.model_dump(), "per_speed": per_speed}
+def clamped_to_clinical(params: ControllerParams) -> ControllerParams:
+    """`params` with every value outside its clinical range (Table 5.3's value and the sense of
+    its law, `regenlab_schema.control`) moved to the nearer end."""
+    values = params.model_dump()
+    for name, value, allowed in outside_clinical_range(params):
+        values[name] = min(max(value, allowed.low), allowed.high)
+    return ControllerParams(**values)
 
 
-def suggest_for_strides(basis: PredictionBasis, current: ControllerParams = ControllerParams(),
-                        progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
-    """The fit of (5.7)/(5.8) and (5.9) to the optimal swing of each of a trial's recorded strides (`recorded_phases`:
-    its own thigh motion, knee-joint acceleration and knee state), then the suggestion predicted on
-    those strides (`predict.predict_basis`) beside the current parameters and the baseline laws:
-    {"parameters", "strides_used", "strides_failed": [{"index", "phase", "error"}], "predicted":
-    {"suggested", "current", "baseline"} (each a prediction's summary)}.  `progress(done, total)`
-    is called after each stride."""
-    pairs, failed = [], []
-    for done, swing in enumerate(basis.swings, start=1):
-        try:
-            flexion, extension = recorded_phases(swing)
-            pairs.append((solve_swing_phase(flexion, basis.device), solve_swing_phase(extension, basis.device)))
-        except (ShootingError, ParameterError) as error:
-            failed.append({"index": swing.index, "error": str(error)})
-        if progress is not None:
-            progress(done, len(basis.swings))
-    if not pairs:
-        raise ParameterError("strides", "no recorded stride's optimal swing could be solved: "
-                             + "; ".join(item["error"] for item in failed[:3]))
-    suggested = fit_laws(pairs, basis.device, current)
-    predicted = {
-        "suggested": predict_basis(basis, suggested, configuration="optimized_swing")["summary"],
-        "current": predict_basis(basis, current, configuration="optimized_swing")["summary"],
-        "baseline": predict_basis(basis, current, configuration="baseline")["summary"],
-    }
-    return {"parameters": suggested.model_dump(), "strides_used": len(pairs), "strides_failed": failed,
-            "predicted": predicted}
+def fit_within_clinical(pairs: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], device: DeviceProfile,
+                        current: ControllerParams) -> tuple[ControllerParams, ControllerParams, list[dict[str, Any]]]:
+    """The laws (5.7)/(5.8) and (5.9) fitted to the optima (`fit_laws`) and, if that fit leaves a
+    clinical range (`x-clinical-range` of `ControllerParams`), fitted within them: (5.9)'s δ_M, δ0,
+    δ1 fitted again with the ranges as bounds (clamping them one by one would throw away what the
+    others could make up: on the reference gait the unconstrained δ0, δ1 lie far outside, and
+    clamping them costs 7–13 % of the swing's regeneration at 0.8–1.2 m/s, refitting none),
+    anything else still outside clamped to the nearer end.  (fitted, suggested, the values the fit
+    put outside: {"name", "fitted", "suggested", "clinical_range": [low, high]})."""
+    fitted = fit_laws(pairs, device, current)
+    outside = outside_clinical_range(fitted)
+    suggested = fitted
+    if any(name in EXTENSION_FIELDS for name, _, _ in outside):
+        bounds = ([clinical_range(name).low for name in EXTENSION_FIELDS],
+                  [clinical_range(name).high for name in EXTENSION_FIELDS])
+        suggested = fit_laws(pairs, device, current, extension_bounds=bounds)
+    suggested = clamped_to_clinical(suggested)
+    constrained = [{"name": name, "fitted": value, "suggested": getattr(suggested, name),
+                    "clinical_range": [allowed.low, allowed.high]} for name, value, allowed in outside]
+    return fitted, suggested, constrained

@@ -1,18 +1,15 @@
-"""A suggestion as the service runs it: the optimal swing of every case solved with progress,
-the laws fitted to it (`suggest.fit_laws`) within their clinical ranges, and the record
-a clinician reads.
+"""A suggestion as the service and `regenlab suggest` run it: the optimal swing of every case
+solved with progress, the laws fitted to it within their clinical ranges
+(`suggest.fit_within_clinical`), and the record a clinician reads.
 
 A case is one swing split into its two phases: the reference gait at one walking speed
 (`reference_cases`), or one recorded stride (`recorded_cases`, from a `predict.PredictionBasis`).
 Each phase is solved by shooting (`swing.solve_swing_phase`, Appendix II, (5.23)–(5.30)); a
 stride whose shooting does not converge is reported with its residual and left out of the fit,
-never used.  When a fitted value lies outside its clinical range (`x-clinical-range` of
-`ControllerParams`), the suggestion is the fit within the ranges: (5.9)'s δ_M, δ0, δ1 fitted
-again with the ranges as bounds (clamping them one by one would throw away what the others could
-make up: on the reference gait the unconstrained δ0, δ1 lie far outside, and clamping them costs
-7–13 % of the swing's regeneration at 0.8–1.2 m/s, refitting none), anything else still outside clamped to the
-nearer end; `constrained` names every value the unconstrained fit put outside, and the figures
-are those of the suggested set, the one that becomes the draft revision.  The record also carries, for up to
+never used.  When a fitted value lies outside its clinical range, the suggestion is the fit
+within the ranges (`suggest.fit_within_clinical`); `constrained` names every value the
+unconstrained fit put outside, and the figures are those of the suggested set, the one that
+becomes the draft revision.  The record also carries, for up to
 `PLOTTED_CASES` cases, the optimal trajectories in the style of Figs 5.4–5.5 (knee angle and
 velocity beside the nominal ones, the optimal current, the motor damping B*/n² against the
 regenerating band 0 < B < B_E = k²/R).
@@ -28,13 +25,12 @@ from typing import Any
 import numpy as np
 
 from regenlab_schema import ControllerParams, DeviceProfile
-from regenlab_schema.control import clinical_range, outside_clinical_range
 
 from .. import drive as drive_model
 from ..errors import ParameterError
 from ..predict import PredictionBasis, predict_basis
 from .servo import ShootingError
-from .suggest import EXTENSION_FIELDS, fit_laws, reference_swing_figures
+from .suggest import fit_within_clinical, reference_swing_figures
 from .swing import SwingPhaseProblem, SwingPhaseSolution, recorded_phases, reference_phase, solve_swing_phase
 
 Progress = Callable[[float, str], None]  #: (percent done, what is being done)
@@ -99,33 +95,6 @@ def _solve_cases(cases: Sequence[SuggestionCase], device: DeviceProfile, progres
         elif not pair:
             done += 1  # the extension of a flexion that failed is not attempted
     return solved, failed
-
-
-def clamped_to_clinical(params: ControllerParams) -> ControllerParams:
-    """`params` with every value outside its clinical range (Table 5.3's value and the sense of
-    its law, `regenlab_schema.control`) moved to the nearer end."""
-    values = params.model_dump()
-    for name, value, allowed in outside_clinical_range(params):
-        values[name] = min(max(value, allowed.low), allowed.high)
-    return ControllerParams(**values)
-
-
-def fit_within_clinical(pairs: Sequence[tuple[SwingPhaseSolution, SwingPhaseSolution]], device: DeviceProfile,
-                        current: ControllerParams) -> tuple[ControllerParams, ControllerParams, list[dict[str, Any]]]:
-    """The laws (5.7)/(5.8) and (5.9) fitted to the optima (`suggest.fit_laws`), then, if that
-    fit leaves a clinical range, fitted within them (module docstring): (fitted, suggested, the
-    values the fit put outside: {"name", "fitted", "suggested", "clinical_range": [low, high]})."""
-    fitted = fit_laws(pairs, device, current)
-    outside = outside_clinical_range(fitted)
-    suggested = fitted
-    if any(name in EXTENSION_FIELDS for name, _, _ in outside):
-        bounds = ([clinical_range(name).low for name in EXTENSION_FIELDS],
-                  [clinical_range(name).high for name in EXTENSION_FIELDS])
-        suggested = fit_laws(pairs, device, current, extension_bounds=bounds)
-    suggested = clamped_to_clinical(suggested)
-    constrained = [{"name": name, "fitted": value, "suggested": getattr(suggested, name),
-                    "clinical_range": [allowed.low, allowed.high]} for name, value, allowed in outside]
-    return fitted, suggested, constrained
 
 
 def _downsampled(values: np.ndarray, every: int) -> list[float | None]:
