@@ -42,7 +42,7 @@ def test_shooting_converges_and_meets_the_goals(optima: dict, speed: float, phas
     solution = optima[(speed, phase)]
     problem = solution.problem
     assert solution.boundary_error <= SHOOTING_TOLERANCE
-    assert (problem.position_weight, problem.velocity_weight) == TABLE_5_4_WEIGHTS[phase]
+    assert (problem.position_weight_j_per_rad2, problem.velocity_weight_j_s2_per_rad2) == TABLE_5_4_WEIGHTS[phase]
     assert solution.energy_j < 0  # it regenerates
     if phase == "swing_flexion":  # the biomimetic peak "within 1 degree", nearly at rest
         assert abs(math.degrees(solution.knee_angle_rad[-1] - problem.knee_angle_goal_rad)) < 1.0

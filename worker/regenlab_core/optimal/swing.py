@@ -63,8 +63,8 @@ class SwingPhaseProblem:
     initial_knee_velocity_rad_s: float
     knee_angle_goal_rad: float
     knee_velocity_goal_rad_s: float
-    position_weight: float
-    velocity_weight: float
+    position_weight_j_per_rad2: float
+    velocity_weight_j_s2_per_rad2: float
     walking_speed_m_s: float = float("nan")
     #: the knee motion the phase is set beside in Figs 5.4–5.5: the reference gait's, or the stride's as recorded
     nominal_knee_angle_rad: FloatArray | None = None
@@ -88,8 +88,8 @@ def reference_phase(walking_speed_m_s: float, phase: str) -> SwingPhaseProblem:
         thigh_velocity_rad_s=ref.thigh_velocity_rad_s[window], knee_accel_x_m_s2=ref.knee_accel_x_m_s2[window],
         knee_accel_y_m_s2=ref.knee_accel_y_m_s2[window], initial_knee_angle_rad=float(ref.knee_angle_rad[window][0]),
         initial_knee_velocity_rad_s=0.0 if phase == "swing_extension" else float(ref.knee_velocity_rad_s[toe_off]),
-        knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
-        velocity_weight=weights[1], walking_speed_m_s=walking_speed_m_s,
+        knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight_j_per_rad2=weights[0],
+        velocity_weight_j_s2_per_rad2=weights[1], walking_speed_m_s=walking_speed_m_s,
         nominal_knee_angle_rad=ref.knee_angle_rad[window], nominal_knee_velocity_rad_s=ref.knee_velocity_rad_s[window])
 
 
@@ -115,8 +115,8 @@ def recorded_phases(swing: RecordedSwing) -> tuple[SwingPhaseProblem, SwingPhase
             knee_accel_y_m_s2=np.asarray(swing.inputs.knee_accel_y_m_s2)[window],
             initial_knee_angle_rad=float(swing.recorded_knee_angle_rad[window][0]),
             initial_knee_velocity_rad_s=float(swing.recorded_knee_velocity_rad_s[window][0]),
-            knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight=weights[0],
-            velocity_weight=weights[1], walking_speed_m_s=speed,
+            knee_angle_goal_rad=goal[0], knee_velocity_goal_rad_s=goal[1], position_weight_j_per_rad2=weights[0],
+            velocity_weight_j_s2_per_rad2=weights[1], walking_speed_m_s=speed,
             nominal_knee_angle_rad=np.asarray(swing.recorded_knee_angle_rad)[window],
             nominal_knee_velocity_rad_s=np.asarray(swing.recorded_knee_velocity_rad_s)[window])
 
@@ -233,7 +233,7 @@ class SwingPhaseSolution:
         return {
             "phase": p.phase, "walking_speed_m_s": p.walking_speed_m_s, "horizon_s": float(p.t_s[-1]),
             "knee_angle_goal_rad": p.knee_angle_goal_rad, "knee_velocity_goal_rad_s": p.knee_velocity_goal_rad_s,
-            "position_weight": p.position_weight, "velocity_weight": p.velocity_weight,
+            "position_weight_j_per_rad2": p.position_weight_j_per_rad2, "velocity_weight_j_s2_per_rad2": p.velocity_weight_j_s2_per_rad2,
             "t_s": p.t_s.tolist(), "knee_angle_rad": self.knee_angle_rad.tolist(),
             "knee_velocity_rad_s": self.knee_velocity_rad_s.tolist(), "current_a": self.current_a.tolist(),
             "knee_damping_nms_rad": damping, "electrical_power_w": self.electrical_power_w.tolist(),
@@ -268,8 +268,8 @@ def _terminal_errors(problem: SwingPhaseProblem, states: FloatArray) -> tuple[fl
     """The knee's terminal errors and (5.29)'s residual p(T) − ∂Φ/∂(θ_S, θ̇_S)(T)."""
     angle_error = problem.thigh_angle_rad[-1] - states[-1, 0] - problem.knee_angle_goal_rad
     velocity_error = problem.thigh_velocity_rad_s[-1] - states[-1, 1] - problem.knee_velocity_goal_rad_s
-    residual = np.array([states[-1, 2] + problem.position_weight * angle_error,
-                         states[-1, 3] + problem.velocity_weight * velocity_error])
+    residual = np.array([states[-1, 2] + problem.position_weight_j_per_rad2 * angle_error,
+                         states[-1, 3] + problem.velocity_weight_j_s2_per_rad2 * velocity_error])
     return angle_error, velocity_error, residual
 
 
@@ -283,7 +283,7 @@ def _solution(problem: SwingPhaseProblem, device: DeviceProfile, states: FloatAr
         damping = np.where(np.abs(knee_vel) > 1e-6, -n * device.drive.torque_constant_nm_per_a * currents / knee_vel,
                            np.nan)
     angle_error, velocity_error, _ = _terminal_errors(problem, states)
-    cost = energy_j + 0.5 * problem.position_weight * angle_error**2 + 0.5 * problem.velocity_weight * velocity_error**2
+    cost = energy_j + 0.5 * problem.position_weight_j_per_rad2 * angle_error**2 + 0.5 * problem.velocity_weight_j_s2_per_rad2 * velocity_error**2
     return SwingPhaseSolution(problem, knee, knee_vel, currents, damping, powers, energy_j, float(cost), **shooting)
 
 
@@ -301,7 +301,7 @@ def solve_swing_phase(problem: SwingPhaseProblem, device: DeviceProfile = Device
     p(0) = 0; raises ShootingError with the sum of squared errors when it stays above `tolerance`."""
     if problem.t_s.shape[0] < 3:
         raise ParameterError("t_s", "a phase needs at least three samples")
-    scale = np.array([max(problem.position_weight, 1.0), 1.0 / device.leg.inertia_about_knee_kg_m2])
+    scale = np.array([max(problem.position_weight_j_per_rad2, 1.0), 1.0 / device.leg.inertia_about_knee_kg_m2])
 
     def residual(x: FloatArray) -> FloatArray:
         states = _run(problem, device, x / scale, OPTIMAL)[0]
