@@ -60,12 +60,22 @@ class GroupStats(_Record):
     fields: dict[str, FieldStats] = Field(description="Per compared field, in field order (units per field)")
 
 
+class TrialBinMembers(_Record):
+    """Which of one trial's compared strides (by stride index) fall in a walking-speed bin."""
+
+    trial_id: str = Field(description="The trial (its id in the service, the log's path on the command line)")
+    included: list[int] = Field(description="Indices of the trial's compared strides in the bin, in stride order [1]")
+
+
 class SpeedBinStats(GroupStats):
-    """Every compared field over the strides of one walking-speed bin."""
+    """Every compared field over the strides of one walking-speed bin, and which strides those are."""
 
     model_config = _shown(speed_bin_m_s=("walking-speed bin", "w"), n=("strides", "n"))
 
     speed_bin_m_s: float = Field(description="Centre of the bin [m/s]: speeds within half a bin width of it")
+    trials: list[TrialBinMembers] = Field(
+        description="The bin's strides per trial: the trials of the group with a stride in the bin, in the group's "
+                    "trial order; their included lists together hold the bin's n strides (stride indices)")
 
 
 class Trend(_Record):

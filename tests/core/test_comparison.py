@@ -113,6 +113,47 @@ def test_group_statistics_are_the_means_and_sds_of_the_included_records(generate
             assert item["fields"]["electrical_j"]["ci95"] == pytest.approx([interval.low, interval.high], rel=1e-9)
 
 
+def test_each_speed_bin_names_its_strides_trial_by_trial(generated: tuple[Any, TrialStrides]) -> None:
+    _trial, strides = generated
+    # a second trial: strides 40–99 (at 0.8, 1.0 and 1.2 m/s), one of them without a speed
+    records = [dict(record) for record in strides.strides[40:100]]
+    records[12]["walking_speed_m_s"] = None
+    part = TrialStrides(trial_id="part", name="part.mcap", strides=records, signals=strides.signals)
+    result = compare(GroupSpec((strides, part), "baseline"), GroupSpec((part, strides), "optimized_swing"))
+    by_trial = {trial.trial_id: {record["index"]: record for record in trial.strides} for trial in (strides, part)}
+    for name in ("a", "b"):
+        group = result["groups"][name]
+        expected: dict[float, dict[str, list[int]]] = {}
+        with_speed: dict[str, list[int]] = {}
+        for members in group["definition"]["trials"]:
+            for index in members["included"]:
+                speed = by_trial[members["trial_id"]][index]["walking_speed_m_s"]
+                if speed is None or not math.isfinite(speed):
+                    continue
+                with_speed.setdefault(members["trial_id"], []).append(index)
+                centre = float(speed_bin(speed, 0.1))
+                expected.setdefault(centre, {}).setdefault(members["trial_id"], []).append(index)
+        order = [members["trial_id"] for members in group["definition"]["trials"]]
+        assert order == (["three", "part"] if name == "a" else ["part", "three"])
+        got = {item["speed_bin_m_s"]: item["trials"] for item in group["speed_bins"]}
+        assert got == {centre: [{"trial_id": trial_id, "included": per_trial[trial_id]}
+                                for trial_id in order if trial_id in per_trial]
+                       for centre, per_trial in expected.items()}
+        assert {0.8, 1.0, 1.2} <= set(got) and any(len(trials) == 2 for trials in got.values())
+        for item in group["speed_bins"]:
+            assert item["n"] == sum(len(trial["included"]) for trial in item["trials"])
+        union: dict[str, list[int]] = {}
+        for trials in got.values():
+            for trial in trials:
+                union.setdefault(trial["trial_id"], []).extend(trial["included"])
+        assert {trial_id: sorted(indices) for trial_id, indices in union.items()} == with_speed
+    # the stride without a speed is compared but in no bin
+    a_part = next(m for m in result["groups"]["a"]["definition"]["trials"] if m["trial_id"] == "part")
+    b_part = next(m for m in result["groups"]["b"]["definition"]["trials"] if m["trial_id"] == "part")
+    assert records[12]["index"] in a_part["included"] + b_part["included"]
+    ComparisonRecord.model_validate(json.loads(json.dumps(result)), strict=True)
+
+
 def test_differences_are_welchs_test_of_b_against_a(generated: tuple[Any, TrialStrides]) -> None:
     _trial, strides = generated
     result = compare(GroupSpec((strides,), "baseline"), GroupSpec((strides,), "optimized_swing"))

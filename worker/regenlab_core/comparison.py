@@ -8,8 +8,9 @@ strides left out and counted), then gives, as a JSON-ready dict of the shape of
 - `groups`: per group its definition and members, the counts, and for every stride field
   (`summary.summary_fields`: kinematics, energies, efficiencies, per-phase durations and
   energies) n, mean, SD and the 95 % interval of the mean, over all its strides and per
-  walking-speed bin (`summary.speed_bin`: bins centred on multiples of the width); the trend
-  line of every energy against walking speed with the slope's interval;
+  walking-speed bin (`summary.speed_bin`: bins centred on multiples of the width), each bin
+  with the strides of each trial in it (what the comparison page replays at that speed); the
+  trend line of every energy against walking speed with the slope's interval;
 - `differences`: per field, over all speeds (`speed_bin_m_s` null) and per speed bin, mean_b −
   mean_a with its 95 % interval and Welch's p-value (`stats.welch_columns`);
 - `average_strides`: per group and speed bin, the average stride of each channel with its SD
@@ -117,6 +118,15 @@ def _bins(table: FloatArray, names: Sequence[str], width: float) -> dict[float, 
     return dict(sorted(out.items()))
 
 
+def _bin_members(group: StrideGroup, rows: npt.NDArray[np.intp]) -> list[dict[str, Any]]:
+    """The strides of a bin's rows (of `group.records`) per trial, in the group's trial order,
+    only trials with a stride in the bin."""
+    per_trial: dict[str, list[int]] = {member.trial_id: [] for member in group.members}
+    for row in rows.tolist():
+        per_trial[group.trials_of_records[row].trial_id].append(int(group.records[row]["index"]))
+    return [{"trial_id": trial_id, "included": sorted(indices)} for trial_id, indices in per_trial.items() if indices]
+
+
 def _group_record(group: StrideGroup, table: FloatArray, names: Sequence[str],
                   bins: Mapping[float, npt.NDArray[np.intp]]) -> dict[str, Any]:
     speeds = table[:, list(names).index(_SPEED)]
@@ -140,7 +150,8 @@ def _group_record(group: StrideGroup, table: FloatArray, names: Sequence[str],
         "controllers": sorted({record["controller"] for record in group.records}),
         "overall": {"n": len(group.records), "fields": _stats(names, describe_columns(table))},
         "speed_bins": [{"speed_bin_m_s": centre, "n": int(rows.shape[0]),
-                        "fields": _stats(names, describe_columns(table[rows]))} for centre, rows in bins.items()],
+                        "fields": _stats(names, describe_columns(table[rows])), "trials": _bin_members(group, rows)}
+                       for centre, rows in bins.items()],
         "trends": trends,
     }
 

@@ -4494,7 +4494,7 @@ export interface components {
         };
         /**
          * SpeedBinStats
-         * @description Every compared field over the strides of one walking-speed bin.
+         * @description Every compared field over the strides of one walking-speed bin, and which strides those are.
          */
         SpeedBinStats: {
             /**
@@ -4514,6 +4514,11 @@ export interface components {
              * @description Centre of the bin [m/s]: speeds within half a bin width of it
              */
             speed_bin_m_s: number;
+            /**
+             * Trials
+             * @description The bin's strides per trial: the trials of the group with a stride in the bin, in the group's trial order; their included lists together hold the bin's n strides (stride indices)
+             */
+            trials: components["schemas"]["TrialBinMembers"][];
         };
         /**
          * StridePhases
@@ -5096,6 +5101,22 @@ export interface components {
              * @description 95 % confidence interval of the slope (t, n − 2); null below three strides (field's unit per m/s)
              */
             slope_ci95: number[] | null;
+        };
+        /**
+         * TrialBinMembers
+         * @description Which of one trial's compared strides (by stride index) fall in a walking-speed bin.
+         */
+        TrialBinMembers: {
+            /**
+             * Trial Id
+             * @description The trial (its id in the service, the log's path on the command line)
+             */
+            trial_id: string;
+            /**
+             * Included
+             * @description Indices of the trial's compared strides in the bin, in stride order [1]
+             */
+            included: number[];
         };
         /** TrialDetailOut */
         TrialDetailOut: {
