@@ -256,38 +256,75 @@ export function fileSafe(text: string): string {
   return text.replace(/[^A-Za-z0-9._-]+/g, "_").replace(/^_+|_+$/g, "") || "comparison";
 }
 
-/** What the comparison page replays in 3D: one trial's strides (a replay is of one trial), group A's
- * included strides averaged, and group B's included strides of the same trial as the translucent leg. */
+/** What the comparison page replays in 3D: one trial's strides (a replay is of one trial) at all speeds or
+ * in one walking-speed bin, group A's strides averaged, and group B's of the same trial (and bin) as the
+ * translucent leg. */
 export interface ComparisonReplay {
   trial_id: string;
   trial_name: string;
   strides: number[];
   comparison_strides: number[] | null;
-  /** Strides of the groups left out (in other trials), for the page to say so. */
+  /** The walking-speed bin replayed (its centre [m/s]); null: all speeds. */
+  speed_bin_m_s: number | null;
+  /** Strides of the groups (in that bin) not replayed, in other trials, for the page to say so. */
   left_out: Record<GroupName, number>;
 }
 
 const MAX_REPLAYED_STRIDES = 1000;  // the viewer route's limit per list
 
-/** The trial holding the most strides of both groups (the fewer of the two), else the one with most
- * of A's; null when A has no strides. */
-export function comparisonReplay(result: Comparison): ComparisonReplay | null {
-  const inB = new Map(result.groups.b.definition.trials.map((trial) => [trial.trial_id, trial.included]));
-  const score = (trial: { trial_id: string; included: number[] }) =>
+interface TrialStrides {
+  trial_id: string;
+  included: number[];
+}
+
+/** A group's strides per trial: its definition's at all speeds, else the API's list of the bin's. */
+function strideLists(group: ComparisonGroup, speedBin: number | null): TrialStrides[] {
+  if (speedBin === null) return group.definition.trials;
+  return group.speed_bins.find((item) => item.speed_bin_m_s === speedBin)?.trials ?? [];
+}
+
+/** At all speeds (`speedBin` null) or in the bin centred on `speedBin` [m/s]: the trial holding the most
+ * strides of both groups (the fewer of the two), else the one with most of A's; null when A has none. */
+export function comparisonReplay(result: Comparison, speedBin: number | null): ComparisonReplay | null {
+  const [a, b] = GROUP_NAMES.map((name) => strideLists(result.groups[name], speedBin)) as [TrialStrides[], TrialStrides[]];
+  const inB = new Map(b.map((trial) => [trial.trial_id, trial.included]));
+  const score = (trial: TrialStrides) =>
     [Math.min(trial.included.length, inB.get(trial.trial_id)?.length ?? 0), trial.included.length] as const;
-  let best: ComparisonGroup["definition"]["trials"][number] | null = null;
-  for (const trial of result.groups.a.definition.trials) {
+  let best: TrialStrides | null = null;
+  for (const trial of a) {
     if (trial.included.length === 0) continue;
     const [both, alone] = score(trial);
     const [bestBoth, bestAlone] = best ? score(best) : [-1, -1];
     if (both > bestBoth || (both === bestBoth && alone > bestAlone)) best = trial;
   }
   if (!best) return null;
-  const b = inB.get(best.trial_id) ?? [];
+  const trial_id = best.trial_id;
+  const trial_name = result.groups.a.definition.trials.find((trial) => trial.trial_id === trial_id)?.name ?? trial_id;
   const strides = best.included.slice(0, MAX_REPLAYED_STRIDES);
-  const comparison = b.slice(0, MAX_REPLAYED_STRIDES);
+  const comparison = (inB.get(trial_id) ?? []).slice(0, MAX_REPLAYED_STRIDES);
+  const count = (lists: TrialStrides[]) => lists.reduce((sum, trial) => sum + trial.included.length, 0);
   return {
-    trial_id: best.trial_id, trial_name: best.name, strides, comparison_strides: comparison.length ? comparison : null,
-    left_out: { a: result.groups.a.n - strides.length, b: result.groups.b.n - comparison.length },
+    trial_id, trial_name, strides, comparison_strides: comparison.length ? comparison : null, speed_bin_m_s: speedBin,
+    left_out: { a: count(a) - strides.length, b: count(b) - comparison.length },
   };
+}
+
+function speedPhrase(speedBin: number | null, width_m_s: number): string {
+  return speedBin === null ? "all speeds" : `${speedText(speedBin, width_m_s)} m/s`;
+}
+
+/** The replay panel's caption of a replay (it follows "The leg, … drawing power)"). */
+export function replayCaption(chosen: ComparisonReplay, width_m_s: number): string {
+  const at = `at ${speedPhrase(chosen.speed_bin_m_s, width_m_s)}`;
+  const left = (name: GroupName) => chosen.left_out[name]
+    ? `, ${chosen.left_out[name]} of ${GROUP_LABELS[name]}'s strides ${at} (in other trials) left out` : "";
+  const b = chosen.comparison_strides ? `B's ${chosen.comparison_strides.length} as the translucent leg`
+    : `B has no strides ${chosen.speed_bin_m_s === null ? "" : `${at} `}in that trial, so no comparison leg`;
+  return `: the average of A's ${chosen.strides.length} strides of ${chosen.trial_name} ${at}, ${b} (a replay is of ` +
+    `one trial${left("a")}${left("b")})`;
+}
+
+/** What the replay panel says when group A has no strides to replay (at all, or in the bin). */
+export function noReplayText(speedBin: number | null, width_m_s: number): string {
+  return `Group A has no strides${speedBin === null ? "" : ` at ${speedPhrase(speedBin, width_m_s)}`} to replay.`;
 }

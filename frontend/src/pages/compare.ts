@@ -9,7 +9,7 @@ import { api, errorMessage } from "../api/client";
 import type { Comparison, StrideRecord, TrialDetail, TrialSummary } from "../api/types";
 import { saveFile } from "../lib/chart-export";
 import {
-  choiceSearch, comparisonReplay, comparisonTrialIds, DEFAULT_DISCARD, DEFAULT_SPEED_BIN_M_S, differencesCsv, fileSafe, GROUP_NAMES, groupStatsCsv, includedStrides, parseChoice, requestBody, speedText, type ComparisonChoice, type GroupName,
+  choiceSearch, comparisonReplay, comparisonTrialIds, DEFAULT_DISCARD, DEFAULT_SPEED_BIN_M_S, differencesCsv, fileSafe, GROUP_NAMES, groupStatsCsv, includedStrides, noReplayText, parseChoice, replayCaption, requestBody, speedText, type ComparisonChoice, type GroupName,
 } from "../lib/comparison";
 import { el, errorBox } from "../lib/dom";
 import { dateTime } from "../lib/format";
@@ -237,7 +237,9 @@ class ComparePage {
       average.root, this.replayCard(result), ...this.figures.slice(1).map((figure) => figure.root));
 
     const redraw = () => {
-      drawAverageStrides(average, result, bin.value === "" ? null : Number(bin.value));
+      const speedBin = bin.value === "" ? null : Number(bin.value);
+      drawAverageStrides(average, result, speedBin);
+      this.replayAt(result, speedBin);
       // The replay's time base is % of each stride; toe-off-aligned plots have another, so no cursor there.
       this.viewer?.follow(average.drawn.map((item) => item.chart),
         result.average_strides.time_base === "stride" ? percentOfStrideX : () => null);
@@ -252,22 +254,30 @@ class ComparePage {
     this.root.dataset.loaded = "true";
   }
 
-  /** The 3D replay of one trial's strides (the viewer replays one trial): see `comparisonReplay`. */
+  /** The 3D replay of one trial's strides (the viewer replays one trial) at the figure's walking speed
+   * (`replayAt`, as the speed bin changes): see `comparisonReplay`. */
   private replayCard(result: Comparison): HTMLElement {
     this.viewer?.stop();
     this.viewer = null;
-    const chosen = comparisonReplay(result);
-    if (!chosen) return card("3D replay", "viewer", el("p", { class: "muted" }, "Group A has no strides to replay."));
-    const left = (name: "a" | "b") => chosen.left_out[name] ? `, ${chosen.left_out[name]} of ${name.toUpperCase()}'s ` +
-      "strides (in other trials) left out" : "";
-    const b = chosen.comparison_strides ? `B's ${chosen.comparison_strides.length} as the translucent leg`
-      : "B has no strides in that trial, so no comparison leg";
-    this.viewer = new ViewerPanel({ open: "Open 3D replay of A's average stride beside B's",
-      caption: `: the average of A's ${chosen.strides.length} strides of ${chosen.trial_name}, ${b} (a replay is of ` +
-        `one trial${left("a")}${left("b")}), all speeds` });
+    if (!comparisonReplay(result, null)) {
+      return card("3D replay", "viewer", el("p", { class: "muted" }, noReplayText(null, result.settings.speed_bin_m_s)));
+    }
+    this.viewer = new ViewerPanel({ open: "Open 3D replay of A's average stride beside B's", caption: "" });
+    return this.viewer.root;
+  }
+
+  /** Replay the strides of the speed bin centred on `speedBin` [m/s] (null: all speeds); an open replay follows. */
+  private replayAt(result: Comparison, speedBin: number | null): void {
+    if (!this.viewer) return;
+    const chosen = comparisonReplay(result, speedBin);
+    if (!chosen) {
+      this.viewer.caption("");
+      this.viewer.nothing(noReplayText(speedBin, result.settings.speed_bin_m_s));
+      return;
+    }
+    this.viewer.caption(replayCaption(chosen, result.settings.speed_bin_m_s));
     this.viewer.replay({ trial_id: chosen.trial_id, body: { strides: chosen.strides,
       comparison_strides: chosen.comparison_strides } });
-    return this.viewer.root;
   }
 
   private reportFigures(): Drawn[] {

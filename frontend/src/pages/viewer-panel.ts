@@ -5,10 +5,14 @@
 // back only moves the page when it differs from what the page last knew.
 //
 // What is replayed is the page's `ViewerRequest`; a page whose request changes (the tuning
-// page's prediction) hands over the new one and, once the replay is open, a new session opens
-// REOPEN_AFTER_MS after the last change, at the same cursor.  A replaced session (and one a newer
-// request overtook before it was shown, and the page's own when the page goes) is ended at once
-// (DELETE /api/viewer-sessions/{id}) rather than left to the viewer's reaping.
+// page's prediction, the comparison page's speed bin) hands over the new one and, once the replay
+// is open, a new session opens REOPEN_AFTER_MS after the last change, at the same cursor.  A page
+// with nothing to replay for a while (no strides in a speed bin) says so: the open replay ends and
+// opens again on the next request.  A replaced session (and one a newer request overtook before
+// it was shown, and the page's own when the page goes) is ended at once
+// (DELETE /api/viewer-sessions/{id}) rather than left to the viewer's reaping.  The panel's root
+// carries what is asked for (data-requested-*) and what the shown session replays (data-trial,
+// data-strides, data-comparison-strides: stride indices, comma-separated; empty: the default).
 
 import type { Chart } from "chart.js";
 import { api, errorMessage } from "../api/client";
@@ -41,6 +45,13 @@ export interface ViewerPanelText {
   caption: string;
 }
 
+const indexList = (strides: number[] | null | undefined): string => (strides ?? []).join(",");
+
+/** Whether two requests ask for the same replay. */
+function sameRequest(x: ViewerRequest | null, y: ViewerRequest): boolean {
+  return x !== null && x.trial_id === y.trial_id && JSON.stringify(x.body) === JSON.stringify(y.body);
+}
+
 function command(session: ViewerSession, body: { action: "seek" | "play" | "pause" | "speed"; time_s?: number; speed?: number }):
     Promise<ViewerCursor> {
   return api.post("/api/viewer-sessions/{session_id}/cursor", { path: { session_id: session.session_id }, body });
@@ -55,6 +66,8 @@ export class ViewerPanel {
   readonly root: HTMLElement;
   private request: ViewerRequest | null = null;
   private session: ViewerSession | null = null;
+  /** The user opened the replay: it opens again on a new request, also after a spell of nothing to replay. */
+  private wanted = false;
   private charts: Chart[] = [];
   private chartX: ChartX = percentOfStrideX;
   private known_percent = 0;
@@ -68,6 +81,8 @@ export class ViewerPanel {
   private readonly frame: HTMLIFrameElement;
   private readonly open: HTMLButtonElement;
   private readonly problem = el("div", { "data-testid": "viewer-error-box" });
+  private readonly captionText: HTMLElement;
+  private readonly note = el("p", { class: "muted", "data-testid": "viewer-note", hidden: true });
 
   constructor(text: ViewerPanelText) {
     this.open = el("button", { type: "button", "data-testid": "viewer-open", disabled: true }, text.open);
@@ -78,18 +93,42 @@ export class ViewerPanel {
     this.readout = el("span", { "data-testid": "plot-cursor-value" }, "0.0 % of stride");
     this.frame = el("iframe", { class: "viewer-frame", title: "3D replay of the leg and its actuator",
       "data-testid": "viewer-frame" });
+    this.captionText = el("span", { "data-testid": "viewer-caption" }, text.caption);
     this.root = el("section", { class: "card", "data-testid": "viewer" }, el("h2", {}, "3D replay"),
       el("p", { class: "muted" }, "The leg, its housing and the lead-screw actuator (green while regenerating, orange " +
-        "while drawing power)", text.caption, "; the cursor below moves the replay and the plots together."),
-      this.open, this.problem,
+        "while drawing power)", this.captionText, "; the cursor below moves the replay and the plots together."),
+      this.note, this.open, this.problem,
       el("label", { class: "viewer-cursor" }, "time cursor [% of stride]", this.cursor, this.readout));
   }
 
-  /** What to replay from now on; an open replay re-opens on it once the changes settle. */
+  /** What to replay from now on; an open replay re-opens on it once the changes settle (not for
+   * the request it has already). */
   replay(request: ViewerRequest): void {
+    const same = sameRequest(this.request, request);
     this.request = request;
-    this.open.disabled = this.session !== null;
-    if (this.session) this.reopen();
+    this.note.hidden = true;
+    this.note.textContent = "";
+    this.root.dataset.requestedTrial = request.trial_id;
+    this.root.dataset.requestedStrides = indexList(request.body.strides);
+    this.root.dataset.requestedComparisonStrides = indexList(request.body.comparison_strides);
+    this.open.disabled = this.wanted;
+    if (this.wanted && !same) this.reopen();
+  }
+
+  /** Nothing to replay for now, `message` says why: the open button is disabled and an open replay
+   * ends (it opens again on the next `replay`). */
+  nothing(message: string): void {
+    this.request = null;
+    this.close();
+    this.open.disabled = true;
+    this.note.textContent = message;
+    this.note.hidden = false;
+    for (const key of ["requestedTrial", "requestedStrides", "requestedComparisonStrides"]) delete this.root.dataset[key];
+  }
+
+  /** The caption's part that says what is replayed (it follows "The leg, … drawing power)"). */
+  caption(text: string): void {
+    this.captionText.textContent = text;
   }
 
   /** The charts that draw the shared cursor (replacing those followed so far), at `chartX`. */
@@ -103,6 +142,7 @@ export class ViewerPanel {
     const request = this.request;
     if (!request) return;
     const ticket = this.opening.next();
+    this.wanted = true;
     this.open.disabled = true;
     this.problem.replaceChildren();
     let session: ViewerSession;
@@ -110,7 +150,8 @@ export class ViewerPanel {
       session = await api.post("/api/trials/{trial_id}/viewer", { path: { trial_id: request.trial_id }, body: request.body });
     } catch (error) {
       if (!this.opening.isCurrent(ticket)) return;
-      this.open.disabled = this.session !== null;
+      this.wanted = this.session !== null;
+      this.open.disabled = this.wanted;
       this.problem.replaceChildren(errorBox(errorMessage(error), "viewer-error"));
       return;
     }
@@ -125,6 +166,9 @@ export class ViewerPanel {
     this.cursor.disabled = false;
     this.root.dataset.durationS = String(session.duration_s);
     this.root.dataset.session = session.session_id;
+    this.root.dataset.trial = request.trial_id;
+    this.root.dataset.strides = indexList(request.body.strides);
+    this.root.dataset.comparisonStrides = indexList(request.body.comparison_strides);
     this.show(this.known_percent);
     this.timer = window.setInterval(() => void this.poll(), POLL_MS);
     if (replaced) end(replaced);
@@ -174,11 +218,21 @@ export class ViewerPanel {
     this.timer = null;
   }
 
-  stop(): void {
+  /** End the replay: the session, its frame and any replay still opening. */
+  private close(): void {
     this.opening.invalidate();
     this.reopen.cancel();
     this.stopPolling();
     if (this.session) end(this.session);
     this.session = null;
+    this.frame.remove();
+    this.frame.removeAttribute("src");
+    this.cursor.disabled = true;
+    for (const key of ["session", "durationS", "trial", "strides", "comparisonStrides"]) delete this.root.dataset[key];
+  }
+
+  stop(): void {
+    this.wanted = false;
+    this.close();
   }
 }
