@@ -33,13 +33,19 @@ def open_viewer(page) -> OpenedViewer:
     return drawn_session(page, previous=None)
 
 
-def drawn_session(page, previous: str | None) -> OpenedViewer:
-    """The panel's session once it differs from `previous` and its frame shows the scene."""
+def next_session(page, previous: str | None) -> OpenedViewer:
+    """The panel's session once it differs from `previous` (its frame may still be loading)."""
     page.wait_for_function("""previous => { const panel = document.querySelector('[data-testid="viewer"]');
         return panel && panel.dataset.session && panel.dataset.session !== previous; }""", arg=previous,
                            timeout=PAGE_TIMEOUT_MS)
     panel = page.get_by_test_id("viewer")
-    session_id = panel.get_attribute("data-session")
+    return OpenedViewer(panel.get_attribute("data-session"), float(panel.get_attribute("data-duration-s")))
+
+
+def drawn_session(page, previous: str | None) -> OpenedViewer:
+    """The panel's session once it differs from `previous` and its frame shows the scene."""
+    session_id = next_session(page, previous).session_id
+    panel = page.get_by_test_id("viewer")
     frame = page.frame_locator('[data-testid="viewer-frame"]')
     frame.locator("canvas").first.wait_for(timeout=PAGE_TIMEOUT_MS)
     frame.get_by_text("Gait phase").first.wait_for(timeout=PAGE_TIMEOUT_MS)  # the scene's GUI arrived

@@ -2,7 +2,7 @@
 // 5.4 does: the groups and their counts, every field's statistics, the differences with 95 %
 // intervals and Welch p-values, Figs 5.8–5.11 and 5.13, CSV/PNG/SVG downloads and a printable
 // one-page report, and a 3D replay of A's average stride beside B's (translucent) sharing the
-// average strides' time cursor.  The URL carries the two groups (see lib/comparison), so a comparison can be
+// average strides' time cursor and their walking-speed bin.  The URL carries the two groups (see lib/comparison), so a comparison can be
 // linked and reloaded; the numbers are the API's (`POST /api/comparisons`).
 
 import { api, errorMessage } from "../api/client";
