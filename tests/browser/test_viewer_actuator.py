@@ -1,7 +1,8 @@
 """In headless Chromium: the actuator designer replays its crank-slider design in 3D.  The leg
 is drawn (the frame is not blank), the page's cursor moves the leg and draws the cursor on the
-tracking plot at the replayed time [s], the viewer's own slider moves the page's cursor, and a
-design evaluated anew re-opens the replay on it (a new session, the old one ended)."""
+tracking plot at the replayed time [s], the viewer's own slider moves the page's cursor, a
+design evaluated anew re-opens the replay on it (a new session, the old one ended), and an
+infeasible one ends it with the reason until a feasible one opens it again."""
 
 from __future__ import annotations
 
@@ -39,5 +40,22 @@ def test_the_actuator_page_replays_its_design_in_3d(browser, live_server: LiveSe
                 page.wait_for_timeout(50)  # poll interval of the deadline loop, not a synchronisation
             else:
                 raise AssertionError("the replaced session did not end")
+
+        page.get_by_test_id("design-phi_l_rad").fill("3.0")  # the crank passes a dead centre
+        page.get_by_test_id("actuator-evaluate").click()
+        note = page.get_by_test_id("viewer-note")
+        note.wait_for(timeout=PAGE_TIMEOUT_MS)
+        assert "infeasible" in note.inner_text() and "dead centre" in note.inner_text()
+        assert page.get_by_test_id("viewer-open").is_disabled()
+        with session_client(context, live_server) as api:
+            for _ in range(200):
+                if api.get(cursor_url(reopened.session_id)).status_code == 404:
+                    break
+                page.wait_for_timeout(50)  # poll interval of the deadline loop, not a synchronisation
+            else:
+                raise AssertionError("the replay of a design the form no longer has did not end")
+        page.get_by_test_id("design-phi_l_rad").fill("1.17")
+        page.get_by_test_id("actuator-evaluate").click()
+        drawn_session(page, previous=reopened.session_id)  # the replay the user opened comes back by itself
     finally:
         context.close()

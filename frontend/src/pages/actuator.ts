@@ -164,6 +164,7 @@ class ActuatorPage {
       this.showErrors(null);
       this.show(result);
       if (result.evaluation.feasible) this.viewer.replay({ actuator: body });
+      else this.viewer.nothing(`This design is infeasible (${result.evaluation.reason}): nothing to replay.`);
     } catch (error) {
       if (request !== this.request) return;
       this.showErrors(error);
