@@ -38,6 +38,7 @@ from regenlab_api import crud  # noqa: E402
 from regenlab_api.config import Settings  # noqa: E402
 from regenlab_api.db import make_engine, make_session_factory, session_scope  # noqa: E402
 from regenlab_api.models import Clinic  # noqa: E402
+from regenlab_api.viewer.hub import REAP_EVERY_S  # noqa: E402
 from regenlab_core.logio import write_mcap  # noqa: E402
 from regenlab_core.synthetic import TrialSpec, generate_trial  # noqa: E402
 
@@ -208,15 +209,19 @@ class Memory:
 
 
 def _memory(bench: Bench, trial_id: str, viewer: psutil.Process) -> Memory:
+    def settled_rss() -> int:
+        time.sleep(2 * REAP_EVERY_S)  # the reaper trims the heap of ended sessions at its next tick
+        return viewer.memory_info().rss
+
     for _ in range(WARM_UP):
         _cycle(bench, trial_id)
-    baseline, threads = viewer.memory_info().rss, viewer.num_threads()
+    baseline, threads = settled_rss(), viewer.num_threads()
     cycles, readings = [0], [baseline]
     for k in range(1, CYCLES + 1):
         _cycle(bench, trial_id)
         if k % READ_EVERY == 0:
             cycles.append(k)
-            readings.append(viewer.memory_info().rss)
+            readings.append(settled_rss())
     slope_bytes = float(np.polyfit(cycles, readings, 1)[0])
     return Memory(baseline / 2**20, readings[-1] / 2**20, slope_bytes / 2**10, threads, viewer.num_threads())
 

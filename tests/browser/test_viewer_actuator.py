@@ -9,8 +9,8 @@ from __future__ import annotations
 import pytest
 
 from browser_support import LiveServer, log_in, session_client
-from viewer_support import PAGE_TIMEOUT_MS, chart_x, cursor_url, drawn_session, open_viewer, seek_from_page, \
-    slide_in_viewer
+from viewer_support import (PAGE_TIMEOUT_MS, chart_x, cursor_url, drawn_session, open_viewer, seek_from_page,
+                            slide_in_viewer, wait_session_gone)
 
 VIEWPORT = {"width": 1400, "height": 1400}
 
@@ -34,12 +34,7 @@ def test_the_actuator_page_replays_its_design_in_3d(browser, live_server: LiveSe
         reopened = drawn_session(page, previous=opened.session_id)
         with session_client(context, live_server) as api:
             assert api.get(cursor_url(reopened.session_id)).status_code == 200
-            for _ in range(200):
-                if api.get(cursor_url(opened.session_id)).status_code == 404:
-                    break
-                page.wait_for_timeout(50)  # poll interval of the deadline loop, not a synchronisation
-            else:
-                raise AssertionError("the replaced session did not end")
+            wait_session_gone(page, api, opened.session_id)
 
         page.get_by_test_id("design-phi_l_rad").fill("3.0")  # the crank passes a dead centre
         page.get_by_test_id("actuator-evaluate").click()
@@ -48,12 +43,7 @@ def test_the_actuator_page_replays_its_design_in_3d(browser, live_server: LiveSe
         assert "infeasible" in note.inner_text() and "dead centre" in note.inner_text()
         assert page.get_by_test_id("viewer-open").is_disabled()
         with session_client(context, live_server) as api:
-            for _ in range(200):
-                if api.get(cursor_url(reopened.session_id)).status_code == 404:
-                    break
-                page.wait_for_timeout(50)  # poll interval of the deadline loop, not a synchronisation
-            else:
-                raise AssertionError("the replay of a design the form no longer has did not end")
+            wait_session_gone(page, api, reopened.session_id)  # the replay of a design the form no longer has
         page.get_by_test_id("design-phi_l_rad").fill("1.17")
         page.get_by_test_id("actuator-evaluate").click()
         drawn_session(page, previous=reopened.session_id)  # the replay the user opened comes back by itself

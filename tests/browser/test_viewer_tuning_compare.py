@@ -23,7 +23,7 @@ from regenlab_core.synthetic import TrialSpec, generate_trial
 
 from browser_support import LiveServer, log_in, session_client
 from viewer_support import (PAGE_TIMEOUT_MS, OpenedViewer, chart_x, cursor_url, drawn_session, next_session,
-                            open_viewer, seek_from_page, slide_in_viewer)
+                            open_viewer, seek_from_page, slide_in_viewer, wait_session_gone)
 
 JOB_TIMEOUT_MS = 180_000
 VIEWPORT = {"width": 1400, "height": 1100}
@@ -33,7 +33,6 @@ RAMP = TrialSpec(speeds_m_s=(0.8, 1.2), strides_per_speed=8, switch_every=4, see
 BIN_M_S = 0.1
 GAMMA1 = "flexion_gamma1_nms_rad_per_m_s"
 SWING_PERCENT = 85.0  # well inside the swing of every generated stride
-REAP_WAIT_MS = 30_000  # the viewer ends a session 5 s after its last connection closes
 
 
 @pytest.fixture(scope="module")
@@ -100,18 +99,10 @@ def test_the_tuning_page_replays_the_predicted_stride(browser, live_server: Live
         with session_client(context, live_server) as api:
             again_s = api.get(cursor_url(reopened.session_id)).json()["cursor_s"]
             assert 100 * again_s / reopened.duration_s == pytest.approx(shown, abs=0.2)
-            _wait_gone(page, api, cursor_url(opened.session_id))
+            wait_session_gone(page, api, opened.session_id)
         seek_from_page(page, context, live_server, reopened, SWING_PERCENT)
     finally:
         context.close()
-
-
-def _wait_gone(page, api, url: str) -> None:
-    for _ in range(REAP_WAIT_MS // 100):
-        if api.get(url).status_code == 404:
-            return
-        page.wait_for_timeout(100)  # poll interval of the deadline loop, not a synchronisation
-    raise AssertionError(f"the replaced viewer session was not ended within {REAP_WAIT_MS} ms")
 
 
 def _compared(page, server: LiveServer, a: list[str], ac: str, b: list[str], bc: str) -> None:
@@ -218,7 +209,7 @@ def test_the_comparison_page_replays_a_beside_b_at_the_figures_speed(browser, li
         with session_client(context, live_server) as api:
             cursor_s = api.get(cursor_url(opened.session_id)).json()["cursor_s"]
             assert 100 * cursor_s / opened.duration_s == pytest.approx(shown, abs=0.2)
-            _wait_gone(page, api, cursor_url(first.session_id))
+            wait_session_gone(page, api, first.session_id)
 
         # at B's speed without A: nothing to replay, the replay ends
         (b_only,) = {item["speed_bin_m_s"] for item in b["speed_bins"]} - set(centres)
@@ -231,7 +222,7 @@ def test_the_comparison_page_replays_a_beside_b_at_the_figures_speed(browser, li
         assert panel.get_attribute("data-session") is None and panel.get_attribute("data-requested-strides") is None
         assert page.get_by_test_id("viewer-frame").count() == 0
         with session_client(context, live_server) as api:
-            _wait_gone(page, api, cursor_url(opened.session_id))
+            wait_session_gone(page, api, opened.session_id)
 
         # all speeds: the replay opens again by itself, on the whole groups, in the page's frame again
         _pick_speed(page, None)

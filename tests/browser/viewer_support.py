@@ -15,6 +15,7 @@ from browser_support import LiveServer, session_client
 
 PAGE_TIMEOUT_MS = 60_000
 CURSOR_TOLERANCE_S = 0.02
+SESSION_END_WAIT_MS = 30_000  # the viewer ends a session 5 s after its last connection closes
 
 
 @dataclass(frozen=True)
@@ -102,6 +103,16 @@ def chart_x(page) -> float | None:
     """Where the panel drew the cursor on the page's plots (their x unit), None if not on them."""
     value = page.get_by_test_id("viewer").get_attribute("data-chart-x")
     return float(value) if value else None
+
+
+def wait_session_gone(page, api, session_id: str) -> None:
+    """Until the session's cursor answers 404: the page ended it (or the viewer reaped it, 5 s
+    after its last connection closed)."""
+    for _ in range(SESSION_END_WAIT_MS // 100):
+        if api.get(cursor_url(session_id)).status_code == 404:
+            return
+        page.wait_for_timeout(100)  # poll interval of the deadline loop, not a synchronisation
+    raise AssertionError(f"the viewer session {session_id} was not ended within {SESSION_END_WAIT_MS} ms")
 
 
 def wait_cursor(page, api, url: str, done) -> float:

@@ -44,12 +44,16 @@ def test_a_session_nobody_connects_to_ends_at_the_idle_limit(hub: ViewerHub) -> 
     wait_for(lambda: hub.lookup(info.session_id) is None, 30, "the idle session to be reaped")
 
 
-def test_a_users_oldest_session_ends_beyond_the_limit(hub: ViewerHub) -> None:
-    replay = small_replay()
-    mine = [hub.open(replay, user_id="u1", clinic_id="c1") for _ in range(SESSIONS_PER_USER + 1)]
-    theirs = hub.open(replay, user_id="u2", clinic_id="c1")
-    assert hub.lookup(mine[0].session_id) is None
-    assert all(hub.lookup(info.session_id) == info for info in [*mine[1:], theirs])
+def test_a_users_oldest_session_ends_beyond_the_limit() -> None:
+    hub = ViewerHub(grace_s=0.3, idle_s=600.0)  # none reaped as idle while five servers start on a loaded machine
+    try:
+        replay = small_replay()
+        mine = [hub.open(replay, user_id="u1", clinic_id="c1") for _ in range(SESSIONS_PER_USER + 1)]
+        theirs = hub.open(replay, user_id="u2", clinic_id="c1")
+        assert hub.lookup(mine[0].session_id) is None
+        assert all(hub.lookup(info.session_id) == info for info in [*mine[1:], theirs])
+    finally:
+        hub.stop()
 
 
 def test_a_session_listens_on_loopback_and_refuses_to_share(hub: ViewerHub) -> None:

@@ -2,7 +2,9 @@
 
 A session is reaped `GRACE_S` after its last connection closes, or when no connection has been
 open for `IDLE_S` (one opened and never connected, a tab left behind); a user keeps at most
-`SESSIONS_PER_USER` (opening another ends the oldest: a reload makes a fresh session).
+`SESSIONS_PER_USER` (opening another ends the oldest: a reload makes a fresh session).  At its
+next tick after a session ends the reaper collects and trims the heap, so that the process
+returns to its size between replays.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from .session import ViewerSession
 GRACE_S = 5.0
 IDLE_S = 120.0
 SESSIONS_PER_USER = 3
-_REAP_EVERY_S = 0.5
+REAP_EVERY_S = 0.5  #: the reaper's tick: sessions due end, and the heap of ended ones is trimmed
 
 
 def _libc_malloc_trim():
@@ -71,6 +73,7 @@ class ViewerHub:
         self._entries: dict[str, _Entry] = {}
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._ended = threading.Event()  # a session ended since the reaper last trimmed the heap
         self._reaper: threading.Thread | None = None  # started with the first session
 
     def open(self, replay: Replay, *, user_id: str, clinic_id: str) -> SessionInfo:
@@ -121,7 +124,7 @@ class ViewerHub:
         if entry is None:
             return False
         entry.session.stop()
-        _release_memory()
+        self._ended.set()
         return True
 
     def session_ids(self) -> list[str]:
@@ -140,9 +143,12 @@ class ViewerHub:
                 now - e.idle_since_s >= (self.grace_s if e.idle_since_s > e.opened_s else self.idle_s))]
 
     def _reap_loop(self) -> None:
-        while not self._stop.wait(_REAP_EVERY_S):
+        while not self._stop.wait(REAP_EVERY_S):
             for session_id in self._expired(time.monotonic()):
                 self.close(session_id)
+            if self._ended.is_set():  # here, not in `close`: a full collection costs ~0.1 s
+                self._ended.clear()
+                _release_memory()
 
     def stop(self) -> None:
         """End every session (their connections close) and the reaper; a later `open` starts anew."""
