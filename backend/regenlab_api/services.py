@@ -39,6 +39,11 @@ class Services:
     token_cache: TokenCache = field(init=False)
     login_throttle: LoginThrottle = field(init=False)
 
+    def wake_jobs(self) -> None:
+        """A job was queued or cancelled: this process's job runner, if it has one, looks now."""
+        if self.job_runner is not None:
+            self.job_runner.notify()
+
     def __post_init__(self) -> None:
         self.token_cache = TokenCache(self.settings.regenlab_auth_cache_ttl_s)
         self.login_throttle = LoginThrottle(self.engine, self.settings.regenlab_login_max_failures,

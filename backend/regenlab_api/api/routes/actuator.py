@@ -65,8 +65,7 @@ def start_optimization(body: ActuatorOptimizeParams, user: CanCompute, session: 
     job = crud.queue_actuator_optimization(session, clinic_id=user.clinic_id, params=body,
                                            max_attempts=services.settings.regenlab_job_max_attempts)
     session.commit()
-    if services.job_runner is not None:
-        services.job_runner.notify()
+    services.wake_jobs()
     return _out(job)
 
 

@@ -52,8 +52,7 @@ def start_identification(trial_id: str, user: CanCompute, session: SessionDep, s
     job = crud.queue_identification(session, trial=trial, leg=(body or IdentificationIn()).leg,
                                     max_attempts=services.settings.regenlab_job_max_attempts)
     session.commit()
-    if services.job_runner is not None:
-        services.job_runner.notify()
+    services.wake_jobs()
     return _out(session, job)
 
 

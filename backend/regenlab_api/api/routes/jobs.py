@@ -48,8 +48,7 @@ def cancel_job(job_id: str, user: CanManageJobs, session: SessionDep, services: 
         session.refresh(job)
         raise Problem(409, "Job already finished", f"job {job_id!r} has already {job.state.value}; nothing to cancel",
                       code="job_finished", state=job.state.value)
-    if services.job_runner is not None:
-        services.job_runner.notify()
+    services.wake_jobs()
     session.refresh(job)
     return job
 

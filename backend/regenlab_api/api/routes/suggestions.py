@@ -74,8 +74,7 @@ def start_suggestion(patient_id: str, body: SuggestionIn, user: CanSaveRevisions
     job = suggestions.queue_suggestion(session, patient=patient, user=user, trials=trials, speeds_m_s=body.speeds_m_s,
                                        max_attempts=services.settings.regenlab_job_max_attempts)
     session.commit()
-    if services.job_runner is not None:
-        services.job_runner.notify()
+    services.wake_jobs()
     return _out(job)
 
 

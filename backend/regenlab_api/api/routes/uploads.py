@@ -181,6 +181,5 @@ async def upload_trial(request: Request, user: CanUpload, services: ServicesDep,
     """Upload a trial log.  It is validated before anything is stored; the analysis job is queued."""
     upload = await _receive(request, store, services.settings.regenlab_max_upload_bytes)
     out = await run_in_threadpool(_finish_upload, services, store, upload, user)
-    if services.job_runner is not None:
-        services.job_runner.notify()
+    services.wake_jobs()
     return out
